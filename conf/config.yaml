@@ -1,0 +1,78 @@
+# The root config. Every key can be overridden from the shell:
+#   sins run experiment=set2 sins.max_cases=30 seed=7
+defaults:
+  - world: default
+  - robot: default
+  - system: sins
+  - experiment: single
+  - executor: local
+  - _self_
+
+# root seed; every world, system stream and replication is spawned from it
+seed: 0
+# worlds per clutter segment of a sequence (the paper: 200)
+worlds: 200
+# independent replications per grid point (the paper ran one)
+replications: 10
+# a world ends at the goal or after this many steps (the paper: 1000)
+max_steps: 1000
+# where the Parquet results go (relative paths are taken from the current directory)
+results_dir: results
+# where reports go
+reports_dir: reports
+# recompute tasks even when the manifest says they are done
+overwrite: false
+# print plain log lines instead of progress bars
+quiet: false
+
+# allowed range [min, max] of each schema parameter; outputs are normalised by it
+params:
+  obstacle_gain: [0.5, 5.0]
+  goal_gain: [0.1, 2.0]
+  noise_gain: [0.0, 2.0]
+  noise_persistence: [1.0, 15.0]
+
+# The fixed-parameter systems, as calibrated by pipelines/calibrate.py (docs/calibration.md).
+systems:
+  static15: {kind: static, obstacle_gain: 1.0, goal_gain: 1.0, noise_gain: 0.3, noise_persistence: 2}
+  static50: {kind: static, obstacle_gain: 1.0, goal_gain: 0.6, noise_gain: 0.8, noise_persistence: 8}
+  staticH: {kind: static, obstacle_gain: 4.0, goal_gain: 0.4, noise_gain: 0.3, noise_persistence: 2}
+  random: {kind: random}
+  sins: {kind: sins}
+
+# SINS, section 2.4 (docs/decisions.md explains every choice)
+sins:
+  # maximum number of cases (the paper's max-cases)
+  max_cases: 20
+  # maximum associations per case, l_C (max-size)
+  max_size: 15
+  # steps per control interval, T (control-interval); also used by the random system
+  control_interval: 4
+  # explore_schemas: importance of avoiding collisions
+  alpha: 0.5
+  # explore_schemas: importance of moving
+  beta: 1.0
+  # reinforce_schemas learning rate (lambda)
+  lam: 0.9
+  # rho's velocity term: text = beta*(1 - v/v_max), literal = beta*v/v_max (D8)
+  rho_velocity: text
+  # reinforce weights: printed = lambda/(case position + 1), recency = lambda/(age + 1) (D10)
+  reinforce_weights: printed
+  # reinforce alignment: next = case position p_best+1 with E(0); printed = p_best with E(0) (D11)
+  reinforce_align: next
+  # a good outcome: no virtual collision and net speed >= good_motion * max_step (D13)
+  good_motion: 0.2
+  # false freezes the library: retrieve and adapt, never learn
+  learning: true
+  # start from a saved library (Parquet), or null for an empty one
+  initial_cases: null
+  # the system whose parameters SINS starts each world with
+  initial_system: staticH
+  # incremental (fast, identical results) or exhaustive similarity computation
+  retrieval: incremental
+  # save the case library at the end of each replication
+  save_cases: true
+
+# per-step traces (position and parameters) for these world indices, as Parquet
+trace:
+  worlds: []

@@ -1,0 +1,4 @@
+# dask.distributed: address of a running scheduler (tcp://host:8786), or null for a LocalCluster
+name: dask
+workers: 0
+address: null

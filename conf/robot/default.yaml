@@ -1,0 +1,13 @@
+# The robot and its motor schemas, section 2.2 (calibrated: docs/calibration.md)
+# maximum step per time step [u]
+max_step: 1.0
+# virtual collision and "infinite" repulsion within radius + safety_margin [u]
+safety_margin: 0.3
+# AVOID-STATIC-OBSTACLE's sphere of influence beyond the margin [u]
+sphere_of_influence: 3.0
+# the goal is reached within this distance [u]
+goal_radius: 1.0
+# obstacles whose surface is within this range are sensed (Obstacle-Density) [u]
+sensor_range: 5.0
+# obstacles sensed at once that count as density 1
+density_norm: 5.0

@@ -1,0 +1,2 @@
+# select the random system for single runs; its parameters are under systems.random
+name: random

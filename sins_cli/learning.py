@@ -1,0 +1,244 @@
+"""The on-line adaptation and learning module (sections 2.4.2-2.4.4).
+
+A case library is plain arrays (see ``new_library`` in ``sins_cli.cases``):
+
+- ``cases``   float64[max_cases, max_size, 8]: C^n(q), q = 0 the oldest association
+- ``lengths`` int64[max_cases]: l_C of each case (0 = slot unused)
+- ``meta``    int64[1]: number of cases
+- ``stats``   float64[max_cases, 4]: SM mean, SM variance, prediction mean, prediction variance
+- ``used``    int64[max_cases, 2]: times retrieved (C_used), predictions recorded
+
+The environment E is the circular history of ``sins_cli.perception``.
+Choices the paper leaves open are ``docs/decisions.md`` D8-D14; each is a
+kernel argument and a config value.
+"""
+
+import math
+
+from numba import njit
+
+from .perception import N_INPUTS, N_OUTPUTS, N_VALUES, history_row
+from .rng import next_uniform
+
+RHO_TEXT = 0
+RHO_LITERAL = 1
+WEIGHTS_PRINTED = 0
+WEIGHTS_RECENCY = 1
+ALIGN_NEXT = 0
+ALIGN_PRINTED = 1
+
+
+@njit(cache=True)
+def association_distance(hist, row, cases, n, q):
+    """Sum over the 8 values of (E(i) - C^n(q))^2, E(i) being ``hist[row]``."""
+    s = 0.0
+    for d in range(N_VALUES):
+        diff = hist[row, d] - cases[n, q, d]
+        s += diff * diff
+    return s
+
+
+@njit(cache=True)
+def similarity_sum(hist, hist_meta, cases, n, p):
+    """(p + 1) * SM(E, C^n, p): the squared differences of E(i) and C^n(p - i) for
+    i = 0..min(p, l_E - 1), summed from the oldest pair (i = min(p, l_E - 1)) to the
+    newest (i = 0). That order lets ``retrieve_best_case`` update the sums
+    incrementally with bit-identical results (issue 6, D15)."""
+    s = 0.0
+    top = min(p, hist_meta[1] - 1)
+    for i in range(top, -1, -1):
+        s += association_distance(hist, history_row(hist, hist_meta, i), cases, n, p - i)
+    return s
+
+
+@njit(cache=True)
+def similarity_metric(hist, hist_meta, cases, n, p):
+    """SM(E, C, p), section 2.4.2, with w_j = w_k = 1: the sum of squared
+    differences of the environment's and the case's vectors aligned at position
+    p, divided by p + 1. Lower is more similar."""
+    return similarity_sum(hist, hist_meta, cases, n, p) / (p + 1.0)
+
+
+@njit(cache=True)
+def update_match_stats(mean, var, used, x):
+    """The running mean and variance of section 2.4.2 after one more value x.
+
+    new mean = (used * mean + x) / (used + 1)
+    new var  = (used - 1) / used * var + (new mean - mean)^2 + (x - new mean)^2 / used
+    (the sample variance, ddof = 1); with used = 0 the mean is x and the
+    variance 0. Returns (new mean, new var); the caller increments ``used``.
+    """
+    if used == 0:
+        return x, 0.0
+    new_mean = (used * mean + x) / (used + 1.0)
+    dm = new_mean - mean
+    dx = x - new_mean
+    new_var = (used - 1.0) / used * var + dm * dm + dx * dx / used
+    return new_mean, new_var
+
+
+@njit(cache=True)
+def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incremental, out):
+    """retrieve_best_case (section 2.4.2): the (n_best, p_best) minimising
+    SM(E, C^n, p) over every case n and every position 0 <= p <= l_C - 1, by
+    exhaustive search; ties go to the lowest n, then the lowest p.
+
+    ``sums[n, p]`` holds (p + 1) * SM. With ``incremental`` true, a case whose
+    ``fresh[n]`` flag is set was unchanged since the previous interval, so its sum
+    at p follows from its sum at p - 1 one interval earlier plus the one new pair
+    (E(0), C(p)); other cases are recomputed in full. The results are identical
+    to the full recomputation (``incremental`` false). Writes (n_best, p_best)
+    into ``out`` and returns the best SM (inf with an empty library).
+    """
+    head = hist_meta[0]
+    best = math.inf
+    out[0] = -1
+    out[1] = -1
+    for n in range(meta[0]):
+        length = lengths[n]
+        if incremental and fresh[n]:
+            for p in range(length - 1, 0, -1):
+                sums[n, p] = sums[n, p - 1] + association_distance(hist, head, cases, n, p)
+            sums[n, 0] = association_distance(hist, head, cases, n, 0)
+        else:
+            for p in range(length):
+                sums[n, p] = similarity_sum(hist, hist_meta, cases, n, p)
+        fresh[n] = True
+        for p in range(length):
+            sm = sums[n, p] / (p + 1.0)
+            if sm < best:
+                best = sm
+                out[0] = n
+                out[1] = p
+    return best
+
+
+@njit(cache=True)
+def recommended_position(lengths, n, p):
+    """The case position whose outputs follow a match at p: p + 1, or the last
+    association when the match is at the end of the case (D9)."""
+    return min(p + 1, lengths[n] - 1)
+
+
+@njit(cache=True)
+def adapt_schemas(cases, lengths, n, p, lo, hi, params):
+    """adapt_schemas (section 2.4.3): Parameter_k = C_output_k(p_best + 1),
+    mapped from [0, 1] back to each parameter's range."""
+    q = recommended_position(lengths, n, p)
+    for k in range(N_OUTPUTS):
+        params[k] = lo[k] + cases[n, q, N_INPUTS + k] * (hi[k] - lo[k])
+
+
+@njit(cache=True)
+def prediction_similarity(hist, hist_meta, cases, lengths, n, p):
+    """How well the case predicted the situation that followed its match at p:
+    sum over the inputs of (E_input(0) - C_input(p + 1))^2 (section 2.4.4, extend)."""
+    q = recommended_position(lengths, n, p)
+    head = hist_meta[0]
+    s = 0.0
+    for j in range(N_INPUTS):
+        diff = hist[head, j] - cases[n, q, j]
+        s += diff * diff
+    return s
+
+
+@njit(cache=True)
+def reinforce_schemas(cases, lengths, n, p, hist, hist_meta, lam, weights, align):
+    """reinforce_schemas (section 2.4.4), read as an increment:
+
+        C(i) += lambda / (i + 1) * (E(p_best - i) - C(i)),  i = 0..p_best
+
+    for every input and output value, where E(p_best - i) exists. ``align``
+    picks which situation the case is aligned to (D11): ALIGN_PRINTED uses p_best
+    as printed; ALIGN_NEXT (default) uses p_best + 1, since learning happens one
+    interval after retrieval and E(0) is the outcome of C(p_best + 1)'s
+    recommendation. ``weights`` (D10): WEIGHTS_PRINTED divides by the case
+    position + 1 as printed (the oldest association moves most);
+    WEIGHTS_RECENCY divides by the age in E + 1 (the newest moves most).
+    """
+    if align == ALIGN_NEXT:
+        top = recommended_position(lengths, n, p)
+    else:
+        top = p
+    for q in range(top + 1):
+        age = top - q
+        if age >= hist_meta[1]:
+            continue
+        if weights == WEIGHTS_PRINTED:
+            w = lam / (q + 1.0)
+        else:
+            w = lam / (age + 1.0)
+        row = history_row(hist, hist_meta, age)
+        for d in range(N_VALUES):
+            cases[n, q, d] += w * (hist[row, d] - cases[n, q, d])
+
+
+@njit(cache=True)
+def reject_value(collisions, velocity, max_velocity, alpha, beta, rho_mode):
+    """rho of explore_schemas (section 2.4.4):
+    rho = min(1, alpha * collisions + beta * term), with term = 1 - v / v_max
+    (RHO_TEXT: lack of movement is what is bad, D8) or v / v_max (RHO_LITERAL,
+    as printed)."""
+    ratio = velocity / max_velocity
+    if rho_mode == RHO_TEXT:
+        term = 1.0 - ratio
+    else:
+        term = ratio
+    return min(1.0, alpha * collisions + beta * term)
+
+
+@njit(cache=True)
+def explore_schemas(cases, lengths, n, p, rho, rng_state):
+    """explore_schemas (section 2.4.4): move the outputs at p_best + 1 towards a
+    random value in the allowed range, C = (1 - rho) C + rho random(0, 1)."""
+    q = recommended_position(lengths, n, p)
+    for k in range(N_OUTPUTS):
+        r = next_uniform(rng_state)
+        cases[n, q, N_INPUTS + k] = (1.0 - rho) * cases[n, q, N_INPUTS + k] + rho * r
+
+
+@njit(cache=True)
+def extend_case(cases, lengths, n):
+    """extend_case (section 2.4.4): duplicate the case's last association,
+    C(p_best + 2) = C(p_best + 1). The caller checks the trigger and max-size."""
+    last = lengths[n] - 1
+    for d in range(N_VALUES):
+        cases[n, last + 1, d] = cases[n, last, d]
+    lengths[n] = last + 2
+
+
+@njit(cache=True)
+def create_case(cases, lengths, meta, stats, used, hist, hist_meta):
+    """create_case (section 2.4.4): a new case of one association, C(0) = E(0).
+    Returns its index; the caller checks that the library has room."""
+    n = meta[0]
+    head = hist_meta[0]
+    for d in range(N_VALUES):
+        cases[n, 0, d] = hist[head, d]
+    lengths[n] = 1
+    for s in range(4):
+        stats[n, s] = 0.0
+    used[n, 0] = 0
+    used[n, 1] = 0
+    meta[0] = n + 1
+    return n
+
+
+@njit(cache=True)
+def is_poor_match(stats, used, n, sm):
+    """The relative similarity criterion for create_case: the match is worse than
+    the case's past mean by more than one standard deviation. A case never
+    retrieved before has no past to compare with and is kept (D12)."""
+    if used[n, 0] == 0:
+        return False
+    return sm > stats[n, 0] + math.sqrt(stats[n, 1])
+
+
+@njit(cache=True)
+def is_good_prediction(stats, used, n, pred):
+    """The relative similarity criterion for extend_case: the prediction is within
+    one standard deviation of the case's mean predictive similarity (a first
+    prediction counts as good, D12)."""
+    if used[n, 1] == 0:
+        return True
+    return pred <= stats[n, 2] + math.sqrt(stats[n, 3])

@@ -1,0 +1,175 @@
+"""Simulate one system on a sequence of worlds: one result row per world.
+
+This is the layer between the numba kernels and the pipelines: it builds the
+kernel's plain arrays from a plain settings dict (see ``sins_cli.config``),
+generates each world from its seed, times each world, and keeps one case
+library alive across the whole sequence.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import systems as S
+from .cases import Library, new_library
+from .rng import seed_state
+from .seeding import system_seed, world_seed, world_seed_sequence
+from .world import World, generate_world
+
+PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
+KINDS = {"static": S.STATIC, "random": S.RANDOM, "sins": S.SINS}
+RHO_MODES = {"text": 0, "literal": 1}
+WEIGHT_MODES = {"printed": 0, "recency": 1}
+ALIGN_MODES = {"next": 0, "printed": 1}
+RETRIEVAL_MODES = {"incremental": 1, "exhaustive": 0}
+
+
+class _Attr(dict):
+    """dict with attribute access, for world settings."""
+
+    __getattr__ = dict.__getitem__
+
+
+@dataclass
+class Kernel:
+    """The arrays ``run_world`` takes, built once per sequence."""
+
+    geom: np.ndarray
+    modes: np.ndarray
+    knobs: np.ndarray
+    initial_params: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
+    ranges = settings["params"]
+    lo = np.array([float(ranges[n][0]) for n in PARAM_NAMES])
+    hi = np.array([float(ranges[n][1]) for n in PARAM_NAMES])
+    return lo, hi
+
+
+def build_kernel(settings: dict, trace: bool = False) -> Kernel:
+    robot = settings["robot"]
+    system = settings["system"]
+    sins = settings["sins"]
+    kind = KINDS[system["kind"]]
+    geom = np.zeros(S.N_GEOM)
+    geom[S.G_WIDTH] = settings["world"]["width"]
+    geom[S.G_HEIGHT] = settings["world"]["height"]
+    geom[S.G_MAX_STEP] = robot["max_step"]
+    geom[S.G_MARGIN] = robot["safety_margin"]
+    geom[S.G_SPHERE] = robot["sphere_of_influence"]
+    geom[S.G_GOAL_RADIUS] = robot["goal_radius"]
+    geom[S.G_SENSOR_RANGE] = robot["sensor_range"]
+    geom[S.G_DENSITY_NORM] = robot["density_norm"]
+    modes = np.zeros(S.N_MODES, dtype=np.int64)
+    modes[S.M_KIND] = kind
+    modes[S.M_CONTROL_INTERVAL] = sins["control_interval"]
+    modes[S.M_MAX_STEPS] = settings["max_steps"]
+    modes[S.M_LEARNING] = 1 if sins["learning"] else 0
+    modes[S.M_RHO] = RHO_MODES[sins["rho_velocity"]]
+    modes[S.M_WEIGHTS] = WEIGHT_MODES[sins["reinforce_weights"]]
+    modes[S.M_ALIGN] = ALIGN_MODES[sins["reinforce_align"]]
+    modes[S.M_INCREMENTAL] = RETRIEVAL_MODES[sins["retrieval"]]
+    modes[S.M_TRACE] = 1 if trace else 0
+    knobs = np.zeros(S.N_KNOBS)
+    knobs[S.K_ALPHA] = sins["alpha"]
+    knobs[S.K_BETA] = sins["beta"]
+    knobs[S.K_LAMBDA] = sins["lam"]
+    knobs[S.K_GOOD_MOTION] = sins["good_motion"]
+    if kind == S.SINS:
+        start = settings["systems"][sins["initial_system"]]
+    else:
+        start = system
+    initial = np.array([float(start.get(n, 0.0) or 0.0) for n in PARAM_NAMES])
+    lo, hi = param_ranges(settings)
+    return Kernel(geom, modes, knobs, initial, lo, hi)
+
+
+def simulate_world(world: World, kernel: Kernel, rng_state: np.ndarray, library: Library,
+                   trace: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """Run one world; returns (the kernel's output array, wall time [ms])."""
+    out = np.zeros(S.N_OUT)
+    if trace is None:
+        trace = np.zeros((1, 6))
+    t0 = time.perf_counter_ns()
+    S.run_world(world.obs_x, world.obs_y, world.obs_r, world.start, world.goal, kernel.geom, kernel.modes,
+                kernel.knobs, kernel.initial_params, kernel.lo, kernel.hi, rng_state, library.cases,
+                library.lengths, library.meta, library.stats, library.used, library.hist, trace, out)
+    return out, (time.perf_counter_ns() - t0) / 1e6
+
+
+def world_settings(settings: dict, clutter: float) -> _Attr:
+    w = _Attr(settings["world"])
+    w["clutter"] = clutter
+    return w
+
+
+def iter_worlds(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int):
+    """Yield (index, world_seed, world) over a sequence of clutter segments."""
+    index = 0
+    for seg in segments:
+        wcfg = world_settings(settings, float(seg["clutter"]))
+        for _ in range(int(seg["worlds"])):
+            ws = world_seed(settings["seed"], experiment, sequence_label, replication, index)
+            yield index, ws, generate_world(world_seed_sequence(ws), wcfg)
+            index += 1
+
+
+def run_sequence(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
+                 system_label: str, library: Library | None = None, trace_worlds=(),
+                 world_override: World | None = None):
+    """Run one system through one world sequence.
+
+    Returns (rows, library, traces): rows is a list of dicts, one per world;
+    traces maps world index -> float64[steps + 1, 6] (x, y, four parameters).
+    """
+    trace_worlds = set(int(i) for i in trace_worlds)
+    kernel = build_kernel(settings)
+    kernel_trace = build_kernel(settings, trace=True) if trace_worlds else kernel
+    sins = settings["sins"]
+    if library is None:
+        library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
+    rows = []
+    traces = {}
+    if world_override is not None:
+        worlds = ((i, world_seed(settings["seed"], experiment, sequence_label, replication, i), world_override)
+                  for i in range(int(sum(int(s["worlds"]) for s in segments))))
+    else:
+        worlds = iter_worlds(settings, experiment, sequence_label, segments, replication)
+    for index, ws, world in worlds:
+        rng_state = seed_state(system_seed(ws, system_label))
+        if index in trace_worlds:
+            buf = np.zeros((int(settings["max_steps"]) + 1, 6))
+            out, ms = simulate_world(world, kernel_trace, rng_state, library, buf)
+            traces[index] = buf[: int(out[S.O_STEPS]) + 1].copy()
+        else:
+            out, ms = simulate_world(world, kernel, rng_state, library)
+        solved = bool(out[S.O_SOLVED])
+        optimal = world.optimal_distance
+        rows.append({
+            "clutter": float(world.clutter),
+            "achieved_clutter": float(world.achieved_clutter),
+            "n_obstacles": int(world.obs_x.shape[0]),
+            "world_index": index,
+            "world_seed": ws,
+            "solved": solved,
+            "steps": int(out[S.O_STEPS]),
+            "distance": float(out[S.O_DISTANCE]),
+            "optimal_distance": optimal,
+            "actual_optimal_ratio": float(out[S.O_DISTANCE]) / optimal,
+            "virtual_collisions": int(out[S.O_COLLISIONS]),
+            "time_ms": ms,
+            "retrievals": int(out[S.O_RETRIEVALS]),
+            "created": int(out[S.O_CREATED]),
+            "reinforced": int(out[S.O_REINFORCED]),
+            "explored": int(out[S.O_EXPLORED]),
+            "extended": int(out[S.O_EXTENDED]),
+            "n_cases": int(library.meta[0]),
+            "mean_case_length": float(library.lengths[: library.meta[0]].mean()) if library.meta[0] else 0.0,
+        })
+    return rows, library, traces

@@ -1,0 +1,219 @@
+"""Random worlds (section 3.1) and the world file format.
+
+A world is a rectangle [0, width] x [0, height] [u] with circular obstacles, a
+start and a goal. ``generate_world`` follows MissionLab's world builder: radii
+uniform in [radius_min, radius_max], centres uniform in the rectangle, added
+until the summed obstacle area reaches the target covered area, giving up after
+``max_attempts`` failed placements (D16-D18 in ``docs/decisions.md``).
+
+File format (JSON, ``format`` = "sins-world", ``version`` = 1)::
+
+    {"format": "sins-world", "version": 1, "width": 50.0, "height": 50.0,
+     "start": [x, y], "goal": [x, y],
+     "obstacles": [[x, y, r], ...],
+     "clutter": 0.15, "achieved_clutter": 0.149, "seed": "..."}
+
+``clutter``, ``achieved_clutter`` and ``seed`` are informational.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+FORMAT = "sins-world"
+VERSION = 1
+
+
+class WorldFileError(ValueError):
+    """A world file that cannot be used; the message names the problem."""
+
+
+@dataclass
+class World:
+    width: float
+    height: float
+    start: np.ndarray
+    goal: np.ndarray
+    obs_x: np.ndarray
+    obs_y: np.ndarray
+    obs_r: np.ndarray
+    clutter: float = float("nan")
+    achieved_clutter: float = float("nan")
+    seed: str = ""
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def optimal_distance(self) -> float:
+        """The paper's optimal distance: Euclidean, start to goal [u]."""
+        return float(math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1]))
+
+    def to_dict(self) -> dict:
+        return {
+            "format": FORMAT,
+            "version": VERSION,
+            "width": float(self.width),
+            "height": float(self.height),
+            "start": [float(v) for v in self.start],
+            "goal": [float(v) for v in self.goal],
+            "obstacles": [[float(x), float(y), float(r)] for x, y, r in zip(self.obs_x, self.obs_y, self.obs_r)],
+            "clutter": None if math.isnan(self.clutter) else float(self.clutter),
+            "achieved_clutter": None if math.isnan(self.achieved_clutter) else float(self.achieved_clutter),
+            "seed": self.seed,
+        }
+
+
+def covered_fraction(clutter: float, definition: str) -> float:
+    """The fraction of the world's area to cover for a clutter level (D16).
+
+    ``occupied_over_free``: clutter = occupied / free, so covered = c / (1 + c)
+    (50% clutter covers a third of the world); ``occupied_over_total``:
+    covered = c.
+    """
+    if definition == "occupied_over_free":
+        return clutter / (1.0 + clutter)
+    if definition == "occupied_over_total":
+        return clutter
+    raise ValueError(f"unknown clutter definition {definition!r}")
+
+
+def clutter_of(covered: float, definition: str) -> float:
+    if definition == "occupied_over_free":
+        return covered / (1.0 - covered) if covered < 1 else math.inf
+    return covered
+
+
+def place_start_goal(rng: np.random.Generator, width: float, height: float, distance: float, border: float):
+    """A start and a goal ``distance`` [u] apart, in a random direction, both at
+    least ``border`` from the world's edge."""
+    for _ in range(1000):
+        angle = rng.uniform(0.0, 2.0 * math.pi)
+        hx = 0.5 * distance * math.cos(angle)
+        hy = 0.5 * distance * math.sin(angle)
+        lo_x, hi_x = border + abs(hx), width - border - abs(hx)
+        lo_y, hi_y = border + abs(hy), height - border - abs(hy)
+        if lo_x <= hi_x and lo_y <= hi_y:
+            cx = rng.uniform(lo_x, hi_x)
+            cy = rng.uniform(lo_y, hi_y)
+            return np.array([cx - hx, cy - hy]), np.array([cx + hx, cy + hy])
+    raise ValueError(f"start_goal_distance {distance} does not fit in a {width} x {height} world")
+
+
+def generate_world(seed_sequence: np.random.SeedSequence, wcfg) -> World:
+    """A random world for the clutter level ``wcfg.clutter`` from one seed."""
+    rng = np.random.Generator(np.random.PCG64(seed_sequence))
+    width, height = float(wcfg.width), float(wcfg.height)
+    start, goal = place_start_goal(rng, width, height, float(wcfg.start_goal_distance), float(wcfg.border))
+    target = covered_fraction(float(wcfg.clutter), wcfg.clutter_definition) * width * height
+    clearance = float(wcfg.start_goal_clearance)
+    xs: list[float] = []
+    ys: list[float] = []
+    rs: list[float] = []
+    area = 0.0
+    failures = 0
+    while area < target and failures < int(wcfg.max_attempts):
+        r = rng.uniform(float(wcfg.radius_min), float(wcfg.radius_max))
+        x = rng.uniform(0.0, width)
+        y = rng.uniform(0.0, height)
+        ok = (math.hypot(x - start[0], y - start[1]) >= r + clearance
+              and math.hypot(x - goal[0], y - goal[1]) >= r + clearance)
+        if ok and not wcfg.allow_overlap:
+            for ox, oy, orad in zip(xs, ys, rs):
+                if math.hypot(x - ox, y - oy) < r + orad:
+                    ok = False
+                    break
+        if not ok:
+            failures += 1
+            continue
+        xs.append(x)
+        ys.append(y)
+        rs.append(r)
+        area += math.pi * r * r
+    achieved = clutter_of(area / (width * height), wcfg.clutter_definition)
+    return World(width, height, start, goal, np.array(xs, dtype=np.float64), np.array(ys, dtype=np.float64),
+                 np.array(rs, dtype=np.float64), clutter=float(wcfg.clutter), achieved_clutter=achieved,
+                 seed=str(seed_sequence.spawn_key) + "@" + str(seed_sequence.entropy))
+
+
+def save_world(world: World, path: str | Path) -> None:
+    Path(path).write_text(json.dumps(world.to_dict(), indent=1) + "\n")
+
+
+def _number(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise WorldFileError(f"{what} must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise WorldFileError(f"{what} must be finite, got {value!r}")
+    return v
+
+
+def _point(value, what: str) -> np.ndarray:
+    if not isinstance(value, list) or len(value) != 2:
+        raise WorldFileError(f"{what} must be [x, y]")
+    return np.array([_number(value[0], f"{what}[0]"), _number(value[1], f"{what}[1]")])
+
+
+def world_from_dict(data) -> World:
+    """Check and build a world from its JSON form; raises WorldFileError."""
+    if not isinstance(data, dict):
+        raise WorldFileError("a world file must hold a JSON object")
+    if data.get("format") != FORMAT:
+        raise WorldFileError(f"format must be {FORMAT!r}, got {data.get('format')!r}")
+    if data.get("version") != VERSION:
+        raise WorldFileError(f"unsupported world format version {data.get('version')!r} (expected {VERSION})")
+    for key in ("width", "height", "start", "goal", "obstacles"):
+        if key not in data:
+            raise WorldFileError(f"missing key {key!r}")
+    width = _number(data["width"], "width")
+    height = _number(data["height"], "height")
+    if width <= 0 or height <= 0:
+        raise WorldFileError("width and height must be positive")
+    start = _point(data["start"], "start")
+    goal = _point(data["goal"], "goal")
+    obstacles = data["obstacles"]
+    if not isinstance(obstacles, list):
+        raise WorldFileError("obstacles must be a list of [x, y, r]")
+    xs, ys, rs = [], [], []
+    for i, ob in enumerate(obstacles):
+        if not isinstance(ob, list) or len(ob) != 3:
+            raise WorldFileError(f"obstacles[{i}] must be [x, y, r]")
+        x, y, r = (_number(v, f"obstacles[{i}]") for v in ob)
+        if r <= 0:
+            raise WorldFileError(f"obstacles[{i}] has a non-positive radius {r}")
+        if not (0 <= x <= width and 0 <= y <= height):
+            raise WorldFileError(f"obstacles[{i}] centre ({x}, {y}) is outside the world")
+        xs.append(x)
+        ys.append(y)
+        rs.append(r)
+    for name, p in (("start", start), ("goal", goal)):
+        if not (0 <= p[0] <= width and 0 <= p[1] <= height):
+            raise WorldFileError(f"{name} ({p[0]}, {p[1]}) is outside the world")
+        for i, (x, y, r) in enumerate(zip(xs, ys, rs)):
+            if math.hypot(p[0] - x, p[1] - y) < r:
+                raise WorldFileError(f"{name} is inside obstacles[{i}]")
+    clutter = data.get("clutter")
+    achieved = data.get("achieved_clutter")
+    return World(width, height, start, goal, np.array(xs, dtype=np.float64), np.array(ys, dtype=np.float64),
+                 np.array(rs, dtype=np.float64),
+                 clutter=float(clutter) if isinstance(clutter, (int, float)) else float("nan"),
+                 achieved_clutter=float(achieved) if isinstance(achieved, (int, float)) else float("nan"),
+                 seed=str(data.get("seed", "")))
+
+
+def load_world(path: str | Path) -> World:
+    """Load and check a world file; raises WorldFileError naming the problem."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise WorldFileError(f"cannot read world file {str(p)!r}: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise WorldFileError(f"world file {str(p)!r} is not valid JSON: {exc}") from None
+    return world_from_dict(data)
