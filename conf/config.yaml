@@ -1,12 +1,12 @@
 # The root config. Every key can be overridden from the shell:
 #   sins run experiment=set2 sins.max_cases=30 seed=7
 defaults:
+  - _self_
   - world: default
   - robot: default
   - system: sins
-  - experiment: single
+  - experiment: paper
   - executor: local
-  - _self_
 
 # root seed; every world, system stream and replication is spawned from it
 seed: 0

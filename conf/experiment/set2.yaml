@@ -1,0 +1,15 @@
+# @package _global_
+# Experiment set 2: effect of max-cases x max-size (control-interval 4), 15% and 50% clutter.
+experiment:
+  name: set2
+  sequences:
+    c15: [{clutter: 0.15, worlds: "${worlds}"}]
+    c50: [{clutter: 0.5, worlds: "${worlds}"}]
+  systems: [static15, static50, staticH, random, sins]
+  sins_grid:
+    sins.max_cases: [10, 20, 30, 40]
+    sins.max_size: [5, 10, 15, 20]
+    sins.control_interval: [4]
+  # label of the world seed stream (null: the experiment's name); sweep points share it
+  world_stream: null
+  stages: []

@@ -1,0 +1,9 @@
+"""Experiment set 3 (section 3.2) as a pipeline stage; its grid is conf/experiment/set3.yaml."""
+
+from pipelines.stage import StageSummary, run_stage
+
+EXPERIMENT = "set3"
+
+
+def run(overrides: list[str], quiet: bool | None = None) -> StageSummary:
+    return run_stage(EXPERIMENT, overrides, quiet=quiet)

@@ -1,0 +1,119 @@
+"""The six estimators of section 3.1, from per-world result rows.
+
+- percent of worlds solved;
+- average steps per world;
+- average distance per world [u];
+- average actual/optimal distance, over the solved worlds only (optimal = the
+  Euclidean start-goal distance);
+- average virtual collisions per world;
+- average time per world [ms] (wall time of simulating the world).
+
+The figures use cumulative averages over the world sequence; the tables use
+final values. With several replications, each estimator is computed per
+replication, then summarised by its mean and a 95% confidence interval
+(Student's t over replications).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+ESTIMATORS = ("percent_solved", "avg_steps", "avg_distance", "avg_actual_optimal", "avg_virtual_collisions",
+              "avg_time_ms")
+LABELS = {
+    "percent_solved": "Percentage of worlds solved",
+    "avg_steps": "Average steps per world",
+    "avg_distance": "Average distance per world",
+    "avg_actual_optimal": "Average actual/optimal distance",
+    "avg_virtual_collisions": "Average virtual collisions",
+    "avg_time_ms": "Average time per world, ms",
+}
+
+
+def estimators_of(rows: pd.DataFrame) -> dict:
+    """The six final estimators of one group of worlds."""
+    solved = rows["solved"].astype(bool)
+    return {
+        "percent_solved": 100.0 * solved.mean(),
+        "avg_steps": rows["steps"].mean(),
+        "avg_distance": rows["distance"].mean(),
+        "avg_actual_optimal": rows.loc[solved, "actual_optimal_ratio"].mean() if solved.any() else float("nan"),
+        "avg_virtual_collisions": rows["virtual_collisions"].mean(),
+        "avg_time_ms": rows["time_ms"].mean(),
+    }
+
+
+def per_replication(df: pd.DataFrame, keys=("experiment", "sequence", "point")) -> pd.DataFrame:
+    """One row per (keys, replication) with the six estimators."""
+    keys = [k for k in keys if k in df.columns]
+    out = []
+    for key, group in df.groupby(list(keys) + ["replication"], sort=True):
+        out.append({**dict(zip(list(keys) + ["replication"], key)), **estimators_of(group)})
+    return pd.DataFrame(out)
+
+
+def t_quantile(df_: int) -> float:
+    """The 97.5% quantile of Student's t with df_ degrees of freedom."""
+    table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
+             11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110, 18: 2.101, 19: 2.093,
+             20: 2.086, 25: 2.060, 30: 2.042, 40: 2.021, 60: 2.000, 120: 1.980}
+    if df_ in table:
+        return table[df_]
+    for k in sorted(table):
+        if k > df_:
+            return table[k]
+    return 1.960
+
+
+def mean_ci(values) -> tuple[float, float]:
+    """(mean, half-width of the 95% CI) over replications; half-width NaN with one value."""
+    v = np.asarray([x for x in values if not (isinstance(x, float) and math.isnan(x))], dtype=float)
+    if len(v) == 0:
+        return float("nan"), float("nan")
+    if len(v) == 1:
+        return float(v[0]), float("nan")
+    return float(v.mean()), float(t_quantile(len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
+
+
+def final_table(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (sequence, point): each estimator's mean over replications (and its CI)."""
+    reps = per_replication(df)
+    rows = []
+    for (seq, point), g in reps.groupby(["sequence", "point"], sort=True):
+        row = {"sequence": seq, "system": point, "replications": len(g)}
+        for e in ESTIMATORS:
+            m, h = mean_ci(g[e])
+            row[e] = m
+            if len(g) > 1:
+                row[e + "_ci"] = h
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def cumulative(df: pd.DataFrame, estimator: str) -> pd.DataFrame:
+    """Cumulative average of an estimator over the world sequence, per replication.
+
+    Returns columns point, sequence, replication, world_index, value.
+    """
+    out = []
+    for (seq, point, rep), g in df.groupby(["sequence", "point", "replication"], sort=True):
+        g = g.sort_values("world_index")
+        n = np.arange(1, len(g) + 1)
+        if estimator == "percent_solved":
+            val = 100.0 * np.cumsum(g["solved"].astype(float).to_numpy()) / n
+        elif estimator == "avg_actual_optimal":
+            s = g["solved"].astype(bool).to_numpy()
+            num = np.cumsum(np.where(s, g["actual_optimal_ratio"].to_numpy(), 0.0))
+            den = np.cumsum(s.astype(float))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                val = np.where(den > 0, num / np.maximum(den, 1), np.nan)
+        else:
+            col = {"avg_steps": "steps", "avg_distance": "distance", "avg_virtual_collisions": "virtual_collisions",
+                   "avg_time_ms": "time_ms"}[estimator]
+            val = np.cumsum(g[col].astype(float).to_numpy()) / n
+        out.append(pd.DataFrame({"sequence": seq, "point": point, "replication": rep,
+                                 "world_index": g["world_index"].to_numpy(), "value": val}))
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()

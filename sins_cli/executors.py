@@ -1,0 +1,94 @@
+"""Executors: where tasks run (``executor=serial|local|dask``).
+
+Each yields ``TaskResult``s as tasks finish, in any order; the caller writes
+them. Tasks are self-contained and deterministic, so the results are identical,
+bit for bit, whatever the executor and however many workers.
+
+- serial: in this process, one after the other;
+- local: a process pool on this machine (``executor.workers``, 0 = all cores);
+- dask: ``dask.distributed`` on the scheduler at ``executor.address``
+  (``tcp://host:8786``), or on a LocalCluster when no address is given.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+from .tasks import Task, TaskResult, run_task, warm_up
+
+
+class ExecutorError(RuntimeError):
+    """An executor that cannot start; the message names the problem."""
+
+
+def _workers(n: int) -> int:
+    return n if n and n > 0 else (os.cpu_count() or 1)
+
+
+def run_serial(tasks: list[Task]) -> Iterator[TaskResult]:
+    for task in tasks:
+        yield run_task(task)
+
+
+def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    n = min(_workers(workers), max(1, len(tasks)))
+    if n == 1:
+        yield from run_serial(tasks)
+        return
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=warm_up)
+    try:
+        # keep a bounded number of tasks in flight so an interrupt leaves little half-done
+        pending = set()
+        queue = list(tasks)
+        while queue or pending:
+            while queue and len(pending) < 2 * n:
+                pending.add(pool.submit(run_task, queue.pop(0)))
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_dask(tasks: list[Task], workers: int, address: str | None) -> Iterator[TaskResult]:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:  # pragma: no cover - dask is a dependency
+        raise ExecutorError(f"executor.name: dask is not installed ({exc})") from None
+    cluster = None
+    try:
+        if address:
+            client = Client(address, timeout="10s")
+        else:
+            cluster = LocalCluster(n_workers=_workers(workers), threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise ExecutorError(f"executor.address: cannot reach the dask scheduler at {address!r}: {exc}") from None
+    try:
+        client.run(warm_up)
+        futures = [client.submit(run_task, t, pure=False, key=f"sins-{t.experiment}-{t.task_id}-{t.config_hash}")
+                   for t in tasks]
+        for fut in as_completed(futures):
+            yield fut.result()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def run_tasks(tasks: list[Task], executor: dict) -> Iterator[TaskResult]:
+    name = executor["name"]
+    if name == "serial":
+        return run_serial(tasks)
+    if name == "local":
+        return run_local(tasks, int(executor.get("workers") or 0))
+    if name == "dask":
+        return run_dask(tasks, int(executor.get("workers") or 0), executor.get("address"))
+    raise ExecutorError(f"executor.name: unknown executor {name!r}")

@@ -1,0 +1,76 @@
+"""Drawings: worlds with a robot's path, and case libraries (the paper's Figure 3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .cases import VALUE_NAMES  # noqa: E402
+
+# byte-stable output: no dates or random ids in the files
+SAVE_META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+
+
+def save_figure(fig, path: str | Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ext = path.suffix.lower().lstrip(".") or "png"
+    kwargs = {"metadata": SAVE_META.get(ext, {})}
+    if ext == "svg":
+        plt.rcParams["svg.hashsalt"] = "sins"
+    fig.savefig(path, dpi=110, bbox_inches="tight", **kwargs)
+    plt.close(fig)
+
+
+def draw_world_on(ax, world, path=None, label=None):
+    for x, y, r in zip(world.obs_x, world.obs_y, world.obs_r):
+        ax.add_patch(plt.Circle((x, y), r, color="0.55", lw=0))
+    if path is not None:
+        ax.plot(path[:, 0], path[:, 1], lw=1.0, color="tab:blue", label=label)
+    ax.plot(*world.start, marker="s", color="black", ms=7, ls="none")
+    ax.plot(*world.goal, marker="s", mfc="white", mec="black", ms=7, ls="none")
+    ax.set_xlim(0, world.width)
+    ax.set_ylim(0, world.height)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def draw_world(world, out, path=None, title=None) -> None:
+    fig, ax = plt.subplots(figsize=(5, 5))
+    draw_world_on(ax, world, path)
+    if title:
+        ax.set_title(title, fontsize=9)
+    save_figure(fig, out)
+
+
+def draw_cases(lib, out) -> None:
+    """Each case a column: its four inputs (top) and four outputs (bottom) over its positions."""
+    n = max(1, lib.n_cases)
+    cols = min(n, 5)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
+    for c in range(rows * cols):
+        ax_in = axes[2 * (c // cols), c % cols]
+        ax_out = axes[2 * (c // cols) + 1, c % cols]
+        if c >= lib.n_cases:
+            ax_in.axis("off")
+            ax_out.axis("off")
+            continue
+        length = int(lib.lengths[c])
+        q = np.arange(length)
+        for d in range(4):
+            ax_in.plot(q, lib.cases[c, :length, d], marker=".", label=VALUE_NAMES[d])
+            ax_out.plot(q, lib.cases[c, :length, 4 + d], marker=".", label=VALUE_NAMES[4 + d])
+        ax_in.set_title(f"case {c} (used {int(lib.used[c, 0])})", fontsize=8)
+        ax_in.set_ylim(-0.05, 1.05)
+        ax_out.set_xlabel("position", fontsize=7)
+    axes[0, 0].legend(fontsize=6, loc="upper right")
+    axes[1, 0].legend(fontsize=6, loc="upper right")
+    fig.suptitle("inputs (upper rows) and outputs (lower rows) of each case, normalised", fontsize=9)
+    save_figure(fig, out)

@@ -1,0 +1,170 @@
+"""Tasks: one grid point x one replication of an experiment.
+
+``plan_tasks`` expands an experiment's declared grid (its world sequences, its
+systems and its SINS grid, see ``conf/experiment/``) into tasks, each carrying
+the fully resolved settings of its grid point. ``run_task`` runs one task in
+whatever process the executor chose and returns its rows, its case library and
+its traces; it touches no file, so any executor gives identical results.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from .config import compose_config, config_hash, settings_of
+
+# settings that do not change a task's results
+_NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "executor", "replications", "experiment", "trace")
+
+
+@dataclass
+class Task:
+    experiment: str
+    stream: str           # the world seed stream (the experiment's name unless a sweep shares one)
+    sequence: str
+    segments: list
+    point: str            # e.g. "sins-mc10-ms10-ci4" or "static15"
+    system: str           # partition value: the system's name
+    replication: int
+    settings: dict
+    config_hash: str
+    trace_worlds: list = field(default_factory=list)
+
+    @property
+    def task_id(self) -> str:
+        return f"{self.sequence}__{self.point}__r{self.replication:03d}"
+
+    @property
+    def file(self) -> str:
+        return f"system={self.system}/{self.task_id}.parquet"
+
+    @property
+    def n_worlds(self) -> int:
+        return int(sum(int(s["worlds"]) for s in self.segments))
+
+
+@dataclass
+class TaskResult:
+    task_id: str
+    rows: pd.DataFrame
+    library: dict | None
+    traces: dict
+    wall_s: float
+
+
+def _point_name(settings: dict) -> str:
+    sysname = settings["system"]["name"]
+    if settings["system"]["kind"] != "sins":
+        return sysname
+    s = settings["sins"]
+    return f"{sysname}-mc{s['max_cases']}-ms{s['max_size']}-ci{s['control_interval']}"
+
+
+def _hashed_settings(settings: dict) -> dict:
+    data = {k: v for k, v in settings.items() if k not in _NOT_RESULTS}
+    kind = settings["system"]["kind"]
+    if kind == "static":
+        data.pop("sins")
+    elif kind == "random":
+        data["sins"] = {"control_interval": settings["sins"]["control_interval"]}
+    return data
+
+
+def grid_points(cfg, overrides: list[str]) -> list[dict]:
+    """The settings of every system point of an experiment (not yet per sequence)."""
+    exp = cfg.experiment
+    points = []
+    for name in exp.systems:
+        sysname = cfg.system.name if name == "selected" else str(name)
+        base = list(overrides) + [f"system={sysname}"]
+        if cfg.systems[sysname].kind == "sins" and len(exp.sins_grid) > 0:
+            keys = list(exp.sins_grid.keys())
+            for values in itertools.product(*[list(exp.sins_grid[k]) for k in keys]):
+                extra = [f"{k}={v}" for k, v in zip(keys, values)]
+                points.append(settings_of(compose_config(base + extra)))
+        else:
+            points.append(settings_of(compose_config(base)) if name != "selected" else settings_of(cfg))
+    return points
+
+
+def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
+    """Every task of the experiment ``cfg.experiment`` (one per point x sequence x replication)."""
+    exp = cfg.experiment
+    stream = exp.world_stream or exp.name
+    points = grid_points(cfg, overrides)
+    tasks = []
+    for seq_label, segments in exp.sequences.items():
+        segs = [{"clutter": float(s["clutter"]), "worlds": int(s["worlds"])} for s in segments]
+        for settings in points:
+            point = _point_name(settings)
+            for rep in range(int(cfg.replications)):
+                h = config_hash({"settings": _hashed_settings(settings), "segments": segs, "replication": rep,
+                                 "sequence": seq_label, "stream": stream,
+                                 "trace": list(cfg.trace.worlds)})
+                tasks.append(Task(exp.name, stream, str(seq_label), segs, point, settings["system"]["name"], rep, settings,
+                                  h, list(cfg.trace.worlds)))
+    return tasks
+
+
+_WARM = False
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel once in this process, so
+    that no world's time_ms includes JIT compilation."""
+    global _WARM
+    if _WARM:
+        return
+    from . import simulate
+    from .cases import new_library
+    from .rng import seed_state
+    from .world import World
+
+    world = World(10.0, 10.0, np.array([1.0, 1.0]), np.array([9.0, 9.0]), np.array([5.0]), np.array([5.0]),
+                  np.array([1.0]))
+    for kind in (0, 1, 2):
+        for incremental in (0, 1):
+            kernel = simulate.Kernel(np.array([10.0, 10.0, 1.0, 0.3, 2.0, 1.0, 5.0, 5.0]),
+                                     np.array([kind, 4, 20, 1, 0, 0, 0, incremental, 0], dtype=np.int64),
+                                     np.array([0.5, 1.0, 0.9, 0.2]), np.array([1.0, 1.0, 0.3, 2.0]),
+                                     np.array([0.5, 0.1, 0.0, 1.0]), np.array([5.0, 2.0, 2.0, 15.0]))
+            simulate.simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3))
+    _WARM = True
+
+
+def run_task(task: Task) -> TaskResult:
+    """Run one task: its system through its world sequence, one replication."""
+    from .cases import load_library
+    from .simulate import run_sequence
+    from .world import load_world
+
+    warm_up()
+    t0 = time.perf_counter()
+    settings = task.settings
+    library = None
+    sins = settings["sins"]
+    if settings["system"]["kind"] == "sins" and sins.get("initial_cases"):
+        library = load_library(sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
+    world_override = load_world(settings["world"]["file"]) if settings["world"].get("file") else None
+    rows, lib, traces = run_sequence(settings, task.stream, task.sequence, task.segments, task.replication,
+                                     task.point, library=library, trace_worlds=task.trace_worlds,
+                                     world_override=world_override)
+    df = pd.DataFrame(rows)
+    kind = settings["system"]["kind"]
+    df.insert(0, "point", task.point)
+    df.insert(1, "sequence", task.sequence)
+    df.insert(2, "config_hash", task.config_hash)
+    df.insert(3, "replication", task.replication)
+    df["max_cases"] = int(sins["max_cases"]) if kind == "sins" else 0
+    df["max_size"] = int(sins["max_size"]) if kind == "sins" else 0
+    df["control_interval"] = int(sins["control_interval"]) if kind != "static" else 0
+    lib_arrays = None
+    if kind == "sins":
+        lib_arrays = {"cases": lib.cases, "lengths": lib.lengths, "meta": lib.meta, "stats": lib.stats,
+                      "used": lib.used}
+    return TaskResult(task.task_id, df, lib_arrays, traces, time.perf_counter() - t0)
