@@ -34,9 +34,9 @@ params:
 
 # The fixed-parameter systems, as calibrated by pipelines/calibrate.py (docs/calibration.md).
 systems:
-  static15: {kind: static, obstacle_gain: 1.0, goal_gain: 1.0, noise_gain: 0.3, noise_persistence: 2}
-  static50: {kind: static, obstacle_gain: 1.0, goal_gain: 0.6, noise_gain: 0.8, noise_persistence: 8}
-  staticH: {kind: static, obstacle_gain: 4.0, goal_gain: 0.4, noise_gain: 0.3, noise_persistence: 2}
+  static15: {kind: static, obstacle_gain: 4.0, goal_gain: 2.0, noise_gain: 1.0, noise_persistence: 10}
+  static50: {kind: static, obstacle_gain: 4.0, goal_gain: 2.0, noise_gain: 1.5, noise_persistence: 15}
+  staticH: {kind: static, obstacle_gain: 4.0, goal_gain: 0.3, noise_gain: 0.5, noise_persistence: 6}
   random: {kind: random}
   sins: {kind: sins}
 

@@ -4,7 +4,7 @@ max_step: 1.0
 # virtual collision and "infinite" repulsion within radius + safety_margin [u]
 safety_margin: 0.3
 # AVOID-STATIC-OBSTACLE's sphere of influence beyond the margin [u]
-sphere_of_influence: 3.0
+sphere_of_influence: 2.0
 # the goal is reached within this distance [u]
 goal_radius: 1.0
 # obstacles whose surface is within this range are sensed (Obstacle-Density) [u]

@@ -13,8 +13,8 @@ border: 2.0
 # obstacle surfaces keep at least this distance from the start and the goal [u]
 start_goal_clearance: 1.0
 # obstacle radius range [u]
-radius_min: 2.0
-radius_max: 6.0
+radius_min: 3.0
+radius_max: 8.0
 # may obstacles overlap (MissionLab's builder allows it)
 allow_overlap: true
 # failed placements before the generator gives up and records the clutter reached
