@@ -58,8 +58,8 @@ sins:
   rho_velocity: text
   # reinforce weights: printed = lambda/(case position + 1), recency = lambda/(age + 1) (D10)
   reinforce_weights: printed
-  # reinforce alignment: next = case position p_best+1 with E(0); printed = p_best with E(0) (D11)
-  reinforce_align: next
+  # reinforce alignment: printed = case position p_best with E(0) as printed; next = p_best+1 with E(0) (D11)
+  reinforce_align: printed
   # a good outcome: no virtual collision and net speed >= good_motion * max_step (D13)
   good_motion: 0.2
   # false freezes the library: retrieve and adapt, never learn

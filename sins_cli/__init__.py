@@ -11,4 +11,11 @@ Layers, from the bottom up (see README.md):
 - ``simulate``     a sequence of worlds for one system, one row per world
 """
 
+import os as _os
+from pathlib import Path as _Path
+
 __version__ = "0.1.0"
+
+# Compiled kernels are cached inside the project (git-ignored) so that a second run skips
+# compilation; set NUMBA_CACHE_DIR yourself to put them elsewhere.
+_os.environ.setdefault("NUMBA_CACHE_DIR", str(_Path(__file__).resolve().parent.parent / ".numba_cache"))

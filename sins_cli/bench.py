@@ -1,0 +1,119 @@
+"""``sins bench``: a fixed, seeded workload that measures the kernels and the pipeline.
+
+Steps per second are kernel steps divided by the summed wall time of the worlds
+(one process: per core). The SINS / static ratio compares the mean time per
+world of SINS at the recommended setting (max-cases 20, max-size 15,
+control-interval 4) with static15 at 15% and static50 at 50% on the same worlds,
+in the same run. The jit speedup compares the same small workload with numba
+disabled (``NUMBA_DISABLE_JIT=1``, in a subprocess). Compile time is measured in
+a subprocess with an empty kernel cache, apart from every run time.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str]) -> dict:
+    from .config import compose_config, settings_of
+    from .simulate import run_sequence
+    from .tasks import warm_up
+
+    warm_up()
+    settings = settings_of(compose_config(["experiment=single", f"system={system}"] + extra))
+    rows, _, _ = run_sequence(settings, "bench", f"c{clutter}", [{"clutter": clutter, "worlds": worlds}], 0, system)
+    steps = sum(r["steps"] for r in rows)
+    ms = sum(r["time_ms"] for r in rows)
+    return {"steps": steps, "seconds": ms / 1e3, "steps_per_s": steps / (ms / 1e3), "ms_per_world": ms / worlds}
+
+
+_PURE = """
+import json, sys, time
+from sins_cli.bench import _kernel_rate
+print(json.dumps(_kernel_rate(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), [])))
+"""
+
+_COMPILE = """
+import time
+t0 = time.perf_counter()
+from sins_cli.tasks import warm_up
+warm_up()
+print(time.perf_counter() - t0)
+"""
+
+
+def _subprocess_json(code: str, args: list[str], env_extra: dict) -> str:
+    env = dict(os.environ, **env_extra)
+    res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, timeout=1800)
+    if res.returncode != 0:
+        raise RuntimeError(res.stderr.strip().splitlines()[-1] if res.stderr.strip() else "benchmark subprocess failed")
+    return res.stdout.strip().splitlines()[-1]
+
+
+def _wall(args: list[str]) -> float:
+    t0 = time.perf_counter()
+    res = subprocess.run([sys.executable, "-m", "sins_cli.cli", "run", *args], capture_output=True, text=True,
+                         timeout=3600)
+    if res.returncode != 0:
+        raise RuntimeError(res.stderr.strip()[-500:])
+    return time.perf_counter() - t0
+
+
+def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: list[str] | None = None) -> dict:
+    from rich.console import Console
+    from rich.table import Table
+
+    extra = list(overrides or [])
+    worlds = 60 if quick else 300
+    result: dict = {"quick": quick, "worlds_per_measure": worlds}
+    with tempfile.TemporaryDirectory() as cache:
+        result["compile_s"] = float(_subprocess_json(_COMPILE, [], {"NUMBA_CACHE_DIR": cache}))
+    t0 = time.perf_counter()
+    from .tasks import warm_up
+
+    warm_up()
+    result["warm_load_s"] = time.perf_counter() - t0
+    rec = ["sins.max_cases=20", "sins.max_size=15", "sins.control_interval=4"]
+    for clutter, tag, static in ((0.15, "15", "static15"), (0.5, "50", "static50")):
+        st = _kernel_rate(static, clutter, worlds, extra)
+        sn = _kernel_rate("sins", clutter, worlds, extra + rec)
+        result[f"static_steps_per_s_{tag}"] = st["steps_per_s"]
+        result[f"sins_steps_per_s_{tag}"] = sn["steps_per_s"]
+        result[f"static_ms_per_world_{tag}"] = st["ms_per_world"]
+        result[f"sins_ms_per_world_{tag}"] = sn["ms_per_world"]
+        result[f"sins_static_time_ratio_{tag}"] = sn["ms_per_world"] / st["ms_per_world"]
+    small = 5
+    jit = _kernel_rate("sins", 0.5, small, [])
+    pure = json.loads(_subprocess_json(_PURE, ["sins", "0.5", str(small)], {"NUMBA_DISABLE_JIT": "1"}))
+    result["pure_python_steps_per_s"] = pure["steps_per_s"]
+    result["jit_steps_per_s_small"] = jit["steps_per_s"]
+    result["jit_speedup"] = jit["steps_per_s"] / pure["steps_per_s"]
+    if not quick:
+        with tempfile.TemporaryDirectory() as tmp:
+            result["set1_wall_s"] = _wall(["experiment=set1", "replications=10", f"results_dir={tmp}/r",
+                                           f"reports_dir={tmp}/rep", "quiet=true"] + extra)
+        with tempfile.TemporaryDirectory() as tmp:
+            result["paper_wall_s"] = _wall(["replications=10", f"results_dir={tmp}/r", f"reports_dir={tmp}/rep",
+                                            "quiet=true"] + extra)
+    targets = {"static_steps_per_s_15": (">=", 5e6), "static_steps_per_s_50": (">=", 2e6),
+               "sins_static_time_ratio_15": ("<=", 2.0), "sins_static_time_ratio_50": ("<=", 2.0),
+               "paper_wall_s": ("<=", 180.0)}
+    table = Table(title="sins bench" + (" --quick" if quick else ""))
+    for col in ("measure", "value", "target", "met"):
+        table.add_column(col)
+    for key, value in result.items():
+        if key in ("quick", "worlds_per_measure"):
+            continue
+        tgt = targets.get(key)
+        met = "" if tgt is None else ("yes" if (value >= tgt[1] if tgt[0] == ">=" else value <= tgt[1]) else "no")
+        table.add_row(key, f"{value:,.3f}" if value < 100 else f"{value:,.0f}",
+                      "" if tgt is None else f"{tgt[0]} {tgt[1]:,.0f}" if tgt[1] >= 100 else f"{tgt[0]} {tgt[1]}", met)
+    Console(width=120).print(table)
+    Path(out).write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    return result
