@@ -26,6 +26,7 @@ WEIGHTS_PRINTED = 0
 WEIGHTS_RECENCY = 1
 ALIGN_NEXT = 0
 ALIGN_PRINTED = 1
+SKIP_SLACK = 1.0 + 1e-12
 
 
 @njit(cache=True)
@@ -46,8 +47,15 @@ def similarity_sum(hist, hist_meta, cases, n, p):
     incrementally with bit-identical results (issue 6, D15)."""
     s = 0.0
     top = min(p, hist_meta[1] - 1)
+    if top < 0:
+        return s
+    cap = hist.shape[0]
+    row = history_row(hist, hist_meta, top)
     for i in range(top, -1, -1):
-        s += association_distance(hist, history_row(hist, hist_meta, i), cases, n, p - i)
+        s += association_distance(hist, row, cases, n, p - i)
+        row += 1  # E(i - 1) is the next row of the circular buffer
+        if row == cap:
+            row = 0
     return s
 
 
@@ -105,6 +113,10 @@ def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incre
                 sums[n, p] = similarity_sum(hist, hist_meta, cases, n, p)
         fresh[n] = True
         for p in range(length):
+            # skip the division where the sum certainly cannot beat the best: the
+            # 1e-12 relative slack exceeds every rounding error, so this is exact (D15)
+            if sums[n, p] > SKIP_SLACK * best * (p + 1.0):
+                continue
             sm = sums[n, p] / (p + 1.0)
             if sm < best:
                 best = sm

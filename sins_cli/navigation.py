@@ -127,22 +127,56 @@ def sense_obstacles(px, py, obs_x, obs_y, obs_r, safety_margin, sensor_range):
 
 
 @njit(cache=True)
-def execute_step(pos, params, goal, obs_x, obs_y, obs_r, width, height, max_step,
-                 safety_margin, sphere_of_influence, noise_state, rng_state, work):
+def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, sensor_range, out):
+    """``avoid_static_obstacle`` and ``sense_obstacles`` at one position in one pass
+    over the obstacles (one square root each): writes the repulsion into ``out``
+    and returns (virtual collision, obstacles sensed). Same arithmetic, same results."""
+    vx = 0.0
+    vy = 0.0
+    collision = False
+    sensed = 0
+    for i in range(obs_x.shape[0]):
+        dx = px - obs_x[i]
+        dy = py - obs_y[i]
+        d = math.sqrt(dx * dx + dy * dy)
+        if d <= obs_r[i] + safety_margin:
+            collision = True
+        if d - obs_r[i] <= sensor_range:
+            sensed += 1
+        inner = obs_r[i] + safety_margin
+        if d > inner + sphere_of_influence:
+            continue
+        if d <= inner:
+            mag = INFINITE_REPULSION
+        else:
+            mag = (sphere_of_influence - (d - inner)) / sphere_of_influence
+        if d > 0.0:
+            vx += mag * dx / d
+            vy += mag * dy / d
+        else:
+            vx += mag
+    out[0] = vx
+    out[1] = vy
+    return collision, sensed
+
+
+@njit(cache=True)
+def execute_step(pos, params, goal, obs_x, obs_y, obs_r, width, height, max_step, avoid, noise_state,
+                 rng_state, work):
     """Move the robot one step with schema parameters ``params`` and return the
     distance moved [u].
 
-    ``params`` = (Obstacle-Gain, Goal-Gain, Noise-Gain, Noise-Persistence).
-    The resultant is clipped to ``max_step``; a move that would leave the world
-    is clamped to its border, and one that would end inside an obstacle is
-    halved up to four times, then refused (D4), so the robot never ends a step
-    inside an obstacle or outside the world. ``work`` is float64[2] scratch.
+    ``params`` = (Obstacle-Gain, Goal-Gain, Noise-Gain, Noise-Persistence);
+    ``avoid`` is AVOID-STATIC-OBSTACLE's vector at the current position (before
+    its gain). The resultant is clipped to ``max_step``; a move that would leave
+    the world is clamped to its border, and one that would end inside an
+    obstacle is halved up to four times, then refused (D4), so the robot never
+    ends a step inside an obstacle or outside the world. ``work`` is float64[2].
     """
     px = pos[0]
     py = pos[1]
-    avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, work)
-    vx = params[0] * work[0]
-    vy = params[0] * work[1]
+    vx = params[0] * avoid[0]
+    vy = params[0] * avoid[1]
     move_to_goal(px, py, goal[0], goal[1], work)
     vx += params[1] * work[0]
     vy += params[1] * work[1]

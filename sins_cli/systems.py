@@ -32,7 +32,7 @@ from .learning import (
     retrieve_best_case,
     update_match_stats,
 )
-from .navigation import execute_step, sense_obstacles
+from .navigation import avoid_and_sense, execute_step
 from .perception import perceive
 from .rng import next_uniform
 
@@ -88,6 +88,9 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
         draw_random_params(lo, hi, rng_state, params)
     noise_state = np.zeros(3)
     work = np.zeros(2)
+    sphere = geom[G_SPHERE]
+    avoid = np.zeros(2)
+    avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, avoid)
     hist_meta = np.zeros(2, dtype=np.int64)
     hist_meta[0] = hist.shape[0] - 1
     max_cases = cases.shape[0]
@@ -121,10 +124,11 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     while steps < max_steps:
         # execute(): move the robot with the current schema parameters
         moved = execute_step(pos, params, goal, obs_x, obs_y, obs_r, geom[G_WIDTH], geom[G_HEIGHT],
-                             max_step, margin, geom[G_SPHERE], noise_state, rng_state, work)
+                             max_step, avoid, noise_state, rng_state, work)
         steps += 1
         distance += moved
-        hit, sensed = sense_obstacles(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sensor_range)
+        # perceive at the new position; its repulsion drives the next step
+        hit, sensed = avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, avoid)
         if hit:
             collisions += 1
             interval_collisions += 1
