@@ -135,10 +135,17 @@ def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influe
     vy = 0.0
     collision = False
     sensed = 0
+    reach = max(safety_margin + sphere_of_influence, sensor_range)
     for i in range(obs_x.shape[0]):
         dx = px - obs_x[i]
         dy = py - obs_y[i]
-        d = math.sqrt(dx * dx + dy * dy)
+        d2 = dx * dx + dy * dy
+        # an obstacle certainly beyond every range adds nothing: skip its square root
+        # (the 1e-9 slack keeps the skip exact under rounding)
+        far = (obs_r[i] + reach) * (1.0 + 1e-9)
+        if d2 > far * far:
+            continue
+        d = math.sqrt(d2)
         if d <= obs_r[i] + safety_margin:
             collision = True
         if d - obs_r[i] <= sensor_range:

@@ -17,6 +17,7 @@ from . import systems as S
 from .cases import Library, new_library
 from .rng import seed_state
 from .seeding import system_seed, world_seed, world_seed_sequence
+from .shortest import shortest_of_world
 from .world import World, generate_world
 
 PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
@@ -141,6 +142,8 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
                   for i in range(int(sum(int(s["worlds"]) for s in segments))))
     else:
         worlds = iter_worlds(settings, experiment, sequence_label, segments, replication)
+    with_shortest = bool(settings["world"].get("shortest_path", False))
+    last_world, shortest = None, float("nan")
     for index, ws, world in worlds:
         rng_state = seed_state(system_seed(ws, system_label))
         if index in trace_worlds:
@@ -151,6 +154,12 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
             out, ms = simulate_world(world, kernel, rng_state, library)
         solved = bool(out[S.O_SOLVED])
         optimal = world.optimal_distance
+        # the true shortest collision-free distance (sins_cli/shortest.py), outside the timed call
+        if not with_shortest:
+            shortest = float("nan")
+        elif world is not last_world:
+            shortest = shortest_of_world(world)
+            last_world = world
         rows.append({
             "clutter": float(world.clutter),
             "achieved_clutter": float(world.achieved_clutter),
@@ -162,6 +171,9 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
             "distance": float(out[S.O_DISTANCE]),
             "optimal_distance": optimal,
             "actual_optimal_ratio": float(out[S.O_DISTANCE]) / optimal,
+            "shortest_distance": shortest,
+            "actual_shortest_ratio": (float(out[S.O_DISTANCE]) / shortest if 0.0 < shortest < float("inf")
+                                      else float("nan")),
             "virtual_collisions": int(out[S.O_COLLISIONS]),
             "time_ms": ms,
             "retrievals": int(out[S.O_RETRIEVALS]),
