@@ -97,6 +97,16 @@ def _sweep_points(overrides: list[str]) -> list[list[str]]:
     return [list(c) for c in itertools.product(*axes)]
 
 
+def _sweep_name(base: str, swept: list[str]) -> str:
+    """A sweep point's experiment name, safe in a path and a hive partition:
+    set1 with sins.max_cases=10 -> set1__max_cases-10."""
+    import re
+
+    parts = [re.sub(r"[^A-Za-z0-9_.-]", "-", ov.split("=", 1)[0].split(".")[-1] + "-" + ov.split("=", 1)[1])
+             for ov in swept]
+    return "__".join([base] + parts)
+
+
 def run_experiment(overrides: list[str], quiet: bool = False) -> list:
     """Run the experiment the overrides select (its stages, then its report)."""
     from pipelines import report as report_stage
@@ -164,7 +174,7 @@ def run(ctx: typer.Context,
         for point in points:
             base = _experiment_group(point)
             swept = [ov for ov, orig in zip(point, overrides) if ov != orig]
-            name = base + "[" + ",".join(swept) + "]" if swept else base
+            name = _sweep_name(base, swept)
             run_experiment(point + [f"experiment.name={name}", f"experiment.world_stream={base}"], quiet)
     else:
         run_experiment(overrides, quiet)
@@ -212,7 +222,7 @@ def _world_for(cfg, experiment: str, sequence: str | None, replication: int, ind
         seed = world_seed(int(cfg.seed), stream, label, replication, index)
     else:
         clutter = float(cfg.world.clutter)
-    world = generate_world(world_seed_sequence(seed), world_settings(dict(cfg.world), clutter))
+    world = generate_world(world_seed_sequence(seed), world_settings({"world": dict(cfg.world)}, clutter))
     return seed, world
 
 
