@@ -1,0 +1,503 @@
+"""The true shortest collision-free path from start to goal (issue 8, beyond the paper).
+
+The paper's "optimal distance" is the Euclidean start-goal distance, which
+ignores the obstacles. This module computes the length of the shortest path of
+a point robot from the start to the goal that stays inside the world rectangle
+[0, width] x [0, height] and out of the interior of every circular obstacle
+(radius r, the obstacle itself: the safety margin is a soft repulsion, D1, not a
+wall). Obstacles may overlap (D16).
+
+Method (exact, up to floating point): the shortest path among disks in a convex
+region is made of straight segments tangent to the disks and arcs of the disks'
+boundaries (it bends only where the free space is reflex, which is on a circle;
+a wall point, a notch where two circles cross or a circle meets a wall has a free
+angle of at most 180 degrees and is never a bend). So it is a shortest path in
+the *tangent visibility graph*:
+
+- nodes: the start, the goal and the tangent points of every candidate segment;
+- segment edges: start-goal, start/goal to each circle (2 tangents each) and the
+  4 bitangents of every pair of circles (2 outer when neither contains the
+  other, 2 inner when they are disjoint); a segment is kept when its ends lie in
+  the rectangle and no disk's interior meets it;
+- arc edges: on each circle, between angularly consecutive nodes (both ways
+  round), kept when the arc is not covered by another disk nor outside the
+  rectangle (the blocked part of each circle is a union of angular intervals,
+  one per overlapping disk and one per wall it crosses).
+
+Every edge is a collision-free piece, so every graph path is feasible, and the
+optimum is a graph path; Dijkstra (binary heap) gives its length. A goal the
+graph cannot reach (enclosed by overlapping obstacles or by obstacles and walls)
+has distance ``inf``. Cost: O(n^2) candidate segments, each checked against n
+disks, so O(n^3) for n obstacles; a straight start-goal segment that is free
+returns at once. Tolerances: a segment may touch a disk within ``DIST_TOL`` [u]
+and angles are compared within ``ANGLE_TOL`` [rad].
+
+Every kernel is a numba ``njit`` function; ``shortest_path.py_func`` is its
+plain-Python twin (a test checks they agree).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+ANGLE_TOL = 1e-9
+DIST_TOL = 1e-9
+START = -1  # node "circle" index of the start
+GOAL = -2   # and of the goal
+
+
+@njit(cache=True)
+def wrap_angle(a):
+    """``a`` taken into [0, 2 pi)."""
+    a = a % TWO_PI
+    if a >= TWO_PI:
+        a = 0.0
+    return a
+
+
+@njit(cache=True)
+def blocked_intervals(obs_x, obs_y, obs_r, width, height, starts, widths, counts, full):
+    """The blocked part of each obstacle's circle, as CCW angular intervals.
+
+    Interval k of circle i starts at ``starts[i, k]`` and spans ``widths[i, k]``
+    [rad]; ``counts[i]`` intervals; ``full[i]`` when the whole circle is blocked
+    (inside another disk or outside the rectangle). Arrays are sized [n, n + 4].
+    """
+    n = obs_x.shape[0]
+    for i in range(n):
+        cx = obs_x[i]
+        cy = obs_y[i]
+        r = obs_r[i]
+        k = 0
+        full[i] = False
+        for w in range(4):
+            if w == 0:
+                u = cx / r
+                c = math.pi
+            elif w == 1:
+                u = (width - cx) / r
+                c = 0.0
+            elif w == 2:
+                u = cy / r
+                c = 1.5 * math.pi
+            else:
+                u = (height - cy) / r
+                c = 0.5 * math.pi
+            if u <= -1.0:
+                full[i] = True
+            elif u < 1.0:
+                h = math.acos(u)
+                starts[i, k] = wrap_angle(c - h)
+                widths[i, k] = 2.0 * h
+                k += 1
+        for j in range(n):
+            if j == i:
+                continue
+            dx = obs_x[j] - cx
+            dy = obs_y[j] - cy
+            d = math.sqrt(dx * dx + dy * dy)
+            rj = obs_r[j]
+            if d >= r + rj:
+                continue
+            if d + rj <= r + DIST_TOL:
+                continue  # disk j inside disk i (or the same disk): circle i is untouched
+            if d + r <= rj + DIST_TOL:
+                full[i] = True  # circle i inside disk j
+                continue
+            cosv = (d * d + r * r - rj * rj) / (2.0 * d * r)
+            cosv = min(1.0, max(-1.0, cosv))
+            h = math.acos(cosv)
+            starts[i, k] = wrap_angle(math.atan2(dy, dx) - h)
+            widths[i, k] = 2.0 * h
+            k += 1
+        counts[i] = k
+
+
+@njit(cache=True)
+def point_blocked(i, t, starts, widths, counts, full):
+    """Is the point at angle ``t`` on circle i strictly inside a blocked interval?"""
+    if full[i]:
+        return True
+    for k in range(counts[i]):
+        o = wrap_angle(t - starts[i, k])
+        if ANGLE_TOL < o < widths[i, k] - ANGLE_TOL:
+            return True
+    return False
+
+
+@njit(cache=True)
+def arc_free(i, a, span, starts, widths, counts, full):
+    """Is the CCW arc of circle i from angle ``a`` over ``span`` [rad] free?"""
+    if full[i]:
+        return False
+    if span <= ANGLE_TOL:
+        return True
+    for k in range(counts[i]):
+        w = widths[i, k]
+        if w <= ANGLE_TOL:
+            continue
+        o = wrap_angle(starts[i, k] - a)
+        if o < span - ANGLE_TOL:
+            return False  # the interval starts inside the arc
+        if o + w > TWO_PI + ANGLE_TOL:
+            return False  # it starts after the arc's end and wraps round into it
+    return True
+
+
+@njit(cache=True)
+def segment_free(ax, ay, bx, by, ia, ib, obs_x, obs_y, obs_r):
+    """Does the segment miss the interior of every disk but ia and ib (its tangent disks)?"""
+    ex = bx - ax
+    ey = by - ay
+    ll = ex * ex + ey * ey
+    for k in range(obs_x.shape[0]):
+        if k == ia or k == ib:
+            continue
+        px = obs_x[k] - ax
+        py = obs_y[k] - ay
+        s = 0.0
+        if ll > 0.0:
+            s = (px * ex + py * ey) / ll
+            s = min(1.0, max(0.0, s))
+        qx = px - s * ex
+        qy = py - s * ey
+        if math.sqrt(qx * qx + qy * qy) < obs_r[k] - DIST_TOL:
+            return False
+    return True
+
+
+@njit(cache=True)
+def in_rectangle(x, y, width, height):
+    return -DIST_TOL <= x <= width + DIST_TOL and -DIST_TOL <= y <= height + DIST_TOL
+
+
+@njit(cache=True)
+def _heap_push(keys, items, size, key, item):
+    i = size
+    keys[i] = key
+    items[i] = item
+    while i > 0:
+        parent = (i - 1) // 2
+        if keys[parent] <= keys[i]:
+            break
+        keys[parent], keys[i] = keys[i], keys[parent]
+        items[parent], items[i] = items[i], items[parent]
+        i = parent
+    return size + 1
+
+
+@njit(cache=True)
+def _heap_pop(keys, items, size):
+    """Remove the smallest entry; returns (key, item, new size)."""
+    key = keys[0]
+    item = items[0]
+    size -= 1
+    keys[0] = keys[size]
+    items[0] = items[size]
+    i = 0
+    while True:
+        left = 2 * i + 1
+        if left >= size:
+            break
+        child = left
+        if left + 1 < size and keys[left + 1] < keys[left]:
+            child = left + 1
+        if keys[i] <= keys[child]:
+            break
+        keys[child], keys[i] = keys[i], keys[child]
+        items[child], items[i] = items[i], items[child]
+        i = child
+    return key, item, size
+
+
+@njit(cache=True)
+def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
+    """The shortest collision-free path from (sx, sy) to (gx, gy) [u].
+
+    Returns (length, path): ``path`` is float64[k, 4], one row per graph node on
+    the path from start to goal: x, y, the circle it lies on (-1 start, -2 goal)
+    and how it was reached from the row before (0 a straight segment, +1 a CCW
+    arc, -1 a CW arc of that circle). Length ``inf`` and an empty path when the
+    goal cannot be reached (or the start or goal is not in the free space).
+    """
+    n = obs_x.shape[0]
+    empty = np.zeros((0, 4))
+    # the start and the goal must be free
+    if not (in_rectangle(sx, sy, width, height) and in_rectangle(gx, gy, width, height)):
+        return math.inf, empty
+    for k in range(n):
+        if math.hypot(sx - obs_x[k], sy - obs_y[k]) < obs_r[k] - DIST_TOL:
+            return math.inf, empty
+        if math.hypot(gx - obs_x[k], gy - obs_y[k]) < obs_r[k] - DIST_TOL:
+            return math.inf, empty
+    direct = math.hypot(gx - sx, gy - sy)
+    if segment_free(sx, sy, gx, gy, -1, -1, obs_x, obs_y, obs_r):
+        path = np.zeros((2, 4))
+        path[0, 0] = sx
+        path[0, 1] = sy
+        path[0, 2] = START
+        path[1, 0] = gx
+        path[1, 1] = gy
+        path[1, 2] = GOAL
+        return direct, path
+
+    starts = np.zeros((n, n + 4))
+    widths = np.zeros((n, n + 4))
+    counts = np.zeros(n, dtype=np.int64)
+    full = np.zeros(n, dtype=np.bool_)
+    blocked_intervals(obs_x, obs_y, obs_r, width, height, starts, widths, counts, full)
+
+    # candidate segments: (ax, ay, ta, bx, by, tb), circles (ca, cb); -1 start, -2 goal
+    max_seg = 4 * n + 2 * n * max(n - 1, 0)
+    seg = np.zeros((max_seg, 6))
+    segc = np.zeros((max_seg, 2), dtype=np.int64)
+    ns = 0
+    for i in range(n):
+        if full[i]:
+            continue
+        cx = obs_x[i]
+        cy = obs_y[i]
+        r = obs_r[i]
+        for e in range(2):  # tangents from the start (e = 0) and the goal (e = 1)
+            px = sx if e == 0 else gx
+            py = sy if e == 0 else gy
+            d = math.hypot(px - cx, py - cy)
+            if d <= r:
+                continue
+            base = math.atan2(py - cy, px - cx)
+            a = math.acos(r / d)
+            for sgn in (-1.0, 1.0):
+                t = wrap_angle(base + sgn * a)
+                seg[ns, 0] = px
+                seg[ns, 1] = py
+                seg[ns, 2] = 0.0
+                seg[ns, 3] = cx + r * math.cos(t)
+                seg[ns, 4] = cy + r * math.sin(t)
+                seg[ns, 5] = t
+                segc[ns, 0] = START if e == 0 else GOAL
+                segc[ns, 1] = i
+                ns += 1
+    for i in range(n):
+        if full[i]:
+            continue
+        for j in range(i + 1, n):
+            if full[j]:
+                continue
+            dx = obs_x[j] - obs_x[i]
+            dy = obs_y[j] - obs_y[i]
+            d = math.sqrt(dx * dx + dy * dy)
+            ri = obs_r[i]
+            rj = obs_r[j]
+            base = math.atan2(dy, dx)
+            for inner in range(2):
+                if inner == 0:
+                    if d <= abs(ri - rj):
+                        continue
+                    a = math.acos((ri - rj) / d)
+                    shift = 0.0
+                else:
+                    if d <= ri + rj:
+                        continue
+                    a = math.acos((ri + rj) / d)
+                    shift = math.pi
+                for sgn in (-1.0, 1.0):
+                    ti = wrap_angle(base + sgn * a)
+                    tj = wrap_angle(base + sgn * a + shift)
+                    seg[ns, 0] = obs_x[i] + ri * math.cos(ti)
+                    seg[ns, 1] = obs_y[i] + ri * math.sin(ti)
+                    seg[ns, 2] = ti
+                    seg[ns, 3] = obs_x[j] + rj * math.cos(tj)
+                    seg[ns, 4] = obs_y[j] + rj * math.sin(tj)
+                    seg[ns, 5] = tj
+                    segc[ns, 0] = i
+                    segc[ns, 1] = j
+                    ns += 1
+
+    # keep the free segments; each end on a circle becomes a node (0 = start, 1 = goal)
+    max_nodes = 2 + 2 * ns
+    node_x = np.zeros(max_nodes)
+    node_y = np.zeros(max_nodes)
+    node_t = np.zeros(max_nodes)
+    node_c = np.zeros(max_nodes, dtype=np.int64)
+    node_x[0] = sx
+    node_y[0] = sy
+    node_c[0] = START
+    node_x[1] = gx
+    node_y[1] = gy
+    node_c[1] = GOAL
+    nn = 2
+    max_edges = ns + 2 * ns
+    eu = np.zeros(max_edges, dtype=np.int64)
+    ev = np.zeros(max_edges, dtype=np.int64)
+    ew = np.zeros(max_edges)
+    ek = np.zeros(max_edges, dtype=np.int64)  # 0 segment, 1 CCW arc from eu to ev
+    ne = 0
+    ends = np.zeros(2, dtype=np.int64)
+    for s in range(ns):
+        ok = True
+        for end in range(2):
+            c = segc[s, end]
+            x = seg[s, 3 * end]
+            y = seg[s, 3 * end + 1]
+            if c >= 0:
+                if not in_rectangle(x, y, width, height) or point_blocked(c, seg[s, 3 * end + 2], starts, widths,
+                                                                          counts, full):
+                    ok = False
+                    break
+        if not ok:
+            continue
+        if not segment_free(seg[s, 0], seg[s, 1], seg[s, 3], seg[s, 4], segc[s, 0], segc[s, 1], obs_x, obs_y,
+                            obs_r):
+            continue
+        for end in range(2):
+            c = segc[s, end]
+            if c == START:
+                ends[end] = 0
+            elif c == GOAL:
+                ends[end] = 1
+            else:
+                node_x[nn] = seg[s, 3 * end]
+                node_y[nn] = seg[s, 3 * end + 1]
+                node_t[nn] = seg[s, 3 * end + 2]
+                node_c[nn] = c
+                ends[end] = nn
+                nn += 1
+        eu[ne] = ends[0]
+        ev[ne] = ends[1]
+        ew[ne] = math.hypot(seg[s, 3] - seg[s, 0], seg[s, 4] - seg[s, 1])
+        ek[ne] = 0
+        ne += 1
+
+    # arcs between angularly consecutive nodes of each circle (sorted by circle, then angle)
+    key = np.zeros(nn)
+    for v in range(nn):
+        key[v] = node_c[v] * 8.0 + node_t[v]
+    order = np.argsort(key, kind="mergesort")
+    g0 = 0
+    while g0 < nn:
+        c = node_c[order[g0]]
+        g1 = g0
+        while g1 < nn and node_c[order[g1]] == c:
+            g1 += 1
+        m = g1 - g0
+        if c >= 0 and m >= 2:
+            for q in range(m):
+                a = order[g0 + q]
+                b = order[g0 + (q + 1) % m]
+                span = wrap_angle(node_t[b] - node_t[a])
+                if arc_free(c, node_t[a], span, starts, widths, counts, full):
+                    eu[ne] = a
+                    ev[ne] = b
+                    ew[ne] = obs_r[c] * span
+                    ek[ne] = 1
+                    ne += 1
+        g0 = g1
+
+    # adjacency (both directions), then Dijkstra from the start
+    deg = np.zeros(nn + 1, dtype=np.int64)
+    for e in range(ne):
+        deg[eu[e] + 1] += 1
+        deg[ev[e] + 1] += 1
+    for v in range(nn):
+        deg[v + 1] += deg[v]
+    fill = deg[:nn].copy()
+    adj_to = np.zeros(2 * ne, dtype=np.int64)
+    adj_w = np.zeros(2 * ne)
+    adj_sign = np.zeros(2 * ne, dtype=np.int64)
+    for e in range(ne):
+        u = eu[e]
+        v = ev[e]
+        adj_to[fill[u]] = v
+        adj_w[fill[u]] = ew[e]
+        adj_sign[fill[u]] = ek[e]
+        fill[u] += 1
+        adj_to[fill[v]] = u
+        adj_w[fill[v]] = ew[e]
+        adj_sign[fill[v]] = -ek[e]
+        fill[v] += 1
+    dist = np.full(nn, math.inf)
+    prev = np.full(nn, -1, dtype=np.int64)
+    prev_sign = np.zeros(nn, dtype=np.int64)
+    done = np.zeros(nn, dtype=np.bool_)
+    hkeys = np.zeros(2 * ne + 1)
+    hitems = np.zeros(2 * ne + 1, dtype=np.int64)
+    size = _heap_push(hkeys, hitems, 0, 0.0, 0)
+    dist[0] = 0.0
+    while size > 0:
+        du, u, size = _heap_pop(hkeys, hitems, size)
+        if done[u]:
+            continue
+        done[u] = True
+        if u == 1:
+            break
+        for q in range(deg[u], deg[u + 1]):
+            v = adj_to[q]
+            nd = du + adj_w[q]
+            if nd < dist[v]:
+                dist[v] = nd
+                prev[v] = u
+                prev_sign[v] = adj_sign[q]
+                size = _heap_push(hkeys, hitems, size, nd, v)
+    if not done[1]:
+        return math.inf, empty
+    k = 1
+    v = 1
+    while v != 0:
+        v = prev[v]
+        k += 1
+    path = np.zeros((k, 4))
+    v = 1
+    for q in range(k - 1, -1, -1):
+        path[q, 0] = node_x[v]
+        path[q, 1] = node_y[v]
+        path[q, 2] = node_c[v]
+        path[q, 3] = prev_sign[v]
+        v = prev[v]
+    return dist[1], path
+
+
+@njit(cache=True)
+def shortest_distance(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
+    """Only the length of ``shortest_path`` [u] (``inf`` when unreachable)."""
+    d, _ = shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height)
+    return d
+
+
+# --- plain-Python helpers ------------------------------------------------------------------------
+
+def shortest_of_world(world) -> float:
+    """The shortest collision-free start-goal distance of a ``World`` [u]."""
+    return float(shortest_distance(world.obs_x, world.obs_y, world.obs_r, float(world.start[0]),
+                                   float(world.start[1]), float(world.goal[0]), float(world.goal[1]),
+                                   float(world.width), float(world.height)))
+
+
+def polyline(world, path: np.ndarray, points_per_radian: float = 12.0) -> np.ndarray:
+    """The shortest path as an (m, 2) polyline, arcs drawn as short chords (for figures)."""
+    if path.shape[0] == 0:
+        return np.zeros((0, 2))
+    pts = [path[0, :2]]
+    for q in range(1, path.shape[0]):
+        c, sign = int(path[q, 2]), int(path[q, 3])
+        if sign != 0 and c >= 0 and int(path[q - 1, 2]) == c:
+            cx, cy, r = world.obs_x[c], world.obs_y[c], world.obs_r[c]
+            a0 = math.atan2(path[q - 1, 1] - cy, path[q - 1, 0] - cx)
+            a1 = math.atan2(path[q, 1] - cy, path[q, 0] - cx)
+            span = (a1 - a0) % TWO_PI if sign > 0 else -((a0 - a1) % TWO_PI)
+            k = max(2, int(math.ceil(abs(span) * points_per_radian)) + 1)
+            for t in np.linspace(0.0, 1.0, k)[1:]:
+                pts.append(np.array([cx + r * math.cos(a0 + t * span), cy + r * math.sin(a0 + t * span)]))
+        else:
+            pts.append(path[q, :2])
+    return np.array(pts)
+
+
+def path_of_world(world) -> tuple[float, np.ndarray]:
+    """(length, polyline) of the shortest path of a ``World``."""
+    d, path = shortest_path(world.obs_x, world.obs_y, world.obs_r, float(world.start[0]), float(world.start[1]),
+                            float(world.goal[0]), float(world.goal[1]), float(world.width), float(world.height))
+    return float(d), polyline(world, path)
