@@ -461,7 +461,9 @@ class Figure:
 
 
 def _save(fig, figures: Path, stem: str) -> None:
+    """SVG then PNG; the layout computed for the first is kept for the second (half the layout time)."""
     save_figure(fig, figures / f"{stem}.svg")
+    fig.set_layout_engine("none")
     save_figure(fig, figures / f"{stem}.png")
 
 

@@ -1,0 +1,419 @@
+"""The report stage on a small synthetic results set (no simulation, no numba kernels run).
+
+The synthetic results follow the store layout exactly (Parquet per task with the
+``sins`` schema metadata, manifests with tasks and provenance, set-1 traces) and
+are built so that every claim of the paper holds; tests then contradict claims
+and check that the verdicts follow the data.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import zlib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sins_cli import claims as C
+from sins_cli import store
+from sins_cli.report import build_report, load_results
+from sins_cli.seeding import world_seed, world_seed_sequence
+from sins_cli.world import generate_world
+
+EXPERIMENTS = ["set1", "set2", "set3", "set4"]
+REPS = 3
+WORLDS = 12  # per sequence (set 2: SET2_WORLDS, enough for a learning curve)
+SET2_WORLDS = 80
+WORLD = {"allow_overlap": True, "border": 2.0, "clutter": 0.15, "clutter_definition": "occupied_over_free",
+         "file": None, "height": 50.0, "max_attempts": 10000, "radius_max": 6.0, "radius_min": 2.0,
+         "start_goal_clearance": 1.0, "start_goal_distance": 40.0, "width": 50.0}
+PARAMS = {"obstacle_gain": [0.5, 5.0], "goal_gain": [0.1, 2.0], "noise_gain": [0.0, 2.0],
+          "noise_persistence": [1.0, 15.0]}
+STATIC = {"static15": {"kind": "static", "obstacle_gain": 1.0, "goal_gain": 1.0, "noise_gain": 0.3,
+                       "noise_persistence": 2},
+          "static50": {"kind": "static", "obstacle_gain": 1.0, "goal_gain": 0.6, "noise_gain": 0.8,
+                       "noise_persistence": 8},
+          "staticH": {"kind": "static", "obstacle_gain": 4.0, "goal_gain": 0.4, "noise_gain": 0.3,
+                      "noise_persistence": 2}}
+
+# clutter -> system -> (failure rate, steps, virtual collisions, distance, time ms); roughly Tables 2-3
+LEVELS = {
+    0.15: {"static15": (0.0, 70, 0.8, 50, 1.0), "static50": (0.0, 106, 1.5, 72, 1.0),
+           "staticH": (0.17, 110, 4.0, 50, 1.0), "random": (0.0, 75, 2.7, 57, 1.2),
+           "sins": (0.0, 69, 0.3, 51, 5.0)},
+    0.5: {"static15": (0.17, 270, 24.0, 127, 1.0), "static50": (0.0, 143, 14.0, 104, 1.0),
+          "staticH": (0.25, 315, 48.0, 126, 1.0), "random": (0.0, 141, 14.5, 114, 1.2),
+          "sins": (0.0, 142, 10.0, 107, 5.0)},
+}
+SEQUENCES = {"set1": {"c15": [(0.15, WORLDS)], "c50": [(0.5, WORLDS)]},
+             "set2": {"c15": [(0.15, SET2_WORLDS)], "c50": [(0.5, SET2_WORLDS)]},
+             "set3": {"c50": [(0.5, WORLDS)]},
+             "set4": {"c15_c50": [(0.15, WORLDS), (0.5, WORLDS)]}}
+GRIDS = {"set1": [(10, 10, 4)], "set2": [(mc, ms, 4) for mc in (10, 20, 30, 40) for ms in (5, 15)],
+         "set3": [(20, 15, ci) for ci in (2, 4, 6, 8)], "set4": [(mc, 15, 4) for mc in (10, 20, 30, 40)]}
+CI_FAILURES = {2: 0.1, 4: 0.0, 6: 0.1, 8: 0.25}  # set 3: ci4 best, ci8 worst in solved worlds
+
+
+def _sins_steps(experiment, grid, clutter, base, n):
+    """SINS steps per world: a learning curve (set 2: slower with more cases; size 5 best at 15%, 15 at 50%)."""
+    mc, ms, _ = grid
+    i = np.arange(n)
+    if experiment != "set2":
+        return base * (1 + 0.3 * np.exp(-i / 3.0))
+    best = 5 if clutter == 0.15 else 15
+    final = base * (1.0 if ms == best else 1.25)
+    tau = 4.0 if mc <= 20 else 14.0
+    return final * (1 + 2.0 * np.exp(-i / tau))
+
+
+def _rows(experiment, sequence, point, system, grid, rep):
+    rng = np.random.default_rng([zlib_key(experiment), zlib_key(point), zlib_key(sequence), rep])
+    frames, index = [], 0
+    for clutter, n in SEQUENCES[experiment][sequence]:
+        fail, steps, vc, dist, ms = LEVELS[clutter][system]
+        if experiment == "set3" and system == "sins":
+            fail = CI_FAILURES[grid[2]]
+        idx = np.arange(index, index + n)
+        solved = np.ones(n, dtype=bool)
+        solved[rng.permutation(n)[: int(round(fail * n))]] = False
+        st = _sins_steps(experiment, grid, clutter, steps, n) if system == "sins" else np.full(n, float(steps))
+        st = np.maximum(1, np.round(st * rng.uniform(0.97, 1.03, n))).astype(int)
+        distance = dist * rng.uniform(0.97, 1.03, n)
+        frames.append(pd.DataFrame({
+            "point": point, "sequence": sequence, "config_hash": "", "replication": rep,
+            "clutter": clutter, "achieved_clutter": clutter, "n_obstacles": 8, "world_index": idx,
+            "world_seed": [world_seed(0, experiment, sequence, rep, int(k)) for k in idx],
+            "solved": solved, "steps": st, "distance": distance, "optimal_distance": 40.0,
+            "actual_optimal_ratio": distance / 40.0,
+            "virtual_collisions": np.round(vc * rng.uniform(0.9, 1.1, n)).astype(int),
+            "time_ms": ms * rng.uniform(0.95, 1.05, n), "retrievals": 0, "created": 0, "reinforced": 0,
+            "explored": 0, "extended": 0, "n_cases": 0, "mean_case_length": 0.0,
+            "max_cases": grid[0] if system == "sins" else 0, "max_size": grid[1] if system == "sins" else 0,
+            "control_interval": grid[2]}))
+        index += n
+    return pd.concat(frames, ignore_index=True)
+
+
+def zlib_key(text: str) -> int:
+    return zlib.crc32(text.encode())
+
+
+class _Attr(dict):
+    __getattr__ = dict.__getitem__
+
+
+def _trace(rows: pd.DataFrame, world_index: int, point: str, rep: int) -> pd.DataFrame:
+    """A straight path from the regenerated world's start to its goal, with drifting parameters."""
+    r = rows[rows["world_index"] == world_index].iloc[0]
+    w = generate_world(world_seed_sequence(int(r["world_seed"])), _Attr({**WORLD, "clutter": float(r["clutter"])}))
+    n = 30
+    t = np.linspace(0, 1, n + 1)
+    return pd.DataFrame({"point": point, "replication": rep, "world_index": world_index, "step": np.arange(n + 1),
+                         "x": w.start[0] + t * (w.goal[0] - w.start[0]), "y": w.start[1] + t * (w.goal[1] - w.start[1]),
+                         "obstacle_gain": 1.0 + t, "goal_gain": 1.0 - 0.5 * t, "noise_gain": 0.3 + 0 * t,
+                         "noise_persistence": 2.0 + 5 * t})
+
+
+def write_results(root: Path, experiments=EXPERIMENTS) -> Path:
+    """Synthetic results of the given experiments in the store layout under root."""
+    import pyarrow as pa
+
+    for k, exp in enumerate(experiments):
+        tasks = {}
+        points = [(s, s, (0, 0, 4)) for s in ("static15", "static50", "staticH", "random")]
+        points += [(f"sins-mc{g[0]}-ms{g[1]}-ci{g[2]}", "sins", g) for g in GRIDS[exp]]
+        for sequence in sorted(SEQUENCES[exp]):
+            for point, system, grid in points:
+                for rep in range(REPS):
+                    tid = f"{sequence}__{point}__r{rep:03d}"
+                    rows = _rows(exp, sequence, point, system, grid, rep)
+                    chash = hashlib.sha256(f"{exp}{tid}".encode()).hexdigest()[:16]
+                    rows["config_hash"] = chash
+                    settings = {"world": WORLD, "params": PARAMS, "seed": 0, "systems": STATIC}
+                    meta = {"task": tid, "config_hash": chash, "settings": settings, "segments": []}
+                    f = f"system={system}/{tid}.parquet"
+                    store.write_table(store.rows_table(rows, meta), store.experiment_dir(root, exp) / f)
+                    tasks[tid] = {"config_hash": chash, "file": f, "rows": len(rows), "system": system,
+                                  "point": point, "sequence": sequence, "replication": rep, "wall_s": 0.1}
+                    if exp == "set1" and rep == 0:
+                        tr = pd.concat([_trace(rows, w, point, rep) for w in (0, WORLDS - 1)], ignore_index=True)
+                        store.write_table(pa.Table.from_pandas(tr, preserve_index=False),
+                                          root / "traces" / f"experiment={exp}" / f)
+        prov = {"git": {"commit": "0123456789abcdef0123456789abcdef01234567", "dirty": False},
+                "packages": {"python": "3.11.0", "sins": "0.1.0", "numpy": "2.0"}, "seed": 0,
+                "config": {"systems": STATIC, "replications": REPS},
+                "created": f"2026-01-0{k + 1}T12:00:00+00:00"}
+        store.save_manifest(root, exp, {"experiment": exp, "provenance": prov, "tasks": tasks})
+    return root
+
+
+FIGURES = ("fig2_sample_runs", "fig5_sample_runs", "fig6_c15", "fig6_c50", "fig7_set2_c15", "fig8_set2_c50",
+           "fig9_set3", "fig10_set4")
+TABLES = ("table2.csv", "table3.csv", "claims.csv", "claim_comparisons.csv") + tuple(
+    f"final_{e}.csv" for e in EXPERIMENTS) + tuple(f"tasks_{e}.csv" for e in EXPERIMENTS)
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory) -> Path:
+    return write_results(tmp_path_factory.mktemp("results"))
+
+
+@pytest.fixture(scope="module")
+def report(results, tmp_path_factory) -> Path:
+    md = build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path_factory.mktemp("reports"))
+    return Path(md).parent
+
+
+def _verdicts(report_dir: Path) -> dict:
+    df = pd.read_csv(report_dir / "tables" / "claims.csv")
+    return dict(zip(df["claim"], df["verdict"]))
+
+
+def _data(results: Path, experiments=EXPERIMENTS) -> dict:
+    return {e: store.read_metrics(results, e) for e in experiments}
+
+
+# --- files ---------------------------------------------------------------------------------------
+
+def test_every_table_and_figure_is_written(report):
+    assert (report / "report.md").is_file() and (report / "report.html").is_file()
+    for stem in FIGURES:
+        png = (report / "figures" / f"{stem}.png").read_bytes()
+        svg = (report / "figures" / f"{stem}.svg").read_text()
+        assert png.startswith(b"\x89PNG") and len(png) > 5000, stem
+        assert "<svg" in svg, stem
+    for t in TABLES:
+        assert len(pd.read_csv(report / "tables" / t)) > 0, t
+    md = (report / "report.md").read_text()
+    for stem in FIGURES:
+        assert f"](figures/{stem}.png)" in md
+    html = (report / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(FIGURES)
+    assert not re.search(r'(src|href)="(https?:|file:|/)', html), "the html must load nothing from outside"
+    for bad in ("<script", "http://", "https://"):
+        assert bad not in html
+
+
+def test_header_carries_provenance(report, results):
+    md = (report / "report.md").read_text()
+    assert "0123456789ab" in md and "(dirty)" not in md
+    assert "report date 2026-01-04T12:00:00+00:00" in md  # the newest manifest date, never "now"
+    manifest = store.load_manifest(results, "set2")
+    lines = sorted(f"{k} {v['config_hash']}" for k, v in manifest["tasks"].items())
+    digest = hashlib.sha256("\n".join(lines).encode()).hexdigest()[:16]
+    assert f"| set2 | {len(manifest['tasks'])} | `{digest}` |" in md
+    assert f"c15: {SET2_WORLDS}, c50: {SET2_WORLDS}" in md
+    assert "numpy 2.0" in md and "python 3.11.0" in md
+    assert "](../../docs/calibration.md)" in md and "](../../docs/decisions.md)" in md
+    assert str(results) not in md and str(report) not in md
+
+
+# --- tables ----------------------------------------------------------------------------------------
+
+def _per_rep(results: Path, experiment: str, system: str, sequence: str) -> pd.DataFrame:
+    files = sorted((store.experiment_dir(results, experiment) / f"system={system}").glob(f"{sequence}__*.parquet"))
+    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+
+
+@pytest.mark.parametrize("table,sequence,system,estimator,column", [
+    (3, "c50", "sins", "avg_steps", "steps"),
+    (2, "c15", "staticH", "percent_solved", "solved"),
+    (3, "c50", "random", "avg_virtual_collisions", "virtual_collisions"),
+])
+def test_table_cells_are_pandas_aggregates(report, results, table, sequence, system, estimator, column):
+    rows = _per_rep(results, "set1", system, sequence)
+    per_rep = rows.groupby("replication")[column].mean() * (100.0 if column == "solved" else 1.0)
+    mean = per_rep.mean()
+    half = 4.303 * per_rep.std(ddof=1) / math.sqrt(REPS)  # Student's t, 2 degrees of freedom
+    t = pd.read_csv(report / "tables" / f"table{table}.csv")
+    cell = t[(t["estimator"] == estimator) & (t["system"] == system)].iloc[0]
+    assert cell["mean"] == pytest.approx(mean, rel=1e-9)
+    assert cell["ci95"] == pytest.approx(half, rel=1e-6, abs=1e-12)
+    assert cell["replications"] == REPS
+    paper = pd.read_csv(Path(__file__).parents[1] / "sins_cli" / "data" / "paper_tables.csv")
+    assert cell["paper"] == paper[(paper["table"] == table) & (paper["estimator"] == estimator)][system].iloc[0]
+    md = (report / "report.md").read_text()
+    d = {"avg_steps": 1, "percent_solved": 1, "avg_virtual_collisions": 2}[estimator]
+    text = f"{mean:.{d}f} ± {half:.{d}f}" if half > 0 else f"{mean:.{d}f} ± {0:.{d}f}"
+    assert text in md
+
+
+def test_actual_optimal_is_over_solved_worlds_only(report, results):
+    rows = _per_rep(results, "set1", "staticH", "c50")
+    per_rep = rows[rows["solved"]].groupby("replication")["actual_optimal_ratio"].mean()
+    t = pd.read_csv(report / "tables" / "table3.csv")
+    cell = t[(t["estimator"] == "avg_actual_optimal") & (t["system"] == "staticH")].iloc[0]
+    assert cell["mean"] == pytest.approx(per_rep.mean(), rel=1e-9)
+
+
+def test_final_table_of_set2_matches_pandas(report, results):
+    rows = _per_rep(results, "set2", "sins", "c15")
+    rows = rows[rows["point"] == "sins-mc30-ms5-ci4"]
+    mean = rows.groupby("replication")["steps"].mean().mean()
+    t = pd.read_csv(report / "tables" / "final_set2.csv")
+    cell = t[(t["sequence"] == "c15") & (t["point"] == "sins-mc30-ms5-ci4")].iloc[0]
+    assert cell["avg_steps"] == pytest.approx(mean, rel=1e-9)
+    assert len(t) == 2 * (4 + len(GRIDS["set2"]))
+
+
+# --- claims ----------------------------------------------------------------------------------------
+
+def test_every_claim_holds_on_supporting_data(report):
+    assert _verdicts(report) == {f"C{i}": "holds" for i in range(1, 11)}
+    md = (report / "report.md").read_text()
+    assert "Of the 10 claims, 10 hold (C1, C2, C3, C4, C5, C6, C7, C8, C9, C10), 0 do not hold" in md
+
+
+def test_claim_numbers_are_computed(report, results):
+    comp = pd.read_csv(report / "tables" / "claim_comparisons.csv")
+    row = comp[comp["comparison"] == "c50 virtual collisions, sins - static50"].iloc[0]
+    a = _per_rep(results, "set1", "sins", "c50").groupby("replication")["virtual_collisions"].mean()
+    b = _per_rep(results, "set1", "static50", "c50").groupby("replication")["virtual_collisions"].mean()
+    diff = (a - b)
+    assert row["estimate"] == pytest.approx(diff.mean(), rel=1e-9)
+    # a bootstrap over 3 replications: the CI lies within the range of the per-replication differences
+    assert diff.min() - 1e-9 <= row["ci_lo"] <= row["ci_hi"] <= diff.max() + 1e-9
+    assert row["unit"] == f"replications (n={REPS})"
+
+
+def test_verdicts_follow_contradicting_data(results, tmp_path):
+    """SINS colliding far more than static50 flips C2 and C3; missing set2 and set3 are 'not run'."""
+    bad = tmp_path / "results"
+    shutil.copytree(results, bad, ignore=shutil.ignore_patterns("experiment=set2", "experiment=set3"))
+    for f in sorted((store.experiment_dir(bad, "set1") / "system=sins").glob("c50__*.parquet")):
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(f)
+        df = table.to_pandas()
+        df["virtual_collisions"] = df["virtual_collisions"] * 10
+        meta = json.loads(table.schema.metadata[b"sins"])
+        store.write_table(store.rows_table(df, meta), f)
+    out = Path(build_report(bad, ["set1", "set2", "set3"], "paper", reports_dir=tmp_path / "reports")).parent
+    v = _verdicts(out)
+    assert v["C2"] == "does not hold" and v["C3"] == "does not hold"
+    assert v["C6"] == v["C7"] == v["C8"] == v["C9"] == "not run"  # set 4 is on disk but not in this report
+    assert v["C1"] == v["C4"] == v["C5"] == v["C10"] == "holds"
+    md = (out / "report.md").read_text()
+    assert "| set3 | not run |" in md and "| set2 | not run |" in md
+    assert "fig9_set3" not in md and "fig6_c50" in md
+    assert "2 do not hold (C2, C3)" in md and "4 not run (C6, C7, C8, C9)" in md
+    assert not (out / "figures" / "fig9_set3.png").exists()
+
+
+def test_more_contradictions_in_memory(results):
+    data = _data(results)
+    base = {c.id: c.verdict for c in C.evaluate(data)}
+    d = {k: v.copy() for k, v in data.items()}
+    s1 = d["set1"]
+    s1.loc[s1["system"] == "sins", "time_ms"] = 0.01  # SINS faster than the static systems
+    s3 = d["set3"]
+    ci4, ci8 = s3["point"] == "sins-mc20-ms15-ci4", s3["point"] == "sins-mc20-ms15-ci8"
+    solved4 = s3.loc[ci4, "solved"].to_numpy()
+    s3.loc[ci4, "solved"] = s3.loc[ci8, "solved"].to_numpy()
+    s3.loc[ci8, "solved"] = solved4
+    s4 = d["set4"]
+    after = (s4["system"] == "sins") & (s4["world_index"] >= WORLDS) & (s4["world_index"] % 2 == 0)
+    s4.loc[after, "solved"] = False  # SINS fails half the worlds after the switch
+    s2 = d["set2"]
+    slow = s2["point"].str.contains("-mc30-|-mc40-")
+    s2.loc[slow, "steps"] = (s2.loc[slow, "steps"] * 0.5).astype(int)  # many cases end far better
+    v = {c.id: c.verdict for c in C.evaluate(d)}
+    assert base["C10"] == base["C8"] == base["C9"] == base["C6"] == "holds"
+    assert v["C10"] == "does not hold" and v["C8"] == "does not hold" and v["C9"] == "does not hold"
+    assert v["C6"] == "does not hold"
+    assert v["C1"] == v["C2"] == "holds"
+
+
+def test_missing_experiment_is_not_run(results):
+    data = _data(results, ["set1", "set4"])
+    v = {c.id: c for c in C.evaluate(data)}
+    assert [v[k].verdict for k in ("C6", "C7", "C8")] == ["not run"] * 3
+    assert "set2 is not in the results" in v["C6"].note
+    assert v["C9"].verdict == "holds"
+    assert {c.verdict for c in C.evaluate({})} == {"not run"}
+
+
+def test_one_replication_falls_back_to_worlds(results):
+    data = {k: v[v["replication"] == 0] for k, v in _data(results).items()}
+    v = {c.id: c for c in C.evaluate(data)}
+    assert v["C2"].comparisons[1].unit == f"worlds (n={WORLDS}, 1 replication)"
+    assert v["C2"].verdict == "holds"
+    assert v["C6"].verdict == "inconclusive"
+
+
+# --- the statistics ------------------------------------------------------------------------------------
+
+def test_bootstrap_is_seeded_and_paired():
+    rng = np.random.default_rng(3)
+    a = rng.normal(10, 1, size=(6, 40))
+    b = a - 1.0  # paired: the difference is exactly 1 in every replication
+    est, lo, hi, unit = C.paired_bootstrap(a, b, "difference", "k")
+    assert est == pytest.approx(1.0) and lo == pytest.approx(1.0) and hi == pytest.approx(1.0)
+    assert unit == "replications (n=6)"
+    r1 = C.paired_bootstrap(a, a[::-1], "ratio", "k")
+    assert r1 == C.paired_bootstrap(a, a[::-1], "ratio", "k")
+    assert r1[1] < 1.0 < r1[2]
+
+
+def test_margin_tests():
+    assert C.above(0.5, 2.0, 0.0) == "holds" and C.above(-1.0, 0.0, 0.0) == "does not hold"
+    assert C.above(-1.0, 1.0, 0.0) == "inconclusive" and C.above(float("nan"), 1.0, 0.0) == "inconclusive"
+    assert C.below(-2.0, -0.1, 0.0) == "holds" and C.below(0.0, 0.0, 0.0) == "does not hold"
+    assert C.all_of(["holds", "inconclusive"]) == "inconclusive" and C.all_of(["holds", "does not hold"]) == \
+        "does not hold"
+    assert C.any_of(["does not hold", "holds"]) == "holds"
+
+
+def test_worlds_to_learn():
+    steps = np.r_[np.full(30, 200.0), np.full(70, 100.0)]
+    # the 20-world average is within 10% of 100 once at most 2 of its worlds are 200-step ones
+    assert C.worlds_to_learn(steps) == 48
+    assert C.worlds_to_learn(np.full(60, 50.0)) == C.LEARN_WINDOW
+    assert C.worlds_to_learn(np.stack([steps, np.full(100, 7.0)])).tolist() == [48, 20]
+
+
+# --- stability and rendering -----------------------------------------------------------------------------
+
+def test_two_builds_are_byte_identical(report, results, tmp_path):
+    again = Path(build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path)).parent
+    files = sorted(p.relative_to(report) for p in report.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    for rel in files:
+        assert (report / rel).read_bytes() == (again / rel).read_bytes(), rel
+
+
+def test_load_results_reads_only_manifest_tasks(results):
+    res = load_results(results, ["set3", "nosuch"])
+    assert res.present() == ["set3"]
+    assert len(res.frames["set3"]) == REPS * WORLDS * (4 + len(GRIDS["set3"]))
+
+
+CHROMIUM = "/usr/bin/chromium"
+
+
+@pytest.mark.skipif(not os.path.exists(CHROMIUM), reason="headless Chromium (/usr/bin/chromium) is not installed")
+def test_html_renders_in_headless_chromium(report, tmp_path):
+    args = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0"]
+    url = (report / "report.html").resolve().as_uri()
+    dom = subprocess.run(args + ["--dump-dom", url], capture_output=True, text=True, timeout=120)
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    assert dom.stdout.count("<img") == len(FIGURES)
+    assert dom.stdout.count("<table") >= 6 and "Verdict summary." in dom.stdout
+    console = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
+    assert console == [], console
+    shot = tmp_path / "shot.png"
+    run = subprocess.run(args + [f"--screenshot={shot}", "--window-size=1200,2000", url], capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0 and shot.read_bytes().startswith(b"\x89PNG"), run.stderr[-2000:]
+    console = [ln for ln in run.stderr.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
+    assert console == [], console
