@@ -21,27 +21,32 @@ INFINITE_REPULSION = 1.0e6
 
 
 @njit(cache=True)
-def avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, out):
-    """AVOID-STATIC-OBSTACLE before its gain: the summed repulsion of all obstacles.
-
-    Per obstacle, with d the distance to its centre and r its radius: magnitude
+def repulsion_magnitude(d, radius, safety_margin, sphere_of_influence):
+    """AVOID-STATIC-OBSTACLE's magnitude for one obstacle at centre distance d:
     ``INFINITE_REPULSION`` for d <= r + m, ``(S - (d - r - m)) / S`` for
-    r + m < d <= r + m + S, 0 beyond; direction away from the centre.
-    Writes the vector into ``out[0:2]``.
-    """
+    r + m < d <= r + m + S, 0 beyond (D1)."""
+    inner = radius + safety_margin
+    if d > inner + sphere_of_influence:
+        return 0.0
+    if d <= inner:
+        return INFINITE_REPULSION
+    return (sphere_of_influence - (d - inner)) / sphere_of_influence
+
+
+@njit(cache=True)
+def avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, out):
+    """AVOID-STATIC-OBSTACLE before its gain: the summed repulsion of all
+    obstacles (``repulsion_magnitude`` each), directed away from each centre.
+    Writes the vector into ``out[0:2]``."""
     vx = 0.0
     vy = 0.0
     for i in range(obs_x.shape[0]):
         dx = px - obs_x[i]
         dy = py - obs_y[i]
         d = math.sqrt(dx * dx + dy * dy)
-        inner = obs_r[i] + safety_margin
-        if d > inner + sphere_of_influence:
+        mag = repulsion_magnitude(d, obs_r[i], safety_margin, sphere_of_influence)
+        if mag == 0.0:
             continue
-        if d <= inner:
-            mag = INFINITE_REPULSION
-        else:
-            mag = (sphere_of_influence - (d - inner)) / sphere_of_influence
         if d > 0.0:
             vx += mag * dx / d
             vy += mag * dy / d
@@ -150,13 +155,9 @@ def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influe
             collision = True
         if d - obs_r[i] <= sensor_range:
             sensed += 1
-        inner = obs_r[i] + safety_margin
-        if d > inner + sphere_of_influence:
+        mag = repulsion_magnitude(d, obs_r[i], safety_margin, sphere_of_influence)
+        if mag == 0.0:
             continue
-        if d <= inner:
-            mag = INFINITE_REPULSION
-        else:
-            mag = (sphere_of_influence - (d - inner)) / sphere_of_influence
         if d > 0.0:
             vx += mag * dx / d
             vy += mag * dy / d
