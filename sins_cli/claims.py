@@ -296,7 +296,7 @@ def sins_grid(df: pd.DataFrame) -> dict:
 def _need(data: dict, experiment: str) -> pd.DataFrame:
     df = data.get(experiment)
     if df is None or len(df) == 0:
-        raise NotRun(f"experiment {experiment} is not in the results")
+        raise NotRun(f"{experiment} has no results in this report")
     return df
 
 
@@ -316,7 +316,7 @@ def _set1(data: dict) -> tuple[pd.DataFrame, str]:
     return df, pts[0]
 
 
-def _sequence_of(df: pd.DataFrame, clutter: float) -> str:
+def sequence_of(df: pd.DataFrame, clutter: float) -> str:
     """The sequence whose worlds all have this clutter (c15 / c50)."""
     for seq, g in sorted(df.groupby("sequence")):
         if np.allclose(g["clutter"].to_numpy(float), clutter):
@@ -329,7 +329,7 @@ def _sequence_of(df: pd.DataFrame, clutter: float) -> str:
 def claim_c1(data: dict) -> list[Comparison]:
     """C1 (Table 2, section 3.3): at 15% SINS solves as many worlds as static15 with comparable steps."""
     df, sins = _set1(data)
-    seq = _sequence_of(df, 0.15)
+    seq = sequence_of(df, 0.15)
     return [
         compare(f"{seq} solved, sins - static15", world_matrix(df, seq, sins, "solved"),
                 world_matrix(df, seq, "static15", "solved"), "difference", "above", -SOLVED_MARGIN_PP, "pp"),
@@ -341,7 +341,7 @@ def claim_c1(data: dict) -> list[Comparison]:
 def claim_c2(data: dict) -> list[Comparison]:
     """C2 (Table 3): at 50% SINS solves as many worlds as static50 with fewer virtual collisions."""
     df, sins = _set1(data)
-    seq = _sequence_of(df, 0.5)
+    seq = sequence_of(df, 0.5)
     return [
         compare(f"{seq} solved, sins - static50", world_matrix(df, seq, sins, "solved"),
                 world_matrix(df, seq, "static50", "solved"), "difference", "above", -SOLVED_MARGIN_PP, "pp"),
@@ -355,7 +355,7 @@ def claim_c3(data: dict) -> list[Comparison]:
     df, sins = _set1(data)
     out = []
     for clutter in (0.15, 0.5):
-        seq = _sequence_of(df, clutter)
+        seq = sequence_of(df, clutter)
         mine = world_matrix(df, seq, sins, "virtual_collisions")
         for other in BASELINES:
             out.append(compare(f"{seq} virtual collisions, sins - {other}", mine,
@@ -369,7 +369,7 @@ def claim_c4(data: dict) -> list[Comparison]:
     Both set-1 sequences pooled (the paper states it for the experiments as a whole).
     """
     df, sins = _set1(data)
-    seqs = [_sequence_of(df, 0.15), _sequence_of(df, 0.5)]
+    seqs = [sequence_of(df, 0.15), sequence_of(df, 0.5)]
     both = "+".join(seqs)
     return [
         compare(f"{both} solved, random - staticH", world_matrix(df, seqs, "random", "solved"),
@@ -388,7 +388,7 @@ def claim_c5(data: dict) -> list[Comparison]:
     df, sins = _set1(data)
     out = []
     for clutter in (0.15, 0.5):
-        seq = _sequence_of(df, clutter)
+        seq = sequence_of(df, clutter)
         out.append(compare(f"{seq} solved, sins - staticH", world_matrix(df, seq, sins, "solved"),
                            world_matrix(df, seq, "staticH", "solved"), "difference", "above", FAR_BETTER_SOLVED_PP,
                            "pp"))
@@ -455,7 +455,7 @@ def claim_c6(data: dict) -> list[Comparison]:
         raise NotRun("set2 lacks max_cases 10-20 or 30-40")
     out = []
     for clutter in (0.15, 0.5):
-        seq = _sequence_of(df, clutter)
+        seq = sequence_of(df, clutter)
         a, b = _aligned(world_matrix(df, seq, fast, "steps"), world_matrix(df, seq, slow, "steps"))
         if a.shape[1] < LEARN_WINDOW:
             raise NotRun(f"set2 has fewer than {LEARN_WINDOW} worlds")
@@ -484,7 +484,7 @@ def claim_c7(data: dict) -> list[Comparison]:
     sizes = sorted({ms for (_, ms, _) in grid.values()})
     out = []
     for clutter, target in ((0.15, 5), (0.5, 15)):
-        seq = _sequence_of(df, clutter)
+        seq = sequence_of(df, clutter)
         if target not in sizes or len(sizes) < 2:
             raise NotRun(f"set2 lacks max_size {target} or other sizes")
         mats = {ms: world_matrix(df, seq, [p for p, g in grid.items() if g[1] == ms], "steps") for ms in sizes}
@@ -512,7 +512,7 @@ def claim_c8(data: dict) -> list[Comparison]:
     by_ci = {g[2]: p for p, g in grid.items()}
     if 4 not in by_ci or 8 not in by_ci or len(by_ci) < 3:
         raise NotRun("set3 lacks control_interval 4, 8 or a third value")
-    seq = _sequence_of(df, 0.5)
+    seq = sequence_of(df, 0.5)
     mats = {ci: world_matrix(df, seq, p, "solved") for ci, p in sorted(by_ci.items())}
     out = []
     for ci in sorted(mats):
@@ -565,7 +565,7 @@ def claim_c10(data: dict) -> list[Comparison]:
     df, sins = _set1(data)
     out = []
     for clutter in (0.15, 0.5):
-        seq = _sequence_of(df, clutter)
+        seq = sequence_of(df, clutter)
         mine = world_matrix(df, seq, sins, "time_ms")
         for other in STATICS:
             out.append(compare(f"{seq} time, sins / {other}", mine, world_matrix(df, seq, other, "time_ms"), "ratio",
@@ -641,7 +641,7 @@ def evaluate(data: dict) -> list[Claim]:
             if cid == "C7":
                 notes = []
                 for clutter in (0.15, 0.5):
-                    seq = _sequence_of(data["set2"], clutter)
+                    seq = sequence_of(data["set2"], clutter)
                     best, _ = best_max_size(data["set2"], seq)
                     notes.append(f"{seq}: lowest steps at ms{best}")
                 claim.note += "; " + ", ".join(notes)

@@ -12,7 +12,7 @@ and their manifests (``sins_cli.store``) plus the paper's Tables 2-3
 Everything is byte-stable for the same results: no current time (the date shown
 is the newest manifest's), sorted iteration, a seeded bootstrap
 (``sins_cli.claims``) and ``plots.save_figure``. An experiment named
-``set1[...]`` (a sweep point) is reported as set 1, and so on; other
+``set1__<swept key>-<value>`` (a sweep point) is reported as set 1, and so on; other
 experiments get their final-estimator table and cumulative curves.
 """
 
@@ -61,8 +61,8 @@ DECISIONS_DOC = "../../docs/decisions.md"
 # --- loading ---------------------------------------------------------------------------------------
 
 def role_of(experiment: str) -> str:
-    """set1-set4 for an experiment of that grid (also a sweep point 'set2[...]'), else ''."""
-    base = str(experiment).split("[", 1)[0]
+    """set1-set4 for an experiment of that grid (also a sweep point: 'set2__max_cases-30'), else ''."""
+    base = re.split(r"__|\[", str(experiment), maxsplit=1)[0]
     return base if base in ROLES else ""
 
 
@@ -144,7 +144,7 @@ def fmt_ci(mean: float, half: float, estimator: str) -> str:
 
 # --- the document model (one source, two renderings) ---------------------------------------------
 
-_INLINE = re.compile(r"`([^`]+)`|\*\*([^*]+)\*\*|\[([^\]]+)\]\(([^)]+)\)")
+_INLINE = re.compile(r"`([^`]+)`|\*\*([^*]+)\*\*|\*([^*]+)\*|\[([^\]]+)\]\(([^)]+)\)")
 
 
 def _inline_html(text: str) -> str:
@@ -155,8 +155,10 @@ def _inline_html(text: str) -> str:
             out.append(f"<code>{html.escape(m.group(1))}</code>")
         elif m.group(2) is not None:
             out.append(f"<strong>{html.escape(m.group(2))}</strong>")
+        elif m.group(3) is not None:
+            out.append(f"<em>{html.escape(m.group(3))}</em>")
         else:
-            out.append(f'<a href="{html.escape(m.group(4), quote=True)}">{html.escape(m.group(3))}</a>')
+            out.append(f'<a href="{html.escape(m.group(5), quote=True)}">{html.escape(m.group(4))}</a>')
         pos = m.end()
     out.append(html.escape(text[pos:]))
     return "".join(out)
@@ -336,7 +338,7 @@ def paper_table(df: pd.DataFrame, clutter: float, table_no: int) -> pd.DataFrame
     (``mean_ci`` of ``per_replication``) beside the paper's value."""
     paper = paper_tables()
     paper = paper[paper["table"] == table_no].set_index("estimator")
-    seq = C._sequence_of(df, clutter)
+    seq = C.sequence_of(df, clutter)
     systems = set1_systems(df)
     reps = per_replication(df[df["sequence"] == seq], keys=("point",))
     rows = []
@@ -563,7 +565,7 @@ def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
     """Figure 9: effect of control-interval on 50% cluttered worlds (max-cases 20, max-size 15): cumulative
     curves per control interval (top) and final values per control interval (bottom)."""
     grid = C.sins_grid(df)
-    seq = C._sequence_of(df, 0.5)
+    seq = C.sequence_of(df, 0.5)
     by_ci = sorted(grid.items(), key=lambda kv: kv[1][2])
     colors = _sins_colors([p for p, _ in by_ci])
     ests = ("percent_solved", "avg_steps", "avg_virtual_collisions")
@@ -676,7 +678,7 @@ def sample_run(res: Results) -> SampleRun | None:
             continue
         found.setdefault((t["sequence"], int(t["replication"])), {})[name] = (
             pq.read_table(path).to_pandas(), experiment_dir(res.results_dir, exp) / t["file"])
-    c50 = C._sequence_of(df, 0.5) if (np.isclose(df["clutter"], 0.5)).any() else None
+    c50 = C.sequence_of(df, 0.5) if (np.isclose(df["clutter"], 0.5)).any() else None
     order = sorted(found, key=lambda k: (k[0] != c50, k[1], k[0]))
     for key in order:
         entries = found[key]
@@ -877,14 +879,14 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
         df = roles["set1"]
         for clutter, stem in ((0.5, "fig6_c50"), (0.15, "fig6_c15")):
             if np.isclose(df["clutter"], clutter).any():
-                figs.append(("set1", fig6(df, C._sequence_of(df, clutter), figures, stem)))
+                figs.append(("set1", fig6(df, C.sequence_of(df, clutter), figures, stem)))
         figs += [("set1", f) for f in sample_figures(res, figures)]
     if "set2" in roles:
         df = roles["set2"]
         if C.sins_grid(df):
             for clutter, stem, no in ((0.15, "fig7_set2_c15", 7), (0.5, "fig8_set2_c50", 8)):
                 if np.isclose(df["clutter"], clutter).any():
-                    figs.append(("set2", fig_set2(df, C._sequence_of(df, clutter), figures, stem, no)))
+                    figs.append(("set2", fig_set2(df, C.sequence_of(df, clutter), figures, stem, no)))
     if "set3" in roles and C.sins_grid(roles["set3"]) and np.isclose(roles["set3"]["clutter"], 0.5).any():
         figs.append(("set3", fig9(roles["set3"], figures, "fig9_set3")))
     if "set4" in roles:

@@ -336,7 +336,7 @@ def test_missing_experiment_is_not_run(results):
     data = _data(results, ["set1", "set4"])
     v = {c.id: c for c in C.evaluate(data)}
     assert [v[k].verdict for k in ("C6", "C7", "C8")] == ["not run"] * 3
-    assert "set2 is not in the results" in v["C6"].note
+    assert v["C6"].note == "set2 has no results in this report"
     assert v["C9"].verdict == "holds"
     assert {c.verdict for c in C.evaluate({})} == {"not run"}
 
