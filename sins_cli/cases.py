@@ -101,68 +101,115 @@ def save_library(lib: Library, path: str | Path, extra_meta: dict | None = None)
     os.replace(tmp, path)
 
 
+INT_COLUMNS = ("case", "position", "used", "pred_used")
+FLOAT_COLUMNS = (*VALUE_NAMES, "sm_mean", "sm_var", "pred_mean", "pred_var")
+MAX_SIZE_LIMIT = 1000  # max_cases and max_size a file may declare (as sins.max_cases / sins.max_size)
+
+
 def load_library(path: str | Path, max_cases: int | None = None, max_size: int | None = None) -> Library:
     """Load and check a case library; raises CaseFileError naming the problem.
 
     With ``max_cases`` / ``max_size`` given, the arrays are sized for them (a
     library may start a learner with more room than it was saved with).
+
+    Checked: a readable Parquet file (read with pyarrow only, never pickle or
+    the pandas metadata), ``format`` / ``version`` / ``max_cases`` / ``max_size``
+    in its schema metadata, exactly the format's columns with integer or
+    floating types and no nulls, finite values in [0, 1], case ids 0..n-1 and
+    positions 0..l-1 without gaps or repeats, non-negative statistics, and the
+    library fitting max_cases x max_size.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     p = Path(path)
+    where = f"case library {str(p)!r}"
     if not p.is_file():
-        raise CaseFileError(f"case library {str(p)!r} does not exist")
+        raise CaseFileError(f"{where} does not exist" if not p.exists() else f"{where} is not a file")
     try:
         table = pq.read_table(p)
-    except (pa.ArrowInvalid, OSError) as exc:
-        raise CaseFileError(f"case library {str(p)!r} is not a readable Parquet file: {exc}") from None
-    md = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+    except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ArrowTypeError, MemoryError... on bad bytes
+        detail = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise CaseFileError(f"{where} is not a readable Parquet file: {detail}") from None
+    try:
+        md = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+    except UnicodeDecodeError:
+        raise CaseFileError(f"{where}: its metadata is not UTF-8 text") from None
     if md.get("format") != FORMAT:
-        raise CaseFileError(f"case library {str(p)!r}: format must be {FORMAT!r}, got {md.get('format')!r}")
+        raise CaseFileError(f"{where}: format must be {FORMAT!r}, got {md.get('format')!r:.40}")
     if md.get("version") != str(VERSION):
-        raise CaseFileError(f"case library {str(p)!r}: unsupported format version {md.get('version')!r}")
+        raise CaseFileError(f"{where}: unsupported format version {md.get('version')!r:.40} (expected {VERSION})")
     need = ("case", "position", *VALUE_NAMES, "sm_mean", "sm_var", "used", "pred_mean", "pred_var", "pred_used")
     missing = [c for c in need if c not in table.column_names]
     if missing:
-        raise CaseFileError(f"case library {str(p)!r}: missing columns {missing}")
+        raise CaseFileError(f"{where}: missing columns {missing}")
+    extra = [c for c in table.column_names if c not in need]
+    if extra:
+        raise CaseFileError(f"{where}: unknown columns {extra[:5]}")
+    if len(set(table.column_names)) != len(table.column_names):
+        raise CaseFileError(f"{where}: repeated columns")
     try:
         saved_cases = int(md["max_cases"])
         saved_size = int(md["max_size"])
     except (KeyError, ValueError):
-        raise CaseFileError(f"case library {str(p)!r}: max_cases / max_size missing from its metadata") from None
-    df = table.to_pandas()
-    case = df["case"].to_numpy()
-    pos = df["position"].to_numpy()
-    values = df[list(VALUE_NAMES)].to_numpy(dtype=float)
-    if not np.all(np.isfinite(values)) or not np.all(np.isfinite(df[["sm_mean", "sm_var", "pred_mean", "pred_var"]]
-                                                                     .to_numpy(dtype=float))):
-        raise CaseFileError(f"case library {str(p)!r}: NaN or infinite values")
+        raise CaseFileError(f"{where}: max_cases / max_size missing from its metadata") from None
+    for name, v in (("max_cases", saved_cases), ("max_size", saved_size)):
+        if not 1 <= v <= MAX_SIZE_LIMIT:
+            raise CaseFileError(f"{where}: {name} {v} in its metadata is outside [1, {MAX_SIZE_LIMIT}]")
+    cols = {}
+    for name in need:
+        col = table.column(name)
+        if col.null_count:
+            raise CaseFileError(f"{where}: column {name} has missing values")
+        t = col.type
+        if name in INT_COLUMNS and not pa.types.is_integer(t):
+            raise CaseFileError(f"{where}: column {name} must hold integers, not {t}")
+        if name in FLOAT_COLUMNS and not (pa.types.is_floating(t) or pa.types.is_integer(t)):
+            raise CaseFileError(f"{where}: column {name} must hold numbers, not {t}")
+        try:
+            arr = col.to_numpy()
+        except Exception as exc:
+            raise CaseFileError(f"{where}: column {name} cannot be read ({type(exc).__name__})") from None
+        cols[name] = arr.astype(np.int64) if name in INT_COLUMNS else arr.astype(np.float64)
+    case = cols["case"]
+    pos = cols["position"]
+    values = np.stack([cols[n] for n in VALUE_NAMES], axis=1) if len(case) else np.zeros((0, N_VALUES))
+    stats_cols = np.stack([cols[n] for n in ("sm_mean", "sm_var", "pred_mean", "pred_var")], axis=1) \
+        if len(case) else np.zeros((0, 4))
+    if not np.all(np.isfinite(values)) or not np.all(np.isfinite(stats_cols)):
+        raise CaseFileError(f"{where}: NaN or infinite values")
     if values.size and (values.min() < 0.0 or values.max() > 1.0):
-        raise CaseFileError(f"case library {str(p)!r}: values must be normalised to [0, 1]")
+        raise CaseFileError(f"{where}: values must be normalised to [0, 1]")
+    if len(case) and (case.min() < 0 or pos.min() < 0):
+        raise CaseFileError(f"{where}: negative case or position numbers")
+    if len(case) and (cols["used"].min() < 0 or cols["pred_used"].min() < 0):
+        raise CaseFileError(f"{where}: negative use counts")
+    if stats_cols.size and (stats_cols[:, 1].min() < 0 or stats_cols[:, 3].min() < 0):
+        raise CaseFileError(f"{where}: negative variances")
     n_cases = int(case.max()) + 1 if len(case) else 0
     mc = max_cases or saved_cases
     ms = max_size or saved_size
     if n_cases > mc:
-        raise CaseFileError(f"case library {str(p)!r} holds {n_cases} cases, more than max_cases={mc}")
+        raise CaseFileError(f"{where} holds {n_cases} cases, more than max_cases={mc}")
+    if len(case) > mc * ms:
+        raise CaseFileError(f"{where} holds {len(case)} associations, more than max_cases x max_size={mc * ms}")
     lib = new_library(mc, ms)
+    order_all = np.lexsort((pos, case))
+    case_s, pos_s = case[order_all], pos[order_all]
+    bounds = np.searchsorted(case_s, np.arange(n_cases + 1))
     for n in range(n_cases):
-        sel = np.where(case == n)[0]
-        positions = pos[sel]
-        if len(sel) == 0 or sorted(positions.tolist()) != list(range(len(sel))):
-            raise CaseFileError(f"case library {str(p)!r}: case {n} has missing or repeated positions")
-        if len(sel) > ms:
-            raise CaseFileError(f"case library {str(p)!r}: case {n} has {len(sel)} associations, more than "
-                                f"max_size={ms}")
-        order = sel[np.argsort(positions)]
-        lib.cases[n, : len(sel)] = values[order]
-        lib.lengths[n] = len(sel)
-        first = sel[0]
-        lib.stats[n] = [df["sm_mean"].iat[first], df["sm_var"].iat[first], df["pred_mean"].iat[first],
-                        df["pred_var"].iat[first]]
-        lib.used[n] = [df["used"].iat[first], df["pred_used"].iat[first]]
-        if lib.stats[n, 1] < 0 or lib.stats[n, 3] < 0 or lib.used[n].min() < 0:
-            raise CaseFileError(f"case library {str(p)!r}: case {n} has negative statistics")
+        lo, hi = int(bounds[n]), int(bounds[n + 1])
+        length = hi - lo
+        if length == 0 or not np.array_equal(pos_s[lo:hi], np.arange(length)):
+            raise CaseFileError(f"{where}: case {n} has missing or repeated positions")
+        if length > ms:
+            raise CaseFileError(f"{where}: case {n} has {length} associations, more than max_size={ms}")
+        rows = order_all[lo:hi]
+        lib.cases[n, :length] = values[rows]
+        lib.lengths[n] = length
+        first = rows[0]
+        lib.stats[n] = stats_cols[first]
+        lib.used[n] = [cols["used"][first], cols["pred_used"][first]]
     lib.meta[0] = n_cases
     return lib
 

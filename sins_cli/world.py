@@ -145,27 +145,49 @@ def save_world(world: World, path: str | Path) -> None:
 
 def _number(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise WorldFileError(f"{what} must be a number, got {value!r}")
-    v = float(value)
+        raise WorldFileError(f"{what} must be a number, got {_show(value)}")
+    try:
+        v = float(value)
+    except OverflowError:
+        v = math.inf
     if not math.isfinite(v):
-        raise WorldFileError(f"{what} must be finite, got {value!r}")
+        raise WorldFileError(f"{what} must be finite, got {_show(value)}")
     return v
+
+
+def _show(value, limit: int = 40) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def _point(value, what: str) -> np.ndarray:
     if not isinstance(value, list) or len(value) != 2:
-        raise WorldFileError(f"{what} must be [x, y]")
+        raise WorldFileError(f"{what} must be [x, y], got {_show(value)}")
     return np.array([_number(value[0], f"{what}[0]"), _number(value[1], f"{what}[1]")])
 
 
+KEYS = ("format", "version", "width", "height", "start", "goal", "obstacles", "clutter", "achieved_clutter", "seed")
+
+
 def world_from_dict(data) -> World:
-    """Check and build a world from its JSON form; raises WorldFileError."""
+    """Check and build a world from its JSON form; raises WorldFileError.
+
+    Checked: a JSON object with only the keys of the format, ``format`` and
+    ``version``, finite positive width and height, start and goal as [x, y]
+    inside the world and apart, obstacles as a list of [x, y, r] with finite
+    values, r > 0 and the centre inside the world, start and goal not inside
+    any obstacle, and the informational clutter values null or finite >= 0.
+    """
     if not isinstance(data, dict):
-        raise WorldFileError("a world file must hold a JSON object")
+        raise WorldFileError(f"a world file must hold a JSON object, got {type(data).__name__}")
     if data.get("format") != FORMAT:
-        raise WorldFileError(f"format must be {FORMAT!r}, got {data.get('format')!r}")
-    if data.get("version") != VERSION:
-        raise WorldFileError(f"unsupported world format version {data.get('version')!r} (expected {VERSION})")
+        raise WorldFileError(f"format must be {FORMAT!r}, got {_show(data.get('format'))}")
+    version = data.get("version")
+    if isinstance(version, bool) or version != VERSION:
+        raise WorldFileError(f"unsupported world format version {_show(version)} (expected {VERSION})")
+    for key in data:
+        if key not in KEYS:
+            raise WorldFileError(f"unknown key {_show(key)}")
     for key in ("width", "height", "start", "goal", "obstacles"):
         if key not in data:
             raise WorldFileError(f"missing key {key!r}")
@@ -177,11 +199,11 @@ def world_from_dict(data) -> World:
     goal = _point(data["goal"], "goal")
     obstacles = data["obstacles"]
     if not isinstance(obstacles, list):
-        raise WorldFileError("obstacles must be a list of [x, y, r]")
+        raise WorldFileError(f"obstacles must be a list of [x, y, r], got {_show(obstacles)}")
     xs, ys, rs = [], [], []
     for i, ob in enumerate(obstacles):
         if not isinstance(ob, list) or len(ob) != 3:
-            raise WorldFileError(f"obstacles[{i}] must be [x, y, r]")
+            raise WorldFileError(f"obstacles[{i}] must be [x, y, r], got {_show(ob)}")
         x, y, r = (_number(v, f"obstacles[{i}]") for v in ob)
         if r <= 0:
             raise WorldFileError(f"obstacles[{i}] has a non-positive radius {r}")
@@ -196,24 +218,51 @@ def world_from_dict(data) -> World:
         for i, (x, y, r) in enumerate(zip(xs, ys, rs)):
             if math.hypot(p[0] - x, p[1] - y) < r:
                 raise WorldFileError(f"{name} is inside obstacles[{i}]")
-    clutter = data.get("clutter")
-    achieved = data.get("achieved_clutter")
+    if math.hypot(goal[0] - start[0], goal[1] - start[1]) <= 0:
+        raise WorldFileError("start and goal are the same point")
+    info = {}
+    for key in ("clutter", "achieved_clutter"):
+        v = data.get(key)
+        if v is not None:
+            v = _number(v, key)
+            if v < 0:
+                raise WorldFileError(f"{key} must be >= 0, got {v}")
+        info[key] = float("nan") if v is None else v
+    seed = data.get("seed", "")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (str, int))):
+        raise WorldFileError(f"seed must be a string, got {_show(seed)}")
     return World(width, height, start, goal, np.array(xs, dtype=np.float64), np.array(ys, dtype=np.float64),
-                 np.array(rs, dtype=np.float64),
-                 clutter=float(clutter) if isinstance(clutter, (int, float)) else float("nan"),
-                 achieved_clutter=float(achieved) if isinstance(achieved, (int, float)) else float("nan"),
-                 seed=str(data.get("seed", "")))
+                 np.array(rs, dtype=np.float64), clutter=info["clutter"], achieved_clutter=info["achieved_clutter"],
+                 seed="" if seed is None else str(seed))
+
+
+def world_from_bytes(raw: bytes, name: str = "<world>") -> World:
+    """Parse and check a world file's bytes; raises WorldFileError('world file <name>: ...')."""
+    where = f"world file {str(name)!r}"
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise WorldFileError(f"{where} is not UTF-8 text (byte {exc.start})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise WorldFileError(f"{where} is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") \
+            from None
+    except RecursionError:
+        raise WorldFileError(f"{where} is not a world: JSON nested too deeply") from None
+    try:
+        return world_from_dict(data)
+    except WorldFileError as exc:
+        raise WorldFileError(f"{where}: {exc}") from None
+    except RecursionError:
+        raise WorldFileError(f"{where}: nested too deeply") from None
 
 
 def load_world(path: str | Path) -> World:
-    """Load and check a world file; raises WorldFileError naming the problem."""
+    """Load and check a world file (JSON only, never pickle); raises WorldFileError naming the problem."""
     p = Path(path)
     try:
-        text = p.read_text()
+        raw = p.read_bytes()
     except OSError as exc:
-        raise WorldFileError(f"cannot read world file {str(p)!r}: {exc.strerror}") from None
-    try:
-        data = json.loads(text)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise WorldFileError(f"world file {str(p)!r} is not valid JSON: {exc}") from None
-    return world_from_dict(data)
+        raise WorldFileError(f"cannot read world file {str(p)!r}: {exc.strerror or exc}") from None
+    return world_from_bytes(raw, str(p))
