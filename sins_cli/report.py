@@ -362,7 +362,7 @@ def paper_table_section(doc: Doc, table: pd.DataFrame, table_no: int, clutter: f
         row = [LABELS[est]]
         for s in PAPER_SYSTEMS:
             r = table[(table["estimator"] == est) & (table["system"] == s)].iloc[0]
-            row += [fmt_ci(r["mean"], r["ci95"], est), fmt(r["paper"], est)]
+            row += [fmt_ci(r["mean"], r["ci95"], est), "n/a" if math.isnan(r["paper"]) else f"{r['paper']:g}"]
         rows.append(row)
     n = int(table["replications"].max())
     sins_point = table[table["system"] == "sins"]["point"].iloc[0] or "missing"
@@ -927,7 +927,11 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
     doc.p("Estimators (section 3.1): percent solved, average steps, distance, actual/optimal distance (solved "
           "worlds only), virtual collisions and wall time per world, each computed per replication over the whole "
           "world sequence; tables show the mean over replications and its 95% CI (Student's t). Curves are "
-          "cumulative averages over the world sequence, averaged over replications with a 95% CI band.")
+          "cumulative averages over the world sequence, averaged over replications with a 95% CI band. Time is "
+          "the wall time of simulating a world on the machine (and under the load) of the run, so only its ratios "
+          "between systems of one run mean anything. Claims: a bootstrap over replications when there are two or "
+          "more, else a paired bootstrap over the worlds of the single replication (C6, whose learning curves "
+          "cannot be resampled by world, is then inconclusive).")
     tolerances_section(doc)
     calibration_section(doc, res)
 
