@@ -86,6 +86,27 @@ def update_match_stats(mean, var, used, x):
 
 
 @njit(cache=True)
+def recompute_sums(hist, hist_meta, cases, n, length, sums):
+    """sums[n, p] = similarity_sum(..., n, p) for every p of case n, in one sweep
+    over the history: for each E(i), oldest first, add its pair with C(p - i) to
+    every position p >= i. Each sum receives its terms in the same order as
+    ``similarity_sum`` (oldest pair first), so the values are identical."""
+    for p in range(length):
+        sums[n, p] = 0.0
+    top = min(length - 1, hist_meta[1] - 1)
+    if top < 0:
+        return
+    cap = hist.shape[0]
+    row = history_row(hist, hist_meta, top)
+    for i in range(top, -1, -1):
+        for p in range(i, length):
+            sums[n, p] += association_distance(hist, row, cases, n, p - i)
+        row += 1
+        if row == cap:
+            row = 0
+
+
+@njit(cache=True)
 def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incremental, out):
     """retrieve_best_case (section 2.4.2): the (n_best, p_best) minimising
     SM(E, C^n, p) over every case n and every position 0 <= p <= l_C - 1, by
@@ -109,8 +130,7 @@ def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incre
                 sums[n, p] = sums[n, p - 1] + association_distance(hist, head, cases, n, p)
             sums[n, 0] = association_distance(hist, head, cases, n, 0)
         else:
-            for p in range(length):
-                sums[n, p] = similarity_sum(hist, hist_meta, cases, n, p)
+            recompute_sums(hist, hist_meta, cases, n, length, sums)
         fresh[n] = True
         for p in range(length):
             # skip the division where the sum certainly cannot beat the best: the
