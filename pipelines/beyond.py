@@ -55,16 +55,16 @@ DEFAULTS = {
     "search": {
         # random points drawn uniformly in `params` (persistence an integer), plus the calibrated
         # static15 and static50; gains rounded to 3 decimals so what is evaluated is what is reported
-        "points": 256,
+        "points": 1024,
         # local refinement: rounds x Gaussian perturbations (sd = refine_sd x range) of the best so far
-        "refine_rounds": 4,
-        "refine_points": 16,
+        "refine_rounds": 8,
+        "refine_points": 32,
         "refine_sd": 0.1,
         # training worlds per clutter for the search
-        "worlds": 100,
+        "worlds": 200,
         # the best `finalists` are re-evaluated on `select_worlds` fresh training worlds; lowest wins
-        "finalists": 8,
-        "select_worlds": 200,
+        "finalists": 16,
+        "select_worlds": 1000,
         # root of the search's own random stream
         "seed": 8,
         # processes for the search (1 leaves the other core free)
@@ -230,11 +230,16 @@ def search_static_best(settings: dict, spec: dict, quiet: bool = True) -> dict:
         sel = _evaluate(settings, clutter, int(spec["select_worlds"]), f"select-{seq}", finalists + calibrated,
                         workers)
         sel_cost = sel[:, 1] + sel[:, 2]
-        k = int(np.argmin(sel_cost[: len(finalists)]))
+        # the winner: the lowest selection objective among the finalists and the calibrated points
+        # (so static-best is never worse than the calibration on the selection worlds)
+        candidates = finalists + calibrated
+        k = int(np.argmin(sel_cost))
         out[seq] = {
             "clutter": clutter,
-            "params": dict(zip(PARAM_NAMES, finalists[k])),
-            "search_objective": float(cost[pts.index(finalists[k])]),
+            "params": dict(zip(PARAM_NAMES, candidates[k])),
+            "winner": (f"finalist {k + 1}" if k < len(finalists) else
+                       f"calibrated {('static15', 'static50')[k - len(finalists)]}"),
+            "search_objective": float(cost[pts.index(_round_point(candidates[k], lo, hi))]),
             "select": {"objective": float(sel_cost[k]), "solved": float(sel[k, 0]), "steps": float(sel[k, 1]),
                        "collisions": float(sel[k, 2])},
             "calibrated_select": {name: {"objective": float(sel_cost[len(finalists) + j]),
@@ -248,7 +253,7 @@ def search_static_best(settings: dict, spec: dict, quiet: bool = True) -> dict:
             "evaluations": len(pts),
             "wall_s": time.perf_counter() - t0,
         }
-        _log(f"static-best {seq}: {finalists[k]} objective {sel_cost[k]:.1f} on the selection worlds "
+        _log(f"static-best {seq}: {candidates[k]} objective {sel_cost[k]:.1f} on the selection worlds "
              f"({len(pts)} points, {time.perf_counter() - t0:.0f} s)", quiet)
     return out
 
@@ -259,7 +264,7 @@ def static_best(hydra: list[str], spec: dict, results_dir, quiet: bool) -> dict:
     relevant = {k: settings[k] for k in ("seed", "world", "robot", "params", "max_steps")}
     relevant["systems"] = {s: settings["systems"][s] for s in ("static15", "static50")}
     key = config_hash({"spec": {k: v for k, v in spec.items() if k != "workers"}, "settings": relevant,
-                       "version": 1})
+                       "version": 2})
     path = beyond_dir(results_dir) / "static_best.json"
     if path.is_file():
         cached = json.loads(path.read_text())

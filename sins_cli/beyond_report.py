@@ -394,13 +394,18 @@ def section_shortest(doc: Doc, results_dir, data: dict, meta: dict, outdir: Path
         crossed = solved[~np.isfinite(solved["shortest_distance"])]
         beat = solved[np.isfinite(solved["shortest_distance"])
                       & (solved["distance"] < solved["shortest_distance"] - goal_radius - 1e-9)]
+        below = solved[np.isfinite(solved["shortest_distance"])
+                       & (solved["distance"] < solved["shortest_distance"] - 1e-9)]
         doc.p(f"Checks of the simulation against the optimum, over all {len(solved)} solved runs of beyond_main: "
               f"{len(crossed)} solved an *unsolvable* world and {len(beat)} travelled less than the shortest "
-              f"distance minus the goal radius ({goal_radius:g} u). Both are possible only because a step is "
-              "checked at its end point alone (D4): a 1 u step can cut the rim of an obstacle or the narrow neck "
-              "where two overlapping obstacles meet.")
+              f"distance minus the goal radius ({goal_radius:g} u); {len(below)} ended below the shortest distance "
+              "at all (allowed: the robot stops within the goal radius). A step is checked at its end point "
+              "only (D4), so a 1 u step could in principle cut the rim of an obstacle or the neck where two "
+              "overlapping obstacles meet; "
+              + ("this never happened measurably here." if len(crossed) == 0 and len(beat) == 0 else
+                 "the runs above are such cuts."))
         summary["shortest_checks"] = {"solved_runs": int(len(solved)), "solved_unsolvable": int(len(crossed)),
-                                      "beat_optimum": int(len(beat))}
+                                      "beat_optimum": int(len(beat)), "below_shortest": int(len(below))}
     for f in shortest_figures(results_dir, data, outdir):
         doc.p(f"![{f}]({f})")
 
@@ -416,20 +421,22 @@ def section_static_best(doc: Doc, data: dict, meta: dict, boot: dict, outdir: Pa
               f"({spec['points']} points uniform in the parameter ranges, noise persistence an integer, plus the "
               f"calibrated static15 and static50) refined by {spec['refine_rounds']} rounds of "
               f"{spec['refine_points']} Gaussian perturbations (sd {spec['refine_sd']} x range) of the best so far, "
-              f"each point on {spec['worlds']} training worlds; the {spec['finalists']} best are re-evaluated on "
-              f"{spec['select_worlds']} fresh training worlds and the lowest objective wins. Objective: mean steps "
+              f"each point on {spec['worlds']} training worlds; the {spec['finalists']} best and the two calibrated "
+              f"points are re-evaluated on {spec['select_worlds']} fresh training worlds and the lowest objective "
+              "there wins (so static-best is never worse than the calibration on those worlds). Objective: mean steps "
               "(an unsolved world counts max_steps) + mean virtual collisions, the calibration's cost. Seed "
               f"{spec['seed']}.")
         rows = []
         for seq, r in best["per_clutter"].items():
             p = r["params"]
             rows.append([seq, f"{p['obstacle_gain']:g}, {p['goal_gain']:g}, {p['noise_gain']:g}, "
-                              f"{p['noise_persistence']:g}", r["evaluations"], f"{r['search_objective']:.1f}",
+                              f"{p['noise_persistence']:g}", r.get("winner", ""), r["evaluations"],
+                         f"{r['search_objective']:.1f}",
                          f"{r['select']['objective']:.1f} ({100 * r['select']['solved']:.1f}% solved)",
                          f"{r['calibrated_select']['static15']['objective']:.1f}",
                          f"{r['calibrated_select']['static50']['objective']:.1f}"])
             summary.setdefault("static_best", {})[seq] = p
-        doc.table(["clutter", "static-best (obstacle, goal, noise gain, persistence)", "points evaluated",
+        doc.table(["clutter", "static-best (obstacle, goal, noise gain, persistence)", "winner", "points evaluated",
                    "search objective", "selection objective", "static15 on selection", "static50 on selection"],
                   rows)
     if main is None:

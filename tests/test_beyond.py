@@ -110,7 +110,9 @@ def test_static_best_search_is_seeded_and_picks_the_best_finalist():
             assert lo <= p[name] <= hi
         assert p["noise_persistence"] == int(p["noise_persistence"])
         objectives = [f["select_objective"] for f in ra["finalists"]]
+        objectives += [c["objective"] for c in ra["calibrated_select"].values()]
         assert ra["select"]["objective"] == min(objectives)
+        assert ra["winner"].startswith(("finalist", "calibrated"))
         assert ra["select"]["objective"] == pytest.approx(ra["select"]["steps"] + ra["select"]["collisions"])
         # the search objective of the winner is the best seen unless the selection worlds disagreed
         assert ra["history"][-1]["best"] <= ra["search_objective"]
