@@ -14,10 +14,97 @@ import time
 from pathlib import Path
 
 import typer
+from typer.core import TyperGroup
 
 EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+
+def _one_line(message: str) -> str:
+    """The message on one printable line: control characters, line and paragraph
+    separators, surrogates are escaped."""
+    out = []
+    for ch in str(message):
+        if ch == " " or ch.isprintable():
+            out.append(ch)
+        else:
+            out.append(ch.encode("unicode_escape", "backslashreplace").decode("ascii", "replace")
+                       if ord(ch) < 0xD800 or ord(ch) > 0xDFFF else f"\\u{ord(ch):04x}")
+    return "".join(out).strip()
+
+
+def _echo_error(message: str) -> None:
+    typer.echo(f"error: {_one_line(message)}", err=True)
+
+
+INTERRUPTED = "interrupted: finished tasks are saved; run the same command again to resume"
+
+
+class _OneLineGroup(TyperGroup):
+    """The root command: usage errors (an unknown option or command, a bad option
+    value) print one line, ``error: <option>: <what is wrong>``, and exit 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        from typer._click import exceptions as cx
+        from typer.exceptions import Abort
+
+        try:
+            rv = super().main(args=args, prog_name=prog_name, complete_var=complete_var, standalone_mode=False,
+                              **extra)
+        except cx.NoArgsIsHelpError as exc:
+            typer.echo(exc.ctx.get_help())
+            rv = 2
+        except cx.UsageError as exc:
+            _echo_error(_usage_message(exc))
+            rv = 2
+        except Abort:
+            typer.echo(INTERRUPTED, err=True)
+            rv = 130
+        except cx.ClickException as exc:
+            _echo_error(exc.format_message())
+            rv = exc.exit_code
+        except BrokenPipeError:
+            rv = _quiet_broken_pipe()
+        code = rv if isinstance(rv, int) and not isinstance(rv, bool) else 0
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+
+def _quiet_broken_pipe() -> int:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    return 1
+
+
+def _usage_message(exc) -> str:
+    from typer._click import exceptions as cx
+
+    ctx = getattr(exc, "ctx", None)
+    where = f" (see {ctx.command_path} --help)" if ctx is not None else ""
+    if isinstance(exc, cx.NoSuchOption):
+        return f"{exc.option_name}: no such option{where}"
+    if isinstance(exc, cx.BadParameter):
+        param = exc.param_hint or (exc.param.opts[0] if exc.param is not None and exc.param.opts else None) \
+            or (exc.param.human_readable_name if exc.param is not None else "argument")
+        if isinstance(param, (list, tuple)):
+            param = param[0]
+        detail = exc.message or ("missing" if isinstance(exc, cx.MissingParameter) else "invalid value")
+        if isinstance(exc, cx.MissingParameter) and not exc.message:
+            detail = f"missing{where}"
+        return f"{str(param).strip(chr(39))}: {detail}"
+    msg = exc.format_message()
+    if msg.startswith("No such command"):
+        name = msg.split("'")[1] if "'" in msg else msg
+        return f"{name}: no such command{where}"
+    return f"usage: {msg}{where}"
+
+
+app = typer.Typer(cls=_OneLineGroup, add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="SINS, the Self-Improving Navigation System (Ram & Santamaria, 1993): run the paper's "
                        "experiments, inspect worlds and case libraries, and regenerate the report. Settings are "
                        "Hydra overrides (key=value) after the command; `sins config show` prints them all.")
@@ -34,12 +121,13 @@ class UserError(Exception):
 
 
 def fail(message: str) -> None:
-    typer.echo(f"error: {message}", err=True)
+    _echo_error(message)
     raise typer.Exit(2)
 
 
 def _guard(fn):
-    """Turn every user-caused error into one line and exit code 2."""
+    """Turn every user-caused error into one line and exit code 2, and Ctrl-C into one line and 130."""
+    import errno
     import functools
 
     @functools.wraps(fn)
@@ -55,8 +143,13 @@ def _guard(fn):
         except (ConfigError, WorldFileError, CaseFileError, StoreError, ExecutorError, UserError) as exc:
             fail(str(exc))
         except KeyboardInterrupt:
-            typer.echo("interrupted: finished tasks are saved; run the same command again to resume", err=True)
+            typer.echo(INTERRUPTED, err=True)
             raise typer.Exit(130)
+        except OSError as exc:  # a file the user named cannot be read or written
+            if exc.errno == errno.EPIPE:
+                raise typer.Exit(_quiet_broken_pipe())
+            name = exc.filename if exc.filename is not None else "file"
+            fail(f"{name}: {exc.strerror or exc}")
 
     return wrapper
 
@@ -86,12 +179,23 @@ def _print_table(df, title: str | None = None) -> None:
 # --- run ----------------------------------------------------------------------------------------
 
 def _sweep_points(overrides: list[str]) -> list[list[str]]:
-    """Hydra-style multirun: key=a,b crosses the values of every such key."""
+    """Hydra-style multirun: key=a,b (or choice(a,b), range(1,4)) crosses the values of every such key."""
+    from .config import ConfigError, parse_override
+
     axes = []
     for ov in overrides:
-        key, _, value = ov.partition("=")
-        if "," in value and not value.startswith("["):
-            axes.append([f"{key}={v}" for v in value.split(",")])
+        parsed = parse_override(ov)
+        if parsed.is_sweep_override():
+            if parsed.value_type is not None and parsed.value_type.name == "GLOB_CHOICE_SWEEP":
+                raise ConfigError(f"{parsed.key_or_group}: glob() sweeps are not supported; list the values")
+            key_text = ov.split("=", 1)[0]
+            try:
+                values = list(parsed.sweep_string_iterator())
+            except Exception as exc:  # e.g. a range() Hydra cannot expand
+                raise ConfigError(f"{parsed.key_or_group}: cannot expand the sweep {ov!r} ({exc})") from None
+            if not values:
+                raise ConfigError(f"{parsed.key_or_group}: the sweep {ov!r} has no values")
+            axes.append([f"{key_text}={v}" for v in values])
         else:
             axes.append([ov])
     return [list(c) for c in itertools.product(*axes)]
@@ -107,34 +211,106 @@ def _sweep_name(base: str, swept: list[str]) -> str:
     return "__".join([base] + parts)
 
 
-def run_experiment(overrides: list[str], quiet: bool = False) -> list:
-    """Run the experiment the overrides select (its stages, then its report)."""
+def _stage_overrides(stage: str, overrides: list[str], suffix: str) -> list[str]:
+    """The overrides a stage of a staged experiment (paper) runs with; a sweep point's stages get
+    their own names (set1__max_cases-10) and keep their own world streams."""
+    out = [o for o in overrides if not o.startswith("experiment=")]
+    if suffix:
+        out += [f"experiment.name={stage}{suffix}", f"experiment.world_stream={stage}"]
+    return out
+
+
+def plan_run(overrides: list[str], suffix: str = "") -> tuple:
+    """Compose and check everything a run needs before anything runs or is written:
+    the config, every stage's config and task grid (so a bad grid point, world file or
+    case library fails now), and the executor. Returns (cfg, [(stage, overrides, tasks)])."""
+    from .config import ConfigError, compose_config
+    from .tasks import plan_tasks
+
+    cfg = compose_config(overrides)
+    plans = []
+    if len(cfg.experiment.stages) > 0:
+        for key in ("experiment.name", "experiment.world_stream"):
+            if not suffix and any(o.split("=", 1)[0].lstrip("+") == key for o in overrides):
+                raise ConfigError(f"{key}: cannot be set for {cfg.experiment.name}, whose stages keep their own")
+        for stage in cfg.experiment.stages:
+            sov = _stage_overrides(str(stage), overrides, suffix)
+            full = sov + [f"experiment={stage}"]
+            scfg = compose_config(full)
+            if len(scfg.experiment.stages) > 0:
+                raise ConfigError(f"experiment.stages: {stage} has stages of its own")
+            plans.append((str(stage), sov, plan_tasks(scfg, full)))
+    else:
+        group = _experiment_group(overrides)
+        full = [o for o in overrides if not o.startswith("experiment=")] + [f"experiment={group}"]
+        plans.append((group, overrides, plan_tasks(compose_config(full), full)))
+    names = [p[2][0].experiment for p in plans if p[2]]
+    for n in names:
+        if names.count(n) > 1:
+            raise ConfigError(f"experiment.name: two stages would both write experiment {n!r}")
+    if not any(p[2] for p in plans):
+        raise ConfigError("experiment: the grid has no tasks")
+    _check_executor(cfg)
+    return cfg, plans
+
+
+def _check_executor(cfg) -> None:
+    """executor=dask with an address: the scheduler must answer now (a few seconds at most)."""
+    import re
+    import socket
+
+    from .executors import ExecutorError
+
+    exe = cfg.executor
+    if exe.name != "dask":
+        return
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ExecutorError("executor: dask.distributed is not installed") from None
+    if not exe.address:
+        return
+    m = re.match(r"^(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[^\]]+\]|[^:/]+)(?::(?P<port>\d+))?$", str(exe.address))
+    if m is None or (m.group("scheme") or "tcp") not in ("tcp", "tls", "ws", "wss"):
+        return
+    host = m.group("host").strip("[]")
+    port = int(m.group("port") or 8786)
+    try:
+        socket.create_connection((host, port), timeout=5).close()
+    except OSError as exc:
+        raise ExecutorError(f"executor.address: cannot reach the dask scheduler at {str(exe.address)!r}: "
+                            f"{exc.strerror or exc or type(exc).__name__}") from None
+
+
+def run_experiment(overrides: list[str], quiet: bool = False, suffix: str = "") -> list:
+    """Run the experiment the overrides select (its stages, then its report).
+
+    Everything is checked first (``plan_run``): a mistake exits with one line before any
+    task runs and before the results or reports directory is created.
+    """
     from pipelines import report as report_stage
     from pipelines.stage import run_stage
 
-    from .config import compose_config
     from .store import check_writable
 
-    cfg = compose_config(overrides)
+    cfg, plans = plan_run(overrides, suffix)
+    staged = len(cfg.experiment.stages) > 0
+    single = not staged and (cfg.experiment.name == "single" or plans[0][0] == "single")
     check_writable(cfg.results_dir)
+    if not single:
+        check_writable(cfg.reports_dir, "reports_dir")
     q = quiet or cfg.quiet
     summaries = []
-    if len(cfg.experiment.stages) > 0:
-        for stage in cfg.experiment.stages:
-            summaries.append(run_stage(str(stage), overrides, quiet=q))
-            if not q:
-                typer.echo(summaries[-1].line(), err=True)
-        rep = report_stage.run(overrides, experiments=[str(s) for s in cfg.experiment.stages],
-                               name=cfg.experiment.name)
+    for stage, sov, _tasks in plans:
+        summaries.append(run_stage(stage, sov, quiet=q))
+        if not q:
+            typer.echo(summaries[-1].line(), err=True)
+    if staged:
+        name = cfg.experiment.name + suffix
+        rep = report_stage.run(overrides, experiments=[s.experiment for s in summaries], name=name)
         if not q:
             typer.echo(f"[report] {rep}", err=True)
-        return summaries
-    group = _experiment_group(overrides)
-    summary = run_stage(group, overrides, quiet=q)
-    summaries.append(summary)
-    if not q:
-        typer.echo(summary.line(), err=True)
-    if cfg.experiment.name == "single" or group == "single":
+    elif single:
         from .estimators import final_table
         from .store import read_metrics
 
@@ -170,12 +346,21 @@ def run(ctx: typer.Context,
     t0 = time.perf_counter()
     overrides = _overrides(ctx)
     if multirun:
+        from .config import compose_config
+
         points = _sweep_points(overrides)
-        for point in points:
+        runs = []
+        for point in points:  # check every point before running the first
             base = _experiment_group(point)
             swept = [ov for ov, orig in zip(point, overrides) if ov != orig]
-            name = _sweep_name(base, swept)
-            run_experiment(point + [f"experiment.name={name}", f"experiment.world_stream={base}"], quiet)
+            suffix = _sweep_name(base, swept)[len(base):]
+            if len(compose_config(point).experiment.stages) > 0:
+                runs.append((point, suffix))
+            else:
+                runs.append((point + [f"experiment.name={base}{suffix}", f"experiment.world_stream={base}"], ""))
+            plan_run(*runs[-1])
+        for point, suffix in runs:
+            run_experiment(point, quiet, suffix)
     else:
         run_experiment(overrides, quiet)
     typer.echo(f"done in {time.perf_counter() - t0:.1f} s", err=True)
@@ -233,19 +418,26 @@ def world_show(ctx: typer.Context,
                sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
                replication: int = typer.Option(0, min=0, help="Replication."),
                index: int = typer.Option(0, min=0, help="World index in the sequence."),
-               seed: int = typer.Option(None, help="A world_seed from a results row (overrides the above)."),
+               seed: int = typer.Option(None, min=0, help="A world_seed from a results row (overrides the above)."),
                file: Path = typer.Option(None, help="Draw this world file instead."),
                system: str = typer.Option(None, help="Also run this system on the world and draw its path."),
                out: Path = typer.Option(None, help="Write the drawing here (PNG or SVG)."),
                save: Path = typer.Option(None, help="Save the world as a JSON world file.")):
     """Regenerate any world of any run from its seed (or load a world file), describe it, draw it."""
     from .config import compose_config
-    from .world import load_world, save_world
+    from .world import WorldFileError, load_world, save_world
 
     overrides = [o for o in _overrides(ctx) if not o.startswith("experiment=")]
+    if experiment not in _groups():
+        known = sorted(_groups())
+        raise UserError(f"--experiment: unknown experiment {experiment!r} (known: {', '.join(known)})")
+    _check_image_path(out, "--out")
     cfg = compose_config(overrides + [f"experiment={experiment}"])
     if file is not None:
-        world, ws = load_world(file), None
+        try:
+            world, ws = load_world(file), None
+        except WorldFileError as exc:
+            raise UserError(f"--file: {exc}") from None
     else:
         ws, world = _world_for(cfg, experiment, sequence, replication, index, seed)
     typer.echo(f"world_seed={ws} size={world.width}x{world.height} obstacles={len(world.obs_x)} "
@@ -259,6 +451,8 @@ def world_show(ctx: typer.Context,
         if system not in cfg.systems:
             raise UserError(f"--system: unknown system {system!r} (known: {', '.join(cfg.systems)})")
         settings = settings_of(cc(overrides + ["experiment=single", f"system={system}"]))
+        # the robot moves in the world's own rectangle (a world file brings its size)
+        settings["world"]["width"], settings["world"]["height"] = float(world.width), float(world.height)
         rows, _, traces = run_sequence(settings, "replay", "replay", [{"clutter": world.clutter, "worlds": 1}], 0,
                                        system, trace_worlds=[0], world_override=world)
         path = traces[0]
@@ -273,6 +467,15 @@ def world_show(ctx: typer.Context,
 
         draw_world(world, out, path=path, title=f"world_seed {ws}")
         typer.echo(f"wrote {out}")
+
+
+def _check_image_path(out: Path | None, option: str) -> None:
+    if out is None:
+        return
+    if out.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise UserError(f"{option}: {str(out)!r} must end in .png, .svg or .pdf")
+    if out.is_dir():
+        raise UserError(f"{option}: {str(out)!r} is a directory")
 
 
 # --- cases --------------------------------------------------------------------------------------
@@ -299,6 +502,7 @@ def cases_plot(path: Path = typer.Argument(..., help="A case library (Parquet)."
     from .cases import load_library
     from .plots import draw_cases
 
+    _check_image_path(out, "--out")
     draw_cases(load_library(path), out)
     typer.echo(f"wrote {out}")
 

@@ -33,7 +33,7 @@ import re
 from importlib import resources
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 
 class ConfigError(ValueError):
@@ -87,10 +87,15 @@ def _suggest(word: str, options) -> str:
 
 # --- overrides -------------------------------------------------------------------------------------
 
+_PARSER = []
+
+
 def _parser():
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    return OverridesParser.create()
+    if not _PARSER:
+        _PARSER.append(OverridesParser.create())
+    return _PARSER[0]
 
 
 def parse_override(text: str):
@@ -181,7 +186,7 @@ def _override_key_of(exc: Exception, overrides: list[str]) -> str:
     return "overrides"
 
 
-def _compose_raw(overrides: list[str]) -> DictConfig:
+def _hydra_compose(overrides: list[str]) -> DictConfig:
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
@@ -191,6 +196,99 @@ def _compose_raw(overrides: list[str]) -> DictConfig:
             return compose(config_name="config", overrides=list(overrides))
     finally:
         GlobalHydra.instance().clear()
+
+
+_GROUP_CFG: dict[tuple, DictConfig] = {}
+
+
+def _split_groups(overrides: list[str]) -> tuple[tuple, list[str]]:
+    """(the group overrides, last one per group, in a canonical order; the other overrides in order)."""
+    groups: dict[str, str] = {}
+    rest = []
+    for o in overrides:
+        k = o.split("=", 1)[0]
+        if k.lstrip("+~") in GROUPS or "/" in k:
+            groups[k] = o
+        else:
+            rest.append(o)
+    return tuple(sorted(groups.values())), rest
+
+
+def _plain_option(group: str, option) -> dict | None:
+    """A group option file that is plain data for its own node (no defaults list, no @package)."""
+    if not isinstance(option, str) or group == "experiment":
+        return None
+    path = conf_dir() / group / f"{option}.yaml"
+    try:
+        text = path.read_text()
+    except OSError:
+        return None
+    if "@package" in text:
+        return None
+    data = OmegaConf.to_container(OmegaConf.create(text))
+    return data if isinstance(data, dict) and "defaults" not in data else None
+
+
+_DEFAULTS: dict[str, str] = {}
+
+
+def _default_choices() -> dict:
+    if not _DEFAULTS:
+        for entry in OmegaConf.to_container(OmegaConf.load(conf_dir() / "config.yaml")).get("defaults", []):
+            if isinstance(entry, dict):
+                _DEFAULTS.update({str(k): v for k, v in entry.items()})
+    return _DEFAULTS
+
+
+def _group_config(groups: tuple) -> DictConfig:
+    """Hydra's composition for these group choices, cached. A choice of a plain group (such as
+    system=static15, a file holding only its own node) is applied by replacing that node when the
+    rest of the composition left the node exactly as the default option wrote it: the same
+    result as Hydra's, without composing again for every system of a grid."""
+    if groups in _GROUP_CFG:
+        return _GROUP_CFG[groups]
+    rest, swaps = [], []
+    for g in groups:
+        ov = _parser().parse_override(g)
+        group = g.split("=", 1)[0]
+        option = ov.value() if group in GROUPS else None
+        data = _plain_option(group, option)
+        default = _plain_option(group, _default_choices().get(group)) if data is not None else None
+        if data is not None and default is not None:
+            swaps.append((group, data, default))
+        else:
+            rest.append(g)
+    if tuple(rest) not in _GROUP_CFG:
+        _GROUP_CFG[tuple(rest)] = _hydra_compose(rest)
+    base = _GROUP_CFG[tuple(rest)]
+    if not swaps:
+        return base
+    cfg = copy.deepcopy(base)
+    for group, data, default in swaps:
+        if OmegaConf.to_container(cfg[group], resolve=False) != default:
+            cfg = _hydra_compose(list(groups))  # another group touched the node: let Hydra merge
+            break
+        with open_dict(cfg):
+            cfg[group] = data
+    OmegaConf.set_struct(cfg, True)
+    _GROUP_CFG[groups] = cfg
+    return cfg
+
+
+def _compose_raw(overrides: list[str]) -> DictConfig:
+    """What Hydra's compose gives for these overrides. Hydra composes the defaults list from
+    the group choices, then applies the other overrides to it; the first part is cached per
+    group choice (a compose costs ~0.1 s and a grid plan needs dozens), the second is Hydra's
+    own code."""
+    groups, rest = _split_groups(overrides)
+    try:
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    except ImportError:  # pragma: no cover - another Hydra layout: compose every time
+        return _hydra_compose(overrides)
+    cfg = copy.deepcopy(_group_config(groups))
+    if rest:
+        ConfigLoaderImpl._apply_overrides_to_config(_parser().parse_overrides(rest), cfg)
+    return cfg
 
 
 _CACHE: dict[tuple, DictConfig] = {}
@@ -225,10 +323,9 @@ _BASE_CACHE: dict[tuple, dict] = {}
 
 def _base_of(overrides: list[str]) -> dict:
     """The config with the same group choices and no other override, as plain data."""
-    groups = tuple(o for o in overrides if o.split("=", 1)[0] in GROUPS)
+    groups, _ = _split_groups(overrides)
     if groups not in _BASE_CACHE:
-        base = _compose_raw(list(groups))
-        _BASE_CACHE[groups] = OmegaConf.to_container(base, resolve=False)
+        _BASE_CACHE[groups] = OmegaConf.to_container(_group_config(groups), resolve=False)
     return _BASE_CACHE[groups]
 
 

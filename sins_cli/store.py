@@ -59,16 +59,31 @@ def write_json(data, path: Path) -> None:
     _atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, sort_keys=True, default=str)))
 
 
-def check_writable(results_dir: str | Path) -> None:
-    """Raise StoreError unless results_dir can be created and written."""
+def check_writable(results_dir: str | Path, key: str = "results_dir") -> None:
+    """Raise StoreError unless ``results_dir`` is (or can become) a writable directory.
+
+    Nothing is created: the probe is a hidden file in the deepest directory of the
+    path that exists, removed at once, so a run refused for another reason
+    leaves no empty results directory behind.
+    """
     root = Path(results_dir)
+    probe_dir = root
+    while not probe_dir.exists():
+        if probe_dir.is_symlink():
+            raise StoreError(f"{key}: {str(probe_dir)!r} is a broken symbolic link")
+        if probe_dir.parent == probe_dir:
+            break
+        probe_dir = probe_dir.parent
+    if not probe_dir.is_dir():
+        what = "is" if probe_dir == root else f"is inside {str(probe_dir)!r}, which is"
+        raise StoreError(f"{key}: {str(root)!r} {what} a file, not a directory")
+    probe = probe_dir / f".sins-write-probe-{os.getpid()}"
     try:
-        root.mkdir(parents=True, exist_ok=True)
-        probe = root / f".write-probe-{os.getpid()}"
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise StoreError(f"results_dir: cannot write to {str(root)!r}: {exc.strerror or exc}") from None
+        where = str(root) if probe_dir == root else f"{root} (in {probe_dir})"
+        raise StoreError(f"{key}: cannot write to {where!r}: {exc.strerror or exc}") from None
 
 
 def git_info() -> dict:
@@ -100,15 +115,67 @@ def provenance(config: dict, seed: int) -> dict:
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
 
 
-def load_manifest(results_dir: str | Path, experiment: str) -> dict:
-    path = experiment_dir(results_dir, experiment) / MANIFEST
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(root: Path) -> int:
+    """Delete the hidden temporary files (``.<name>.<pid>.tmp``) that a writer killed mid-write
+    left under ``root``; those of live processes stay. Returns how many were removed."""
+    removed = 0
+    if not root.is_dir():
+        return 0
+    for tmp in root.rglob(".*.tmp"):
+        parts = tmp.name.rsplit(".", 2)
+        if len(parts) == 3 and parts[1].isdigit() and not _pid_alive(int(parts[1])):
+            try:
+                tmp.unlink()
+                removed += 1
+            except OSError:
+                pass
+    return removed
+
+
+def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool = True) -> dict:
+    """The experiment's manifest (an empty one if there is none).
+
+    With ``drop_missing`` (what a resuming stage wants), entries that are malformed
+    or whose file is gone are left out, so their tasks run again; leftover
+    temporaries of killed writers are removed. Without it, a missing file is a
+    StoreError (a reader must not silently lose rows).
+    """
+    root = experiment_dir(results_dir, experiment)
+    path = root / MANIFEST
     if not path.is_file():
         return {"experiment": experiment, "tasks": {}}
     try:
         data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise StoreError(f"manifest {str(path)!r} is unreadable: {exc}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise StoreError(f"manifest {str(path)!r} is unreadable ({type(exc).__name__}); delete it to recompute "
+                         f"the experiment") from None
+    if not isinstance(data, dict) or not isinstance(data.get("tasks", {}), dict):
+        raise StoreError(f"manifest {str(path)!r} is malformed; delete it to recompute the experiment")
     data.setdefault("tasks", {})
+    tasks = data["tasks"]
+    for task_id, entry in list(tasks.items()):
+        ok = (isinstance(entry, dict) and isinstance(entry.get("file"), str) and isinstance(entry.get("system"), str)
+              and isinstance(entry.get("config_hash"), str) and ".." not in Path(entry["file"]).parts)
+        if ok and (root / entry["file"]).is_file():
+            continue
+        if not drop_missing:
+            what = "is malformed" if not ok else f"lists {entry['file']!r}, which is missing"
+            raise StoreError(f"manifest {str(path)!r}: task {task_id!r} {what}; run the experiment again to "
+                             f"recompute it")
+        del tasks[task_id]
+    if drop_missing:
+        remove_stale_temporaries(root)
+        remove_stale_temporaries(Path(results_dir) / "traces" / f"experiment={experiment}")
     return data
 
 
@@ -124,21 +191,29 @@ def rows_table(rows: pd.DataFrame, metadata: dict) -> pa.Table:
     return table.replace_schema_metadata(md)
 
 
+def _read_table(path: Path) -> pd.DataFrame:
+    try:
+        return pq.read_table(path).to_pandas()
+    except Exception as exc:  # a damaged file: one line, not a traceback
+        raise StoreError(f"results file {str(path)!r} is unreadable ({type(exc).__name__}); delete it and its "
+                         f"manifest entry, or rerun with overwrite=true") from None
+
+
 def read_metrics(results_dir: str | Path, experiment: str, only_manifest: bool = True) -> pd.DataFrame:
     """All rows of one experiment (those listed in its manifest, by default)."""
     root = experiment_dir(results_dir, experiment)
-    manifest = load_manifest(results_dir, experiment)
     frames = []
     if only_manifest:
+        manifest = load_manifest(results_dir, experiment, drop_missing=False)
         entries = sorted(manifest["tasks"].values(), key=lambda e: e["file"])
         for e in entries:
-            df = pq.read_table(root / e["file"]).to_pandas()
+            df = _read_table(root / e["file"])
             df.insert(0, "system", e["system"])
             df.insert(0, "experiment", experiment)
             frames.append(df)
     else:
         for f in sorted(root.glob("system=*/*.parquet")):
-            df = pq.read_table(f).to_pandas()
+            df = _read_table(f)
             df.insert(0, "system", f.parent.name.split("=", 1)[1])
             df.insert(0, "experiment", experiment)
             frames.append(df)
