@@ -225,7 +225,7 @@ def bar_figure(groups: dict, metric_names, out: Path, title: str) -> None:
                 means.append(mu)
                 errs.append(0.0 if math.isnan(h) else h)
             x = np.arange(len(entries))
-            colors = ["tab:red" if lab == SINS_LABEL else ("tab:green" if lab.startswith("static-best") else "0.6")
+            colors = ["tab:red" if lab in (SINS_LABEL, "scratch") else ("tab:green" if lab.startswith("static-best") else "0.6")
                       for lab, _ in entries]
             ax.bar(x, means, yerr=errs, color=colors, capsize=3)
             ax.set_xticks(x)
@@ -318,11 +318,12 @@ def shortest_figures(results_dir, data: dict, outdir: Path) -> list[str]:
             r = (g["shortest_distance"] / g["optimal_distance"]).to_numpy()
             r = np.sort(r[np.isfinite(r)])
             if len(r):
-                lab = ("test " if name == "beyond_main" else name.replace("beyond_unseen_", "") + " ") + seq
-                ax.plot(r, 1.0 - np.arange(len(r)) / len(r), lw=1.2, label=lab)
-    ax.set_xscale("log")
-    ax.set_xlabel("shortest / Euclidean distance (log)", fontsize=9)
-    ax.set_ylabel("fraction of worlds >= x", fontsize=9)
+                fam = "test" if name == "beyond_main" else name.replace("beyond_unseen_", "")
+                lab = seq if fam == seq else f"{fam} {seq}"
+                ax.step(r, 1.0 - np.arange(len(r)) / len(r), where="post", lw=1.2, label=lab)
+    ax.set_yscale("log")
+    ax.set_xlabel("shortest / Euclidean distance", fontsize=9)
+    ax.set_ylabel("fraction of solvable worlds >= x (log)", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, outdir / "shortest_ratio.png")
@@ -560,7 +561,8 @@ def section_unseen(doc: Doc, data: dict, meta: dict, boot: dict, outdir: Path, s
             if bestdf is not None:
                 ent += [(lab, stats_of(bestdf, seq, lab)) for lab in ("static-best15", "static-best50")]
             ent.append((SINS_LABEL, stats_of(df, seq, SINS_LABEL)))
-            key = f"{exp.replace('beyond_unseen_', '')} {seq}"
+            fam = exp.replace("beyond_unseen_", "")
+            key = seq if fam == seq else f"{fam} {seq}"
             groups[key] = ent
             doc.p(f"**{title}, {seq}**, mean ± 95% CI over replications:")
             doc.table(["system"] + [METRICS[m][0] for m in ("solved", "steps", "collisions", "ratio_shortest")],
