@@ -64,6 +64,9 @@ sins:
   good_motion: 0.2
   # false freezes the library: retrieve and adapt, never learn
   learning: true
+  # ablation switches: false skips explore_schemas after a bad outcome / extend_case after a good one
+  explore: true
+  extend: true
   # start from a saved library (Parquet), or null for an empty one
   initial_cases: null
   # the system whose parameters SINS starts each world with

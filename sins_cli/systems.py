@@ -47,8 +47,9 @@ N_GEOM = 8
 K_ALPHA, K_BETA, K_LAMBDA, K_GOOD_MOTION = range(4)
 N_KNOBS = 4
 # modes: int64 array of switches
-M_KIND, M_CONTROL_INTERVAL, M_MAX_STEPS, M_LEARNING, M_RHO, M_WEIGHTS, M_ALIGN, M_INCREMENTAL, M_TRACE = range(9)
-N_MODES = 9
+(M_KIND, M_CONTROL_INTERVAL, M_MAX_STEPS, M_LEARNING, M_RHO, M_WEIGHTS, M_ALIGN, M_INCREMENTAL, M_TRACE,
+ M_EXPLORE, M_EXTEND) = range(11)
+N_MODES = 11
 # out: float64 array of per-world results
 (O_SOLVED, O_STEPS, O_DISTANCE, O_COLLISIONS, O_RETRIEVALS, O_CREATED, O_REINFORCED,
  O_EXPLORED, O_EXTENDED) = range(9)
@@ -171,10 +172,10 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
                     out[O_REINFORCED] += 1
                     # LEARN: extend when the prediction was good at the end of the sequence
                     at_end = recommended_position(lengths, n, previous_p) == lengths[n] - 1
-                    if good_prediction and at_end and lengths[n] < max_size:
+                    if modes[M_EXTEND] != 0 and good_prediction and at_end and lengths[n] < max_size:
                         extend_case(cases, lengths, n)
                         out[O_EXTENDED] += 1
-                else:
+                elif modes[M_EXPLORE] != 0:
                     rho = reject_value(interval_collisions, velocity, max_step,
                                        knobs[K_ALPHA], knobs[K_BETA], modes[M_RHO])
                     explore_schemas(cases, lengths, n, previous_p, rho, rng_state)

@@ -130,7 +130,7 @@ def warm_up() -> None:
     for kind in (0, 1, 2):
         for incremental in (0, 1):
             kernel = simulate.Kernel(np.array([10.0, 10.0, 1.0, 0.3, 2.0, 1.0, 5.0, 5.0]),
-                                     np.array([kind, 4, 20, 1, 0, 0, 0, incremental, 0], dtype=np.int64),
+                                     np.array([kind, 4, 20, 1, 0, 0, 0, incremental, 0, 1, 1], dtype=np.int64),
                                      np.array([0.5, 1.0, 0.9, 0.2]), np.array([1.0, 1.0, 0.3, 2.0]),
                                      np.array([0.5, 0.1, 0.0, 1.0]), np.array([5.0, 2.0, 2.0, 15.0]))
             simulate.simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3))

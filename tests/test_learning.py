@@ -305,3 +305,16 @@ def test_sins_collides_less_late_than_early_at_50_percent():
                               [{"clutter": 0.5, "worlds": 200}], 0, "sins")
     coll = np.array([r["virtual_collisions"] for r in rows], dtype=float)
     assert coll[150:].mean() < coll[:50].mean()
+
+
+def test_explore_and_extend_switches_turn_the_rules_off():
+    from sins_cli.simulate import run_sequence
+
+    seg = [{"clutter": 0.5, "worlds": 8}]
+    base, _, _ = run_sequence(settings_for("sins"), "t", "c50", seg, 0, "sins")
+    assert sum(r["explored"] for r in base) > 0 and sum(r["extended"] for r in base) > 0
+    no_explore, _, _ = run_sequence(settings_for("sins", "sins.explore=false"), "t", "c50", seg, 0, "sins")
+    assert sum(r["explored"] for r in no_explore) == 0
+    no_extend, lib, _ = run_sequence(settings_for("sins", "sins.extend=false"), "t", "c50", seg, 0, "sins")
+    assert sum(r["extended"] for r in no_extend) == 0
+    assert lib.lengths[: lib.n_cases].max() == 1
