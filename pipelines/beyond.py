@@ -81,13 +81,9 @@ SEARCH_CLUTTERS = {"c15": 0.15, "c50": 0.5}
 ABLATIONS = {
     "rho_literal": (["sins.rho_velocity=literal"],
                     "rho's velocity term as printed, beta * v / v_max (default: the text's beta * (1 - v / v_max), D8)"),
-    "no_explore": (["sins.alpha=0.0", "sins.beta=0.0"],
-                   "no explore, emulated exactly: alpha = beta = 0 makes rho = 0, and explore_schemas then sets "
-                   "C = (1 - 0) C + 0 * random = C (it still draws its four random numbers, so later noise "
-                   "draws shift: the same system, another random stream)"),
-    "max_size1": (["sins.max_size=1"],
-                  "no extend, approximated by max-size 1: cases never grow, but the environment history and "
-                  "the matching also shrink to one association, so this is not a pure no-extend switch"),
+    "no_explore": (["sins.explore=false"], "no explore: a bad outcome leaves the case unchanged (sins.explore)"),
+    "no_extend": (["sins.extend=false"], "no extend: cases never grow beyond one association (sins.extend); "
+                  "the environment history and the matching keep max-size 15"),
     "single_case": (["sins.max_cases=1"], "a single case (max-cases 1): create_case fires only for the first case"),
     "lam05": (["sins.lam=0.5"], "reinforcement rate lambda 0.5 instead of 0.9"),
 }
