@@ -282,6 +282,37 @@ def _check_executor(cfg) -> None:
                             f"{exc.strerror or exc or type(exc).__name__}") from None
 
 
+def clutter_warnings(plans) -> list[str]:
+    """One line per requested clutter the world generator cannot reach (D18): a sample world
+    (the first of its sequence) is generated; when it covers less than 95% of the request the
+    run goes on, and every row records ``achieved_clutter`` beside ``clutter``."""
+    from .seeding import world_seed, world_seed_sequence
+    from .simulate import world_settings
+    from .world import generate_world
+
+    seen = set()
+    lines = []
+    for _stage, _sov, tasks in plans:
+        for t in tasks:
+            w = t.settings["world"]
+            if w.get("file"):
+                continue
+            geometry = tuple(sorted((k, str(v)) for k, v in w.items() if k != "clutter"))
+            for seg in t.segments:
+                key = (float(seg["clutter"]), geometry)
+                if key in seen or key[0] <= 0:
+                    continue
+                seen.add(key)
+                ws = world_seed(int(t.settings["seed"]), t.stream, t.sequence, 0, 0)
+                world = generate_world(world_seed_sequence(ws), world_settings(t.settings, key[0]))
+                if world.achieved_clutter < 0.95 * key[0]:
+                    lines.append(f"warning: clutter {key[0]} (sequence {t.sequence!r} of {t.experiment}) is beyond "
+                                 f"the world generator's reach with world.allow_overlap={str(w['allow_overlap']).lower()}"
+                                 f" and world.max_attempts={w['max_attempts']}: a sample world reaches "
+                                 f"{world.achieved_clutter:.3f}; rows record achieved_clutter")
+    return lines
+
+
 def run_experiment(overrides: list[str], quiet: bool = False, suffix: str = "") -> list:
     """Run the experiment the overrides select (its stages, then its report).
 
@@ -299,6 +330,8 @@ def run_experiment(overrides: list[str], quiet: bool = False, suffix: str = "") 
     check_writable(cfg.results_dir)
     if not single:
         check_writable(cfg.reports_dir, "reports_dir")
+    for line in clutter_warnings(plans):
+        typer.echo(line, err=True)
     q = quiet or cfg.quiet
     summaries = []
     for stage, sov, _tasks in plans:
