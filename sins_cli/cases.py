@@ -125,12 +125,12 @@ def load_library(path: str | Path, max_cases: int | None = None, max_size: int |
     p = Path(path)
     where = f"case library {str(p)!r}"
     if not p.is_file():
-        raise CaseFileError(f"{where} does not exist" if not p.exists() else f"{where} is not a file")
+        raise CaseFileError(f"{where}: does not exist" if not p.exists() else f"{where}: not a file")
     try:
         table = pq.read_table(p)
     except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ArrowTypeError, MemoryError... on bad bytes
         detail = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise CaseFileError(f"{where} is not a readable Parquet file: {detail}") from None
+        raise CaseFileError(f"{where}: not a readable Parquet file ({detail})") from None
     try:
         md = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
     except UnicodeDecodeError:
@@ -190,9 +190,9 @@ def load_library(path: str | Path, max_cases: int | None = None, max_size: int |
     mc = max_cases or saved_cases
     ms = max_size or saved_size
     if n_cases > mc:
-        raise CaseFileError(f"{where} holds {n_cases} cases, more than max_cases={mc}")
+        raise CaseFileError(f"{where}: holds {n_cases} cases, more than max_cases={mc}")
     if len(case) > mc * ms:
-        raise CaseFileError(f"{where} holds {len(case)} associations, more than max_cases x max_size={mc * ms}")
+        raise CaseFileError(f"{where}: holds {len(case)} associations, more than max_cases x max_size={mc * ms}")
     lib = new_library(mc, ms)
     order_all = np.lexsort((pos, case))
     case_s, pos_s = case[order_all], pos[order_all]

@@ -8,6 +8,7 @@ can make prints one line, ``error: <key>: <what is wrong>``, and exits 2.
 from __future__ import annotations
 
 import itertools
+import re
 import json
 import sys
 import time
@@ -84,10 +85,12 @@ def _quiet_broken_pipe() -> int:
 def _usage_message(exc) -> str:
     from typer._click import exceptions as cx
 
+    from .config import label
+
     ctx = getattr(exc, "ctx", None)
     where = f" (see {ctx.command_path} --help)" if ctx is not None else ""
     if isinstance(exc, cx.NoSuchOption):
-        return f"{exc.option_name}: no such option{where}"
+        return f"{label(exc.option_name)}: no such option{where}"
     if isinstance(exc, cx.BadParameter):
         param = exc.param_hint or (exc.param.opts[0] if exc.param is not None and exc.param.opts else None) \
             or (exc.param.human_readable_name if exc.param is not None else "argument")
@@ -99,8 +102,8 @@ def _usage_message(exc) -> str:
         return f"{str(param).strip(chr(39))}: {detail}"
     msg = exc.format_message()
     if msg.startswith("No such command"):
-        name = msg.split("'")[1] if "'" in msg else msg
-        return f"{name}: no such command{where}"
+        m = re.match(r"No such command '(.*)'\.?$", msg, re.S)
+        return f"{label(m.group(1) if m else msg)}: no such command{where}"
     return f"usage: {msg}{where}"
 
 
@@ -155,12 +158,14 @@ def _guard(fn):
 
 
 def _overrides(ctx: typer.Context) -> list[str]:
+    from .config import label
+
     args = list(ctx.args)
     for a in args:
         if a.startswith("-"):
-            raise UserError(f"{a}: unknown option (settings are key=value; see --help)")
+            raise UserError(f"{label(a)}: unknown option (settings are key=value; see --help)")
         if "=" not in a:
-            raise UserError(f"{a}: not a key=value override")
+            raise UserError(f"{label(a)}: not a key=value override")
     return args
 
 

@@ -75,6 +75,15 @@ def _show(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def label(text) -> str:
+    """How a user's argument is named in a message: as typed, or quoted when it is empty,
+    has spaces at its ends or characters that do not print."""
+    text = str(text)
+    if text and text == text.strip() and text.isprintable() and len(text) <= 60:
+        return text
+    return _show(text)
+
+
 def _first_line(text: str) -> str:
     lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
     return lines[0] if lines else ""
@@ -104,14 +113,14 @@ def parse_override(text: str):
         raise ConfigError(f"overrides: {_show(text)} is not a key=value string")
     key_text = text.split("=", 1)[0]
     if "=" not in text:
-        raise ConfigError(f"{_show(text)[1:-1]}: not a key=value override")
+        raise ConfigError(f"{label(text)}: not a key=value override")
     if not key_text.strip().lstrip("+~"):
-        raise ConfigError(f"{_show(text)[1:-1]}: no key before '='")
+        raise ConfigError(f"{label(text)}: no key before '='")
     try:
         return _parser().parse_override(text)
     except Exception as exc:  # Hydra's grammar errors come in several types
         detail = _first_line(exc) or type(exc).__name__
-        raise ConfigError(f"{_show(key_text)[1:-1]}: cannot parse the override {_show(text)} ({detail})") from None
+        raise ConfigError(f"{label(key_text)}: cannot parse the override {_show(text)} ({detail})") from None
 
 
 def check_overrides(overrides: list[str], sweep: bool = False) -> None:

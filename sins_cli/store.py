@@ -152,15 +152,18 @@ def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool =
     """
     root = experiment_dir(results_dir, experiment)
     path = root / MANIFEST
+    if drop_missing:
+        remove_stale_temporaries(root)
+        remove_stale_temporaries(Path(results_dir) / "traces" / f"experiment={experiment}")
     if not path.is_file():
         return {"experiment": experiment, "tasks": {}}
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise StoreError(f"manifest {str(path)!r} is unreadable ({type(exc).__name__}); delete it to recompute "
+        raise StoreError(f"manifest {str(path)!r}: unreadable ({type(exc).__name__}); delete it to recompute "
                          f"the experiment") from None
     if not isinstance(data, dict) or not isinstance(data.get("tasks", {}), dict):
-        raise StoreError(f"manifest {str(path)!r} is malformed; delete it to recompute the experiment")
+        raise StoreError(f"manifest {str(path)!r}: malformed; delete it to recompute the experiment")
     data.setdefault("tasks", {})
     tasks = data["tasks"]
     for task_id, entry in list(tasks.items()):
@@ -173,9 +176,6 @@ def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool =
             raise StoreError(f"manifest {str(path)!r}: task {task_id!r} {what}; run the experiment again to "
                              f"recompute it")
         del tasks[task_id]
-    if drop_missing:
-        remove_stale_temporaries(root)
-        remove_stale_temporaries(Path(results_dir) / "traces" / f"experiment={experiment}")
     return data
 
 
@@ -195,8 +195,8 @@ def _read_table(path: Path) -> pd.DataFrame:
     try:
         return pq.read_table(path).to_pandas()
     except Exception as exc:  # a damaged file: one line, not a traceback
-        raise StoreError(f"results file {str(path)!r} is unreadable ({type(exc).__name__}); delete it and its "
-                         f"manifest entry, or rerun with overwrite=true") from None
+        raise StoreError(f"results file {str(path)!r}: unreadable ({type(exc).__name__}); delete it and run the "
+                         f"experiment again to recompute it") from None
 
 
 def read_metrics(results_dir: str | Path, experiment: str, only_manifest: bool = True) -> pd.DataFrame:

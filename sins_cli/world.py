@@ -242,14 +242,14 @@ def world_from_bytes(raw: bytes, name: str = "<world>") -> World:
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise WorldFileError(f"{where} is not UTF-8 text (byte {exc.start})") from None
+        raise WorldFileError(f"{where}: not UTF-8 text (byte {exc.start})") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise WorldFileError(f"{where} is not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") \
+        raise WorldFileError(f"{where}: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") \
             from None
     except RecursionError:
-        raise WorldFileError(f"{where} is not a world: JSON nested too deeply") from None
+        raise WorldFileError(f"{where}: not a world (JSON nested too deeply)") from None
     try:
         return world_from_dict(data)
     except WorldFileError as exc:
@@ -264,5 +264,5 @@ def load_world(path: str | Path) -> World:
     try:
         raw = p.read_bytes()
     except OSError as exc:
-        raise WorldFileError(f"cannot read world file {str(p)!r}: {exc.strerror or exc}") from None
+        raise WorldFileError(f"world file {str(p)!r}: cannot read it ({exc.strerror or exc})") from None
     return world_from_bytes(raw, str(p))
