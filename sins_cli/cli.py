@@ -554,11 +554,21 @@ def report(ctx: typer.Context,
     """Regenerate a report from the Parquet results alone (reports/<experiment>/)."""
     from pipelines import report as report_stage
 
-    from .config import compose_config
+    from .config import ConfigError, Name, compose_config
+    from .store import check_writable, experiment_dir
 
     overrides = _overrides(ctx)
+    try:
+        Name()(experiment, "--experiment")
+    except ConfigError as exc:
+        raise UserError(str(exc)) from None
     cfg = compose_config(overrides + [f"experiment={experiment}"] if experiment in _groups() else overrides)
-    exps = [str(s) for s in cfg.experiment.stages] if experiment == "paper" else [experiment]
+    exps = [str(s) for s in cfg.experiment.stages] if len(cfg.experiment.stages) and experiment in _groups() \
+        else [experiment]
+    if not any((experiment_dir(cfg.results_dir, e) / "_manifest.json").is_file() for e in exps):
+        raise UserError(f"results_dir: no results of {', '.join(exps)} under {str(cfg.results_dir)!r} "
+                        f"(run `sins run` first, or set results_dir)")
+    check_writable(cfg.reports_dir, "reports_dir")
     typer.echo(report_stage.run(overrides, experiments=exps, name=experiment))
 
 

@@ -295,3 +295,22 @@ def test_world_show_and_save_roundtrip(tmp_path):
     r2 = invoke("world", "show", "--file", tmp_path / "w.json", "--system", "static15")
     assert r2.exit_code == 0, r2.output
     assert r.stdout.splitlines()[0].split(" ", 1)[1] == r2.stdout.splitlines()[0].split(" ", 1)[1]
+
+
+def test_report_needs_results_and_a_writable_reports_dir(tmp_path):
+    assert_one_line_error(invoke("report", f"results_dir={tmp_path / 'none'}", f"reports_dir={tmp_path / 'rep'}"),
+                          "results_dir", "no results")
+    assert not (tmp_path / "rep").exists()
+    assert_one_line_error(invoke("report", "--experiment", "../x"), "--experiment")
+    results = tmp_path / "results"
+    r = invoke("run", "experiment=single", "worlds=1", "executor=serial", "max_steps=50", f"results_dir={results}")
+    assert r.exit_code == 0, r.output
+    (tmp_path / "file").write_text("")
+    assert_one_line_error(invoke("report", "--experiment", "single", f"results_dir={results}",
+                                 f"reports_dir={tmp_path / 'file'}"), "reports_dir", "is a file")
+
+
+def test_unwritable_output_files_are_one_line(tmp_path):
+    assert_one_line_error(invoke("world", "show", "--save", tmp_path / "no" / "such" / "dir" / "w.json"))
+    (tmp_path / "d.png").mkdir()
+    assert_one_line_error(invoke("world", "show", "--out", tmp_path / "d.png"), "--out", "directory")
