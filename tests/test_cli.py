@@ -314,3 +314,28 @@ def test_unwritable_output_files_are_one_line(tmp_path):
     assert_one_line_error(invoke("world", "show", "--save", tmp_path / "no" / "such" / "dir" / "w.json"))
     (tmp_path / "d.png").mkdir()
     assert_one_line_error(invoke("world", "show", "--out", tmp_path / "d.png"), "--out", "directory")
+
+
+def test_cached_composition_equals_hydra_compose():
+    """compose_config composes each group choice once and applies the other overrides with
+    Hydra's own code: the result must be Hydra's compose, errors included."""
+    from omegaconf import OmegaConf
+
+    from sins_cli import config as C
+
+    cases = [[], ["experiment=set2", "sins.max_cases=30"], ["system=static50", "experiment=single", "world.clutter=0.5"],
+             ["+foo=1"], ["sins.max_case=3"], ["sins=3"], ["++seed=4"], ["+seed=3"], ["trace=[1]"],
+             ["experiment=set1", "system=sins", "system=static15"], ["+systems.x={kind:static}"],
+             ["experiment=paper", "executor=dask", "executor.address=tcp://h:1"]]
+    cases += [[f"experiment={e}", f"system={s}", f"executor={x}", "world=default", "robot=default"]
+              for e in C.group_options("experiment") for s in C.group_options("system")[:2]
+              for x in C.group_options("executor")]
+    for ov in cases:
+        got = []
+        for compose in (C._compose_raw, C._hydra_compose):
+            try:
+                cfg = compose(ov)
+                got.append((OmegaConf.to_yaml(cfg), OmegaConf.is_struct(cfg)))
+            except Exception as exc:  # noqa: BLE001 - the same error either way
+                got.append((type(exc).__name__, str(exc)))
+        assert got[0] == got[1], ov
