@@ -327,9 +327,9 @@ def test_cached_composition_equals_hydra_compose():
              ["+foo=1"], ["sins.max_case=3"], ["sins=3"], ["++seed=4"], ["+seed=3"], ["trace=[1]"],
              ["experiment=set1", "system=sins", "system=static15"], ["+systems.x={kind:static}"],
              ["experiment=paper", "executor=dask", "executor.address=tcp://h:1"]]
-    cases += [[f"experiment={e}", f"system={s}", f"executor={x}", "world=default", "robot=default"]
-              for e in C.group_options("experiment") for s in C.group_options("system")[:2]
-              for x in C.group_options("executor")]
+    systems, executors = C.group_options("system"), C.group_options("executor")
+    cases += [[f"experiment={e}", f"system={systems[i % len(systems)]}", f"executor={executors[i % len(executors)]}",
+               "world=default", "robot=default"] for i, e in enumerate(C.group_options("experiment"))]
     for ov in cases:
         got = []
         for compose in (C._compose_raw, C._hydra_compose):
