@@ -599,7 +599,7 @@ def test_ctrl_c_with_local_workers_keeps_finished_tasks(tmp_path, reference):
     assert code == 130 and MESSAGE in lines, lines[-5:]
     _resume_identical(results, reference, done)
     INTERRUPT_LOG.append(f"SIGINT to the process group, local: exit 130, {done} of 20 tasks kept, resumed -> "
-                         f"identical; {len(lines) - 1} lines from the workers before the message")
+                         f"identical; {len(lines) - 1} lines from the workers besides the message")
 
 
 @pytest.mark.xfail(strict=False, reason="the pool's workers print KeyboardInterrupt tracebacks: "
