@@ -85,20 +85,14 @@ def library_table(lib: Library):
 
 def save_library(lib: Library, path: str | Path, extra_meta: dict | None = None) -> None:
     """Write a library atomically (temporary file, then rename)."""
-    import os
-
-    import pyarrow.parquet as pq
+    from .store import write_table
 
     table = library_table(lib)
     if extra_meta:
         md = dict(table.schema.metadata)
         md[b"provenance"] = json.dumps(extra_meta, sort_keys=True).encode()
         table = table.replace_schema_metadata(md)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name("." + path.name + ".tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    write_table(table, Path(path))
 
 
 INT_COLUMNS = ("case", "position", "used", "pred_used")

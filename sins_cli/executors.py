@@ -13,6 +13,7 @@ bit for bit, whatever the executor and however many workers.
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Iterator
 
 from .tasks import Task, TaskResult, run_task, warm_up
@@ -40,10 +41,18 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
         yield from run_serial(tasks)
         return
     pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=warm_up)
+    pending = set()
+    queue = list(tasks)
+    # workers are spawned by the first submissions: they inherit an ignored SIGINT (through
+    # their imports too), so Ctrl-C interrupts only this process, which shuts the pool down
+    old_handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        while queue and len(pending) < 2 * n:
+            pending.add(pool.submit(run_task, queue.pop(0)))
+    finally:
+        signal.signal(signal.SIGINT, old_handler)
     try:
         # keep a bounded number of tasks in flight so an interrupt leaves little half-done
-        pending = set()
-        queue = list(tasks)
         while queue or pending:
             while queue and len(pending) < 2 * n:
                 pending.add(pool.submit(run_task, queue.pop(0)))

@@ -97,6 +97,9 @@ def simulate_world(world: World, kernel: Kernel, rng_state: np.ndarray, library:
                    trace: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """Run one world; returns (the kernel's output array, wall time [ms])."""
     out = np.zeros(S.N_OUT)
+    # the robot's rectangle is the world's own (a world file brings its size)
+    kernel.geom[S.G_WIDTH] = world.width
+    kernel.geom[S.G_HEIGHT] = world.height
     if trace is None:
         trace = np.zeros((1, 6))
     t0 = time.perf_counter_ns()

@@ -34,6 +34,9 @@ class Task:
     settings: dict
     config_hash: str
     trace_worlds: list = field(default_factory=list)
+    # the contents of input files (a world file, an initial case library), read once by the
+    # planner so that workers on other machines need no shared disk
+    inputs: dict = field(default_factory=dict)
 
     @property
     def task_id(self) -> str:
@@ -98,6 +101,7 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
     stream = exp.world_stream or exp.name
     points = grid_points(cfg, overrides)
     tasks = []
+    loaded: dict = {}
     for seq_label, segments in exp.sequences.items():
         segs = [{"clutter": float(s["clutter"]), "worlds": int(s["worlds"])} for s in segments]
         for settings in points:
@@ -106,9 +110,32 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
                 h = config_hash({"settings": _hashed_settings(settings), "segments": segs, "replication": rep,
                                  "sequence": seq_label, "stream": stream,
                                  "trace": list(cfg.trace.worlds)})
-                tasks.append(Task(exp.name, stream, str(seq_label), segs, point, settings["system"]["name"], rep, settings,
-                                  h, list(cfg.trace.worlds)))
+                tasks.append(Task(exp.name, stream, str(seq_label), segs, point, settings["system"]["name"], rep,
+                                  settings, h, list(cfg.trace.worlds), _inputs(settings, loaded)))
     return tasks
+
+
+def _inputs(settings: dict, loaded: dict) -> dict:
+    """The input files a task needs, read (and checked) once per path."""
+    from .cases import load_library
+    from .world import load_world
+
+    out = {}
+    wfile = settings["world"].get("file")
+    if wfile:
+        key = ("world", wfile)
+        if key not in loaded:
+            loaded[key] = load_world(wfile).to_dict()
+        out["world"] = loaded[key]
+    sins = settings["sins"]
+    if settings["system"]["kind"] == "sins" and sins.get("initial_cases"):
+        key = ("cases", sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
+        if key not in loaded:
+            lib = load_library(sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
+            loaded[key] = {"cases": lib.cases, "lengths": lib.lengths, "meta": lib.meta, "stats": lib.stats,
+                           "used": lib.used}
+        out["initial_cases"] = loaded[key]
+    return out
 
 
 _WARM = False
@@ -139,18 +166,21 @@ def warm_up() -> None:
 
 def run_task(task: Task) -> TaskResult:
     """Run one task: its system through its world sequence, one replication."""
-    from .cases import load_library
+    from .cases import Library
     from .simulate import run_sequence
-    from .world import load_world
+    from .world import world_from_dict
 
     warm_up()
     t0 = time.perf_counter()
     settings = task.settings
-    library = None
     sins = settings["sins"]
-    if settings["system"]["kind"] == "sins" and sins.get("initial_cases"):
-        library = load_library(sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
-    world_override = load_world(settings["world"]["file"]) if settings["world"].get("file") else None
+    inputs = task.inputs or _inputs(settings, {})
+    library = None
+    if "initial_cases" in inputs:
+        a = inputs["initial_cases"]
+        library = Library(a["cases"].copy(), a["lengths"].copy(), a["meta"].copy(), a["stats"].copy(),
+                          a["used"].copy(), np.zeros((a["cases"].shape[1], a["cases"].shape[2])))
+    world_override = world_from_dict(inputs["world"]) if "world" in inputs else None
     rows, lib, traces = run_sequence(settings, task.stream, task.sequence, task.segments, task.replication,
                                      task.point, library=library, trace_worlds=task.trace_worlds,
                                      world_override=world_override)

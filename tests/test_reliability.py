@@ -602,8 +602,6 @@ def test_ctrl_c_with_local_workers_keeps_finished_tasks(tmp_path, reference):
                          f"identical; {len(lines) - 1} lines from the workers besides the message")
 
 
-@pytest.mark.xfail(strict=False, reason="the pool's workers print KeyboardInterrupt tracebacks: "
-                                        "sins_cli/executors.py should start them with SIGINT ignored")
 def test_ctrl_c_with_local_workers_prints_one_line(tmp_path):
     code, lines, _done, _results = _interrupt(tmp_path, "local", True, seed=9)
     assert code == 130 and lines == [MESSAGE], lines
