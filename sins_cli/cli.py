@@ -176,8 +176,9 @@ def _print_table(df, title: str | None = None) -> None:
     table = Table(title=title)
     for col in df.columns:
         table.add_column(str(col), justify="right" if df[col].dtype.kind in "fi" else "left")
-    for _, row in df.iterrows():
-        table.add_row(*[f"{v:.2f}" if isinstance(v, float) else str(v) for v in row])
+    floats = [df[c].dtype.kind == "f" for c in df.columns]
+    for row in df.itertuples(index=False):  # itertuples keeps each column's own type
+        table.add_row(*[f"{v:.2f}" if f else str(v) for v, f in zip(row, floats)])
     Console(width=200).print(table)
 
 
