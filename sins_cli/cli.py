@@ -592,6 +592,17 @@ def calibrate(ctx: typer.Context, quick: bool = typer.Option(False, help="A smal
 
 @app.command(context_settings=EXTRA)
 @_guard
+def beyond(ctx: typer.Context):
+    """Beyond the paper (issue 8): true shortest paths, static-best, transfer, ablations and
+    unseen worlds, each a resumable stage; writes reports/beyond/report.md. Same as
+    `python -m pipelines.beyond`; `beyond.*` overrides set the stage's own budget."""
+    from pipelines import beyond as beyond_stage
+
+    typer.echo(beyond_stage.run(_overrides(ctx)))
+
+
+@app.command(context_settings=EXTRA)
+@_guard
 def bench(ctx: typer.Context, quick: bool = typer.Option(False, help="A short workload (under a minute)."),
           out: Path = typer.Option(Path("bench.json"), help="Where to write bench.json.")):
     """Benchmark the kernels and the pipeline; prints a table and writes bench.json."""
