@@ -20,23 +20,31 @@ import time
 from pathlib import Path
 
 
-def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str]) -> dict:
+def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str], repeats: int = 5) -> dict:
+    """Steps per second of one system on a fixed sequence of worlds: the fastest of
+    ``repeats`` identical runs (the results are deterministic; the fastest run is
+    the one least disturbed by the rest of the machine)."""
     from .config import compose_config, settings_of
     from .simulate import run_sequence
     from .tasks import warm_up
 
     warm_up()
-    settings = settings_of(compose_config(["experiment=single", f"system={system}"] + extra))
-    rows, _, _ = run_sequence(settings, "bench", f"c{clutter}", [{"clutter": clutter, "worlds": worlds}], 0, system)
+    settings = settings_of(compose_config(["experiment=single", f"system={system}", "world.shortest_path=false"]
+                                          + extra))
+    best = None
+    for _ in range(repeats):
+        rows, _, _ = run_sequence(settings, "bench", f"c{clutter}", [{"clutter": clutter, "worlds": worlds}], 0,
+                                  system)
+        ms = sum(r["time_ms"] for r in rows)
+        best = ms if best is None else min(best, ms)
     steps = sum(r["steps"] for r in rows)
-    ms = sum(r["time_ms"] for r in rows)
-    return {"steps": steps, "seconds": ms / 1e3, "steps_per_s": steps / (ms / 1e3), "ms_per_world": ms / worlds}
+    return {"steps": steps, "seconds": best / 1e3, "steps_per_s": steps / (best / 1e3), "ms_per_world": best / worlds}
 
 
 _PURE = """
 import json, sys, time
 from sins_cli.bench import _kernel_rate
-print(json.dumps(_kernel_rate(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), [])))
+print(json.dumps(_kernel_rate(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), [], repeats=1)))
 """
 
 _COMPILE = """
@@ -70,7 +78,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     from rich.table import Table
 
     extra = list(overrides or [])
-    worlds = 60 if quick else 300
+    worlds = 100 if quick else 1000
     result: dict = {"quick": quick, "worlds_per_measure": worlds}
     with tempfile.TemporaryDirectory() as cache:
         result["compile_s"] = float(_subprocess_json(_COMPILE, [], {"NUMBA_CACHE_DIR": cache}))
