@@ -40,10 +40,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pipelines.stage import StageSummary, _write_result, run_stage
+from pipelines import stage
+from pipelines.stage import StageSummary, run_stage
 from sins_cli import store
 from sins_cli.config import compose_config, config_hash, settings_of
-from sins_cli.executors import run_tasks
 from sins_cli.tasks import plan_tasks
 
 TRAIN_STREAM = "beyond-training"
@@ -298,31 +298,8 @@ def learned_libraries(results_dir, sequence: str) -> dict[int, Path]:
 
 
 def run_planned(cfg, tasks, quiet: bool) -> StageSummary:
-    """run_stage's loop over tasks planned (and possibly edited) by the caller: skip the tasks the
-    manifest lists with the same config hash, run the rest, write each as it finishes."""
-    t0 = time.perf_counter()
-    experiment = cfg.experiment.name
-    store.check_writable(cfg.results_dir)
-    manifest = store.load_manifest(cfg.results_dir, experiment)
-    prov = store.provenance(settings_of(cfg), int(cfg.seed))
-    manifest["provenance"] = prov
-    done = manifest["tasks"]
-    planned = {t.task_id for t in tasks}
-    for stale in [k for k in done if k not in planned]:
-        del done[stale]
-    todo = [t for t in tasks if cfg.overwrite or done.get(t.task_id, {}).get("config_hash") != t.config_hash]
-    by_id = {t.task_id: t for t in todo}
-    store.save_manifest(cfg.results_dir, experiment, manifest)
-    for result in run_tasks(todo, dict(cfg.executor)):
-        task = by_id[result.task_id]
-        _write_result(cfg, task, result, prov)
-        done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "rows": len(result.rows),
-                              "system": task.system, "point": task.point, "sequence": task.sequence,
-                              "replication": task.replication, "wall_s": round(result.wall_s, 3)}
-        store.save_manifest(cfg.results_dir, experiment, manifest)
-    summary = StageSummary(experiment, len(tasks), len(todo), len(tasks) - len(todo),
-                           sum(t.n_worlds for t in todo), time.perf_counter() - t0,
-                           str(store.experiment_dir(cfg.results_dir, experiment)))
+    """``pipelines.stage.run_planned``, with the summary line logged."""
+    summary = stage.run_planned(cfg, tasks, quiet)
     _log(summary.line(), quiet)
     return summary
 

@@ -103,13 +103,18 @@ def _write_result(cfg, task, result, prov) -> None:
 
 def run_stage(experiment: str, overrides: list[str], quiet: bool | None = None) -> StageSummary:
     """Run (or resume) every task of ``experiment``; returns a summary."""
-    t0 = time.perf_counter()
     overrides = [o for o in overrides if not o.startswith("experiment=")] + [f"experiment={experiment}"]
     cfg = compose_config(overrides)
-    experiment = cfg.experiment.name
-    quiet = cfg.quiet if quiet is None else quiet
     store.check_writable(cfg.results_dir)
-    tasks = plan_tasks(cfg, overrides)
+    return run_planned(cfg, plan_tasks(cfg, overrides), cfg.quiet if quiet is None else quiet)
+
+
+def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
+    """The stage loop over tasks planned (and possibly edited) by the caller: skip the tasks the
+    manifest lists with the same config hash, run the rest, write each as it finishes."""
+    t0 = time.perf_counter()
+    experiment = cfg.experiment.name
+    store.check_writable(cfg.results_dir)
     manifest = store.load_manifest(cfg.results_dir, experiment)
     prov = store.provenance(settings_of(cfg), int(cfg.seed))
     manifest["provenance"] = prov
