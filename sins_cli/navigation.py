@@ -37,23 +37,9 @@ def repulsion_magnitude(d, radius, safety_margin, sphere_of_influence):
 def avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, out):
     """AVOID-STATIC-OBSTACLE before its gain: the summed repulsion of all
     obstacles (``repulsion_magnitude`` each), directed away from each centre.
-    Writes the vector into ``out[0:2]``."""
-    vx = 0.0
-    vy = 0.0
-    for i in range(obs_x.shape[0]):
-        dx = px - obs_x[i]
-        dy = py - obs_y[i]
-        d = math.sqrt(dx * dx + dy * dy)
-        mag = repulsion_magnitude(d, obs_r[i], safety_margin, sphere_of_influence)
-        if mag == 0.0:
-            continue
-        if d > 0.0:
-            vx += mag * dx / d
-            vy += mag * dy / d
-        else:
-            vx += mag  # at the exact centre any direction is "away"
-    out[0] = vx
-    out[1] = vy
+    Writes the vector into ``out[0:2]``. (The control loop computes it together
+    with the obstacle sensors in ``avoid_and_sense``.)"""
+    avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, 0.0, out)
 
 
 @njit(cache=True)
