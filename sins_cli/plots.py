@@ -54,7 +54,8 @@ def draw_cases(lib, out) -> None:
     n = max(1, lib.n_cases)
     cols = min(n, 5)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(2 * rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False, sharey=True)
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(3.2 * cols, 3.4 * rows), squeeze=False, sharey=True,
+                             constrained_layout=True)
     for c in range(rows * cols):
         ax_in = axes[2 * (c // cols), c % cols]
         ax_out = axes[2 * (c // cols) + 1, c % cols]
@@ -69,6 +70,8 @@ def draw_cases(lib, out) -> None:
             ax_out.plot(q, lib.cases[c, :length, 4 + d], marker=".", label=VALUE_NAMES[4 + d])
         ax_in.set_title(f"case {c} (used {int(lib.used[c, 0])})", fontsize=8)
         ax_in.set_ylim(-0.05, 1.05)
+        ax_in.tick_params(labelsize=7)
+        ax_out.tick_params(labelsize=7)
         ax_out.set_xlabel("position", fontsize=7)
     axes[0, 0].legend(fontsize=6, loc="upper right")
     axes[1, 0].legend(fontsize=6, loc="upper right")
