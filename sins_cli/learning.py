@@ -29,7 +29,7 @@ ALIGN_PRINTED = 1
 SKIP_SLACK = 1.0 + 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def association_distance(hist, row, cases, n, q):
     """Sum over the 8 values of (E(i) - C^n(q))^2, E(i) being ``hist[row]``."""
     s = 0.0
@@ -39,7 +39,7 @@ def association_distance(hist, row, cases, n, q):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def similarity_sum(hist, hist_meta, cases, n, p):
     """(p + 1) * SM(E, C^n, p): the squared differences of E(i) and C^n(p - i) for
     i = 0..min(p, l_E - 1), summed from the oldest pair (i = min(p, l_E - 1)) to the
@@ -59,7 +59,7 @@ def similarity_sum(hist, hist_meta, cases, n, p):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def similarity_metric(hist, hist_meta, cases, n, p):
     """SM(E, C, p), section 2.4.2, with w_j = w_k = 1: the sum of squared
     differences of the environment's and the case's vectors aligned at position
@@ -67,7 +67,7 @@ def similarity_metric(hist, hist_meta, cases, n, p):
     return similarity_sum(hist, hist_meta, cases, n, p) / (p + 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def update_match_stats(mean, var, used, x):
     """The running mean and variance of section 2.4.2 after one more value x.
 
@@ -85,7 +85,7 @@ def update_match_stats(mean, var, used, x):
     return new_mean, new_var
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def recompute_sums(hist, hist_meta, cases, n, length, sums):
     """sums[n, p] = similarity_sum(..., n, p) for every p of case n, in one sweep
     over the history: for each E(i), oldest first, add its pair with C(p - i) to
@@ -106,7 +106,7 @@ def recompute_sums(hist, hist_meta, cases, n, length, sums):
             row = 0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incremental, out):
     """retrieve_best_case (section 2.4.2): the (n_best, p_best) minimising
     SM(E, C^n, p) over every case n and every position 0 <= p <= l_C - 1, by
@@ -145,14 +145,14 @@ def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incre
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def recommended_position(lengths, n, p):
     """The case position whose outputs follow a match at p: p + 1, or the last
     association when the match is at the end of the case (D9)."""
     return min(p + 1, lengths[n] - 1)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def adapt_schemas(cases, lengths, n, p, lo, hi, params):
     """adapt_schemas (section 2.4.3): Parameter_k = C_output_k(p_best + 1),
     mapped from [0, 1] back to each parameter's range."""
@@ -161,7 +161,7 @@ def adapt_schemas(cases, lengths, n, p, lo, hi, params):
         params[k] = lo[k] + cases[n, q, N_INPUTS + k] * (hi[k] - lo[k])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def prediction_similarity(hist, hist_meta, cases, lengths, n, p):
     """How well the case predicted the situation that followed its match at p:
     sum over the inputs of (E_input(0) - C_input(p + 1))^2 (section 2.4.4, extend)."""
@@ -174,7 +174,7 @@ def prediction_similarity(hist, hist_meta, cases, lengths, n, p):
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def reinforce_schemas(cases, lengths, n, p, hist, hist_meta, lam, weights, align):
     """reinforce_schemas (section 2.4.4), read as an increment:
 
@@ -205,7 +205,7 @@ def reinforce_schemas(cases, lengths, n, p, hist, hist_meta, lam, weights, align
             cases[n, q, d] += w * (hist[row, d] - cases[n, q, d])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def reject_value(collisions, velocity, max_velocity, alpha, beta, rho_mode):
     """rho of explore_schemas (section 2.4.4):
     rho = min(1, alpha * collisions + beta * term), with term = 1 - v / v_max
@@ -219,7 +219,7 @@ def reject_value(collisions, velocity, max_velocity, alpha, beta, rho_mode):
     return min(1.0, alpha * collisions + beta * term)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def explore_schemas(cases, lengths, n, p, rho, rng_state):
     """explore_schemas (section 2.4.4): move the outputs at p_best + 1 towards a
     random value in the allowed range, C = (1 - rho) C + rho random(0, 1)."""
@@ -229,7 +229,7 @@ def explore_schemas(cases, lengths, n, p, rho, rng_state):
         cases[n, q, N_INPUTS + k] = (1.0 - rho) * cases[n, q, N_INPUTS + k] + rho * r
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def extend_case(cases, lengths, n):
     """extend_case (section 2.4.4): duplicate the case's last association,
     C(p_best + 2) = C(p_best + 1). The caller checks the trigger and max-size."""
@@ -239,7 +239,7 @@ def extend_case(cases, lengths, n):
     lengths[n] = last + 2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def create_case(cases, lengths, meta, stats, used, hist, hist_meta):
     """create_case (section 2.4.4): a new case of one association, C(0) = E(0).
     Returns its index; the caller checks that the library has room."""
@@ -256,7 +256,7 @@ def create_case(cases, lengths, meta, stats, used, hist, hist_meta):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def is_poor_match(stats, used, n, sm):
     """The relative similarity criterion for create_case: the match is worse than
     the case's past mean by more than one standard deviation. A case never
@@ -266,7 +266,7 @@ def is_poor_match(stats, used, n, sm):
     return sm > stats[n, 0] + math.sqrt(stats[n, 1])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def is_good_prediction(stats, used, n, pred):
     """The relative similarity criterion for extend_case: the prediction is within
     one standard deviation of the case's mean predictive similarity (a first

@@ -20,7 +20,7 @@ from .rng import next_uniform
 INFINITE_REPULSION = 1.0e6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def repulsion_magnitude(d, radius, safety_margin, sphere_of_influence):
     """AVOID-STATIC-OBSTACLE's magnitude for one obstacle at centre distance d:
     ``INFINITE_REPULSION`` for d <= r + m, ``(S - (d - r - m)) / S`` for
@@ -33,7 +33,7 @@ def repulsion_magnitude(d, radius, safety_margin, sphere_of_influence):
     return (sphere_of_influence - (d - inner)) / sphere_of_influence
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, out):
     """AVOID-STATIC-OBSTACLE before its gain: the summed repulsion of all
     obstacles (``repulsion_magnitude`` each), directed away from each centre.
@@ -42,7 +42,7 @@ def avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_
     avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, 0.0, out)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def move_to_goal(px, py, gx, gy, out):
     """MOVE-TO-GOAL before its gain: the unit vector from the robot to the goal."""
     dx = gx - px
@@ -56,7 +56,7 @@ def move_to_goal(px, py, gx, gy, out):
         out[1] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def noise(noise_state, persistence, rng_state, out):
     """NOISE before its gain: a unit vector in a random direction, held for
     ``persistence`` steps [steps, integer >= 1].
@@ -74,7 +74,7 @@ def noise(noise_state, persistence, rng_state, out):
     out[1] = noise_state[1]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def clip_to_max_step(vx, vy, max_step, out):
     """Clip the resultant velocity to the robot's maximum step [u/step]."""
     mag = math.sqrt(vx * vx + vy * vy)
@@ -85,7 +85,7 @@ def clip_to_max_step(vx, vy, max_step, out):
     out[1] = vy
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def inside_any_obstacle(px, py, obs_x, obs_y, obs_r):
     """True when the point lies strictly inside an obstacle."""
     for i in range(obs_x.shape[0]):
@@ -96,7 +96,7 @@ def inside_any_obstacle(px, py, obs_x, obs_y, obs_r):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def sense_obstacles(px, py, obs_x, obs_y, obs_r, safety_margin, sensor_range):
     """(virtual collision, obstacles sensed) at the robot's position.
 
@@ -117,7 +117,7 @@ def sense_obstacles(px, py, obs_x, obs_y, obs_r, safety_margin, sensor_range):
     return collision, sensed
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, sensor_range, out):
     """``avoid_static_obstacle`` and ``sense_obstacles`` at one position in one pass
     over the obstacles (one square root each): writes the repulsion into ``out``
@@ -154,7 +154,7 @@ def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influe
     return collision, sensed
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def execute_step(pos, params, goal, obs_x, obs_y, obs_r, width, height, max_step, avoid, noise_state,
                  rng_state, work):
     """Move the robot one step with schema parameters ``params`` and return the

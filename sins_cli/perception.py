@@ -18,7 +18,7 @@ N_OUTPUTS = 4
 N_VALUES = N_INPUTS + N_OUTPUTS
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def clip01(x):
     if x < 0.0:
         return 0.0
@@ -27,28 +27,28 @@ def clip01(x):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def normalise_params(params, lo, hi, out):
     """Schema parameters -> output values in [0, 1] by their allowed ranges."""
     for k in range(N_OUTPUTS):
         out[k] = clip01((params[k] - lo[k]) / (hi[k] - lo[k]))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def denormalise_params(values, lo, hi, params):
     """Output values in [0, 1] -> schema parameters."""
     for k in range(N_OUTPUTS):
         params[k] = lo[k] + values[k] * (hi[k] - lo[k])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def history_row(hist, hist_meta, i):
     """Row index of E(i), i control intervals back (0 = newest)."""
     cap = hist.shape[0]
     return (hist_meta[0] - i + cap) % cap
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def perceive(hist, hist_meta, density_sum, motion_sum, net_displacement, goal_progress,
              steps_in_interval, max_step, params, lo, hi):
     """Shift the history one interval back and write the new association E(0).

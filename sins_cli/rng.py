@@ -13,7 +13,7 @@ from numba import njit
 _M32 = 0xFFFFFFFF
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def next_uniform(state):
     """Advance ``state`` (int64[1], nonzero, < 2**32) and return a float in [0, 1)."""
     x = state[0]

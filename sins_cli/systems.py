@@ -56,7 +56,7 @@ N_MODES = 11
 N_OUT = 9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def draw_random_params(lo, hi, rng_state, params):
     """The random system: each parameter uniform in its allowed range."""
     for k in range(4):
