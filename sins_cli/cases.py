@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .learning import padded_width
 from .perception import N_VALUES
 
 FORMAT = "sins-cases"
@@ -38,6 +39,17 @@ class Library:
     stats: np.ndarray   # float64[max_cases, 4]
     used: np.ndarray    # int64[max_cases, 2]
     hist: np.ndarray    # float64[max_size, 8]: the environment history buffer
+    # the storage behind ``cases``: float64[max_cases, 8, W], ct[n, d, q] = cases[n, q, d]
+    # (``cases`` is a transposed view of it), so that retrieval reads one value of all
+    # of a case's positions contiguously (learning.retrieve_best_case)
+    ct: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.ct is None:
+            self.ct = np.zeros((self.cases.shape[0], N_VALUES, padded_width(self.cases.shape[1])))
+            view = cases_view(self.ct, self.cases.shape[1])
+            view[...] = self.cases
+            self.cases = view
 
     @property
     def n_cases(self) -> int:
@@ -50,6 +62,11 @@ class Library:
     @property
     def max_size(self) -> int:
         return int(self.cases.shape[1])
+
+
+def cases_view(ct: np.ndarray, max_size: int) -> np.ndarray:
+    """The float64[max_cases, max_size, 8] view of a library's storage ``ct``."""
+    return ct.transpose(0, 2, 1)[:, :max_size, :]
 
 
 def new_library(max_cases: int, max_size: int) -> Library:

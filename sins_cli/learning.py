@@ -29,7 +29,7 @@ ALIGN_PRINTED = 1
 SKIP_SLACK = 1.0 + 1e-12
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def association_distance(hist, row, cases, n, q):
     """Sum over the 8 values of (E(i) - C^n(q))^2, E(i) being ``hist[row]``."""
     s = 0.0
@@ -85,7 +85,7 @@ def update_match_stats(mean, var, used, x):
     return new_mean, new_var
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def recompute_sums(hist, hist_meta, cases, n, length, sums):
     """sums[n, p] = similarity_sum(..., n, p) for every p of case n, in one sweep
     over the history: for each E(i), oldest first, add its pair with C(p - i) to
@@ -106,42 +106,187 @@ def recompute_sums(hist, hist_meta, cases, n, length, sums):
             row = 0
 
 
+def padded_width(max_size):
+    """Positions a library stores per case (``Library.ct``): max_size rounded up
+    to a multiple of 8, so that per-position loops run on whole SIMD vectors."""
+    return (max_size + 7) // 8 * 8
+
+
+def new_retrieval_state(max_cases, width):
+    """(sums, clock, scratch) for ``retrieve_best_case``, as ``run_world`` makes
+    them at each world's start (for tests and tools that call retrieval alone)."""
+    import numpy as np
+
+    return (np.zeros((2, max_cases, width + 1)), np.zeros(1, dtype=np.int64), np.zeros((2, width + 4)))
+
+
+# "sum > best * (p + 1) * SKIP_SLACK" proves sum / (p + 1) > best: the relative
+# slack of 1e-12 exceeds every rounding error of the product (D15)
+SKIP_SLACK = 1.0 + 1e-12
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def recompute_row(hist, hist_meta, ct, n, length, row_out):
+    """``recompute_sums`` for one case on the transposed storage ``ct``, into
+    ``row_out[p]`` (float64[W + 4]): for each E(i), oldest first, add its pair with
+    C(p - i) to every position p >= i, all positions of a row at once (one SIMD
+    lane each). The terms reach each sum in the same order and each term sums its
+    8 squared differences in the same order, so the values are identical."""
+    for p in range(length + 4):
+        row_out[p] = 0.0
+    top = min(length - 1, hist_meta[1] - 1)
+    if top < 0:
+        return
+    cap = hist.shape[0]
+    row = history_row(hist, hist_meta, top)
+    c0 = ct[n, 0]
+    c1 = ct[n, 1]
+    c2 = ct[n, 2]
+    c3 = ct[n, 3]
+    c4 = ct[n, 4]
+    c5 = ct[n, 5]
+    c6 = ct[n, 6]
+    c7 = ct[n, 7]
+    for i in range(top, -1, -1):
+        e0 = hist[row, 0]
+        e1 = hist[row, 1]
+        e2 = hist[row, 2]
+        e3 = hist[row, 3]
+        e4 = hist[row, 4]
+        e5 = hist[row, 5]
+        e6 = hist[row, 6]
+        e7 = hist[row, 7]
+        dst = row_out[i:]
+        for q in range(length - i):
+            x = e0 - c0[q]
+            s = x * x
+            x = e1 - c1[q]
+            s += x * x
+            x = e2 - c2[q]
+            s += x * x
+            x = e3 - c3[q]
+            s += x * x
+            x = e4 - c4[q]
+            s += x * x
+            x = e5 - c5[q]
+            s += x * x
+            x = e6 - c6[q]
+            s += x * x
+            x = e7 - c7[q]
+            s += x * x
+            dst[q] += s
+        row += 1
+        if row == cap:
+            row = 0
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def shift_row(hist, head, ct, n, length, src, dst):
+    """The incremental step for a case unchanged since the previous interval:
+    dst[p + 1] = src[p] + (E(0) - C(p))^2, i.e. the sum at p is the sum at p - 1 one
+    interval earlier (src[0] is always 0) plus the one new pair, summed over the 8
+    values in order as in ``association_distance``; one position per SIMD lane."""
+    e0 = hist[head, 0]
+    e1 = hist[head, 1]
+    e2 = hist[head, 2]
+    e3 = hist[head, 3]
+    e4 = hist[head, 4]
+    e5 = hist[head, 5]
+    e6 = hist[head, 6]
+    e7 = hist[head, 7]
+    c0 = ct[n, 0]
+    c1 = ct[n, 1]
+    c2 = ct[n, 2]
+    c3 = ct[n, 3]
+    c4 = ct[n, 4]
+    c5 = ct[n, 5]
+    c6 = ct[n, 6]
+    c7 = ct[n, 7]
+    out = dst[1:]
+    for p in range((length + 3) // 4 * 4):
+        x = e0 - c0[p]
+        s = x * x
+        x = e1 - c1[p]
+        s += x * x
+        x = e2 - c2[p]
+        s += x * x
+        x = e3 - c3[p]
+        s += x * x
+        x = e4 - c4[p]
+        s += x * x
+        x = e5 - c5[p]
+        s += x * x
+        x = e6 - c6[p]
+        s += x * x
+        x = e7 - c7[p]
+        s += x * x
+        out[p] = src[p] + s
+
+
 @njit(cache=True, _nrt=False)
-def retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh, incremental, out):
+def retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, incremental, sums, clock, scratch, out):
     """retrieve_best_case (section 2.4.2): the (n_best, p_best) minimising
     SM(E, C^n, p) over every case n and every position 0 <= p <= l_C - 1, by
-    exhaustive search; ties go to the lowest n, then the lowest p.
+    exhaustive search; ties go to the lowest n, then the lowest p. Call it once
+    per control interval, after ``perceive``. Writes (n_best, p_best) into ``out``
+    and returns the best SM (inf with an empty library).
 
-    ``sums[n, p]`` holds (p + 1) * SM. With ``incremental`` true, a case whose
-    ``fresh[n]`` flag is set was unchanged since the previous interval, so its sum
-    at p follows from its sum at p - 1 one interval earlier plus the one new pair
-    (E(0), C(p)); other cases are recomputed in full. The results are identical
-    to the full recomputation (``incremental`` false). Writes (n_best, p_best)
-    into ``out`` and returns the best SM (inf with an empty library).
+    ``ct`` is the library's transposed storage (``sins_cli.cases.Library``).
+    ``sums`` (float64[2, max_cases, W + 1], zero at a world's start) holds
+    (p + 1) * SM of every case and position at column p + 1, in two buffers used
+    in turn (``clock``, int64[1], counts the searches); column 0 stays 0. With
+    ``incremental`` true, a case whose ``fresh[n]`` flag is set was unchanged
+    since the previous search, so its sum at p follows from its sum at p - 1 one
+    interval earlier plus the one new pair (E(0), C(p)) (``shift_row``); other
+    cases are recomputed in full (``recompute_row``). The minimum SM is the
+    minimum over p of (the minimum sum at p) / (p + 1), division being monotone;
+    the first (n, p) reaching it is then found by a scan that divides only where
+    the sum can reach it. ``scratch`` is float64[2, W + 4]. The results are
+    identical to ``similarity_metric`` everywhere (issue 6, D15).
     """
     head = hist_meta[0]
-    best = math.inf
-    out[0] = -1
-    out[1] = -1
+    cur = clock[0] & 1
+    clock[0] += 1
+    old = sums[1 - cur]
+    new = sums[cur]
+    lane = scratch[0]
+    row = scratch[1]
+    width = ct.shape[2]
+    for p in range(width):
+        lane[p] = math.inf
     for n in range(meta[0]):
         length = lengths[n]
+        dst = new[n]
         if incremental and fresh[n]:
-            for p in range(length - 1, 0, -1):
-                sums[n, p] = sums[n, p - 1] + association_distance(hist, head, cases, n, p)
-            sums[n, 0] = association_distance(hist, head, cases, n, 0)
+            shift_row(hist, head, ct, n, length, old[n], dst)
         else:
-            recompute_sums(hist, hist_meta, cases, n, length, sums)
+            recompute_row(hist, hist_meta, ct, n, length, row)
+            for p in range(length):
+                dst[p + 1] = row[p]
         fresh[n] = True
+        sums_n = dst[1:]
         for p in range(length):
-            # skip the division where the sum certainly cannot beat the best: the
-            # 1e-12 relative slack exceeds every rounding error, so this is exact (D15)
-            if sums[n, p] > SKIP_SLACK * best * (p + 1.0):
+            v = sums_n[p]
+            lane[p] = v if v < lane[p] else lane[p]
+    best = math.inf
+    for p in range(width):
+        sm = lane[p] / (p + 1.0)
+        best = sm if sm < best else best
+    out[0] = -1
+    out[1] = -1
+    if best == math.inf:
+        return best
+    bound = best * SKIP_SLACK
+    for n in range(meta[0]):
+        sums_n = new[n, 1:]
+        for p in range(lengths[n]):
+            v = sums_n[p]
+            if v > bound * (p + 1.0):
                 continue
-            sm = sums[n, p] / (p + 1.0)
-            if sm < best:
-                best = sm
+            if v / (p + 1.0) == best:
                 out[0] = n
                 out[1] = p
+                return best
     return best
 
 

@@ -41,11 +41,13 @@ def denormalise_params(values, lo, hi, params):
         params[k] = lo[k] + values[k] * (hi[k] - lo[k])
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def history_row(hist, hist_meta, i):
-    """Row index of E(i), i control intervals back (0 = newest)."""
-    cap = hist.shape[0]
-    return (hist_meta[0] - i + cap) % cap
+    """Row index of E(i), i control intervals back (0 = newest, 0 <= i < capacity)."""
+    row = hist_meta[0] - i
+    if row < 0:
+        row += hist.shape[0]
+    return row
 
 
 @njit(cache=True, _nrt=False)

@@ -105,7 +105,7 @@ def simulate_world(world: World, kernel: Kernel, rng_state: np.ndarray, library:
     t0 = time.perf_counter_ns()
     S.run_world(world.obs_x, world.obs_y, world.obs_r, world.start, world.goal, kernel.geom, kernel.modes,
                 kernel.knobs, kernel.initial_params, kernel.lo, kernel.hi, rng_state, library.cases,
-                library.lengths, library.meta, library.stats, library.used, library.hist, trace, out)
+                library.ct, library.lengths, library.meta, library.stats, library.used, library.hist, trace, out)
     return out, (time.perf_counter_ns() - t0) / 1e6
 
 

@@ -65,12 +65,15 @@ def draw_random_params(lo, hi, rng_state, params):
 
 @njit(cache=True)
 def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_params, lo, hi,
-              rng_state, cases, lengths, meta, stats, used, hist, trace, out):
+              rng_state, cases, ct, lengths, meta, stats, used, hist, trace, out):
     """Simulate one world; write the per-world results into ``out`` (see O_*).
 
     ``trace`` (float64[max_steps + 1, 6]: x, y and the four parameters) is filled
     when ``modes[M_TRACE]`` is set. ``hist`` is the environment history buffer
     (float64[max_size, 8]), reset here: each world starts a fresh experience.
+    ``cases`` is a transposed view of ``ct``, the library's storage (float64
+    [max_cases, 8, W], see ``sins_cli.cases.Library``): learning writes through
+    ``cases``, retrieval reads ``ct``.
     """
     kind = modes[M_KIND]
     interval = modes[M_CONTROL_INTERVAL]
@@ -96,7 +99,11 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     hist_meta[0] = hist.shape[0] - 1
     max_cases = cases.shape[0]
     max_size = cases.shape[1]
-    sums = np.zeros((max_cases, max_size))
+    # retrieval's state (see learning.retrieve_best_case), fresh for each world
+    width = ct.shape[2]
+    sums = np.zeros((2, max_cases, width + 1))
+    clock = np.zeros(1, dtype=np.int64)
+    scratch = np.zeros((2, width + 4))
     fresh = np.ones(max_cases, dtype=np.bool_)
     best = np.zeros(2, dtype=np.int64)
     for k in range(N_OUT):
@@ -182,8 +189,8 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
                     out[O_EXPLORED] += 1
                 fresh[n] = False
             # RETRIEVE
-            sm = retrieve_best_case(hist, hist_meta, cases, lengths, meta, sums, fresh,
-                                    modes[M_INCREMENTAL] != 0, best)
+            sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, modes[M_INCREMENTAL] != 0,
+                                    sums, clock, scratch, best)
             out[O_RETRIEVALS] += 1
             n_best = best[0]
             p_best = best[1]

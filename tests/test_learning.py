@@ -50,10 +50,7 @@ def test_best_match_matches_the_independent_vectors():
     ms = max(len(c) for c in v["cases"])
     hist, meta = make_history(v["E"], capacity=max(ms, len(v["E"])))
     lib = make_library(v["cases"])
-    sums = np.zeros(lib.cases.shape[:2])
-    fresh = np.zeros(lib.max_cases, dtype=np.bool_)
-    out = np.zeros(2, dtype=np.int64)
-    best = L.retrieve_best_case(hist, meta, lib.cases, lib.lengths, lib.meta, sums, fresh, False, out)
+    best, out = retrieve(hist, meta, lib)
     assert (out[0], out[1]) == (v["n_best"], v["p_best"])
     assert best == pytest.approx(v["sm"], rel=1e-9)
 
@@ -64,9 +61,7 @@ def test_retrieval_picks_the_known_best_case_and_position():
     far = np.zeros((4, 8))
     near = np.array([[0.3] * 8, [0.2] * 8, [0.1] * 8, [0.9] * 8])   # reversed in time: perfect at p = 2
     lib = make_library([far, near])
-    out = np.zeros(2, dtype=np.int64)
-    sm = L.retrieve_best_case(hist, meta, lib.cases, lib.lengths, lib.meta, np.zeros((2, 4)),
-                              np.zeros(2, dtype=np.bool_), False, out)
+    sm, out = retrieve(hist, meta, lib)
     assert (out[0], out[1]) == (1, 2)
     assert sm == 0.0
 
@@ -74,42 +69,73 @@ def test_retrieval_picks_the_known_best_case_and_position():
 def test_empty_library_retrieves_nothing():
     hist, meta = make_history(np.zeros((1, 8)), capacity=3)
     lib = make_library([], max_cases=3, max_size=3)
-    out = np.zeros(2, dtype=np.int64)
-    sm = L.retrieve_best_case(hist, meta, lib.cases, lib.lengths, lib.meta, np.zeros((3, 3)),
-                              np.ones(3, dtype=np.bool_), True, out)
+    sm, out = retrieve(hist, meta, lib, incremental=True)
     assert out[0] == -1 and math.isinf(sm)
 
 
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 10**6), n_cases=st.integers(1, 6), max_size=st.integers(1, 8),
-       intervals=st.integers(1, 25))
-def test_incremental_retrieval_equals_exhaustive_bit_for_bit(seed, n_cases, max_size, intervals):
-    """The incremental sums (issue 6) give exactly the exhaustive SM, interval after interval,
-    while cases change (marked not fresh) between intervals."""
+def retrieve(hist, meta, lib, incremental=False, state=None, fresh=None):
+    """One call of retrieve_best_case; returns (best SM, (n_best, p_best))."""
+    state = state or L.new_retrieval_state(lib.max_cases, lib.ct.shape[2])
+    fresh = fresh if fresh is not None else np.zeros(lib.max_cases, dtype=np.bool_)
+    out = np.zeros(2, dtype=np.int64)
+    best = L.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, fresh, incremental, *state, out)
+    return best, (int(out[0]), int(out[1]))
+
+
+def scan_oracle(hist, meta, lib):
+    """The paper's search written out: every SM by similarity_metric, scanned in (n, p) order
+    with a strict <, so ties go to the lowest n, then the lowest p."""
+    best, where = math.inf, (-1, -1)
+    for n in range(lib.n_cases):
+        for p in range(int(lib.lengths[n])):
+            sm = L.similarity_metric(hist, meta, lib.cases, n, p)
+            if sm < best:
+                best, where = sm, (n, p)
+    return best, where
+
+
+def test_ties_go_to_the_lowest_case_then_the_lowest_position():
+    E = np.array([[0.5] * 8, [0.5] * 8])
+    hist, meta = make_history(E, capacity=4)
+    same = np.full((3, 8), 0.5)           # SM = 0 at every position
+    lib = make_library([np.zeros((2, 8)), same, same])
+    assert retrieve(hist, meta, lib) == (0.0, (1, 0))
+    assert retrieve(hist, meta, lib) == scan_oracle(hist, meta, lib)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10**6), n_cases=st.integers(1, 6), max_size=st.integers(1, 17),
+       intervals=st.integers(1, 25), coarse=st.booleans())
+def test_incremental_retrieval_equals_the_scan_bit_for_bit(seed, n_cases, max_size, intervals, coarse):
+    """The incremental search (issue 6) gives exactly the SM and the (n, p) of the scan over
+    similarity_metric, interval after interval, while cases change (marked not fresh) between
+    intervals; coarse values (multiples of 1/4) make ties common."""
     rng = np.random.default_rng(seed)
-    lib = make_library([rng.uniform(size=(rng.integers(1, max_size + 1), 8)) for _ in range(n_cases)],
-                       max_size=max_size)
+
+    def values(shape):
+        v = rng.uniform(size=shape)
+        return np.round(v * 4) / 4 if coarse else v
+
+    lib = make_library([values((rng.integers(1, max_size + 1), 8)) for _ in range(n_cases)], max_size=max_size)
     hist = np.zeros((max_size, 8))
     meta = np.array([max_size - 1, 0], dtype=np.int64)
-    sums_inc = np.zeros((n_cases, max_size))
+    state = L.new_retrieval_state(lib.max_cases, lib.ct.shape[2])
     fresh = np.ones(n_cases, dtype=np.bool_)
-    out_inc = np.zeros(2, dtype=np.int64)
-    out_ex = np.zeros(2, dtype=np.int64)
     params = np.zeros(4)
     lo, hi = np.zeros(4), np.ones(4)
     for _ in range(intervals):
-        params[:] = rng.uniform(size=4)
+        params[:] = values(4)
         perceive(hist, meta, rng.uniform() * 4, rng.uniform() * 4, rng.uniform() * 4, rng.uniform(-4, 4), 4, 1.0,
                  params, lo, hi)
+        if coarse:
+            hist[meta[0]] = values(8)
         if rng.uniform() < 0.4:
             n = rng.integers(n_cases)
-            lib.cases[n, : lib.lengths[n]] = rng.uniform(size=(lib.lengths[n], 8))
+            lib.cases[n, : lib.lengths[n]] = values((lib.lengths[n], 8))
             fresh[n] = False
-        a = L.retrieve_best_case(hist, meta, lib.cases, lib.lengths, lib.meta, sums_inc, fresh, True, out_inc)
-        b = L.retrieve_best_case(hist, meta, lib.cases, lib.lengths, lib.meta, np.zeros((n_cases, max_size)),
-                                 np.zeros(n_cases, dtype=np.bool_), False, out_ex)
-        assert a == b
-        assert tuple(out_inc) == tuple(out_ex)
+        expected = scan_oracle(hist, meta, lib)
+        assert retrieve(hist, meta, lib, incremental=True, state=state, fresh=fresh) == expected
+        assert retrieve(hist, meta, lib) == expected
 
 
 # --- statistics ---------------------------------------------------------------------------------

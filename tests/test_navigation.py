@@ -136,7 +136,7 @@ def _trace_run(world, system, seed, max_steps=400, fn=None):
     lib = new_library(5, 5)
     (fn or S.run_world)(world.obs_x, world.obs_y, world.obs_r, world.start, world.goal, kernel.geom, kernel.modes,
                         kernel.knobs, kernel.initial_params, kernel.lo, kernel.hi, seed_state(np.random.SeedSequence(seed)),
-                        lib.cases, lib.lengths, lib.meta, lib.stats, lib.used, lib.hist, trace, out)
+                        lib.cases, lib.ct, lib.lengths, lib.meta, lib.stats, lib.used, lib.hist, trace, out)
     return out, trace[: int(out[S.O_STEPS]) + 1], lib
 
 
