@@ -279,11 +279,15 @@ def retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, incremental, s
     bound = best * SKIP_SLACK
     for n in range(meta[0]):
         sums_n = new[n, 1:]
-        for p in range(lengths[n]):
+        length = lengths[n]
+        near = 0
+        for p in range(length):
+            near += 1 if sums_n[p] <= bound * (p + 1.0) else 0
+        if near == 0:
+            continue
+        for p in range(length):
             v = sums_n[p]
-            if v > bound * (p + 1.0):
-                continue
-            if v / (p + 1.0) == best:
+            if v <= bound * (p + 1.0) and v / (p + 1.0) == best:
                 out[0] = n
                 out[1] = p
                 return best
