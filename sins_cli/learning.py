@@ -126,6 +126,43 @@ SKIP_SLACK = 1.0 + 1e-12
 
 
 @njit(cache=True, _nrt=False, inline="always")
+def _row_values(hist, row):
+    """The 8 values of one history row, as a tuple."""
+    return (hist[row, 0], hist[row, 1], hist[row, 2], hist[row, 3],
+            hist[row, 4], hist[row, 5], hist[row, 6], hist[row, 7])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _case_columns(ct, n):
+    """The 8 value rows of case n in the transposed storage: column d holds value d
+    of every position."""
+    return (ct[n, 0], ct[n, 1], ct[n, 2], ct[n, 3], ct[n, 4], ct[n, 5], ct[n, 6], ct[n, 7])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _squared_distance(e, c, q):
+    """``association_distance`` of the values ``e`` and position q of the columns
+    ``c``: the 8 squared differences added in the same order."""
+    x = e[0] - c[0][q]
+    s = x * x
+    x = e[1] - c[1][q]
+    s += x * x
+    x = e[2] - c[2][q]
+    s += x * x
+    x = e[3] - c[3][q]
+    s += x * x
+    x = e[4] - c[4][q]
+    s += x * x
+    x = e[5] - c[5][q]
+    s += x * x
+    x = e[6] - c[6][q]
+    s += x * x
+    x = e[7] - c[7][q]
+    s += x * x
+    return s
+
+
+@njit(cache=True, _nrt=False, inline="always")
 def recompute_row(hist, hist_meta, ct, n, length, row_out):
     """``recompute_sums`` for one case on the transposed storage ``ct``, into
     ``row_out[p]`` (float64[W + 4]): for each E(i), oldest first, add its pair with
@@ -139,42 +176,12 @@ def recompute_row(hist, hist_meta, ct, n, length, row_out):
         return
     cap = hist.shape[0]
     row = history_row(hist, hist_meta, top)
-    c0 = ct[n, 0]
-    c1 = ct[n, 1]
-    c2 = ct[n, 2]
-    c3 = ct[n, 3]
-    c4 = ct[n, 4]
-    c5 = ct[n, 5]
-    c6 = ct[n, 6]
-    c7 = ct[n, 7]
+    c = _case_columns(ct, n)
     for i in range(top, -1, -1):
-        e0 = hist[row, 0]
-        e1 = hist[row, 1]
-        e2 = hist[row, 2]
-        e3 = hist[row, 3]
-        e4 = hist[row, 4]
-        e5 = hist[row, 5]
-        e6 = hist[row, 6]
-        e7 = hist[row, 7]
+        e = _row_values(hist, row)
         dst = row_out[i:]
         for q in range(length - i):
-            x = e0 - c0[q]
-            s = x * x
-            x = e1 - c1[q]
-            s += x * x
-            x = e2 - c2[q]
-            s += x * x
-            x = e3 - c3[q]
-            s += x * x
-            x = e4 - c4[q]
-            s += x * x
-            x = e5 - c5[q]
-            s += x * x
-            x = e6 - c6[q]
-            s += x * x
-            x = e7 - c7[q]
-            s += x * x
-            dst[q] += s
+            dst[q] += _squared_distance(e, c, q)
         row += 1
         if row == cap:
             row = 0
@@ -186,41 +193,11 @@ def shift_row(hist, head, ct, n, length, src, dst):
     dst[p + 1] = src[p] + (E(0) - C(p))^2, i.e. the sum at p is the sum at p - 1 one
     interval earlier (src[0] is always 0) plus the one new pair, summed over the 8
     values in order as in ``association_distance``; one position per SIMD lane."""
-    e0 = hist[head, 0]
-    e1 = hist[head, 1]
-    e2 = hist[head, 2]
-    e3 = hist[head, 3]
-    e4 = hist[head, 4]
-    e5 = hist[head, 5]
-    e6 = hist[head, 6]
-    e7 = hist[head, 7]
-    c0 = ct[n, 0]
-    c1 = ct[n, 1]
-    c2 = ct[n, 2]
-    c3 = ct[n, 3]
-    c4 = ct[n, 4]
-    c5 = ct[n, 5]
-    c6 = ct[n, 6]
-    c7 = ct[n, 7]
+    e = _row_values(hist, head)
+    c = _case_columns(ct, n)
     out = dst[1:]
     for p in range((length + 3) // 4 * 4):
-        x = e0 - c0[p]
-        s = x * x
-        x = e1 - c1[p]
-        s += x * x
-        x = e2 - c2[p]
-        s += x * x
-        x = e3 - c3[p]
-        s += x * x
-        x = e4 - c4[p]
-        s += x * x
-        x = e5 - c5[p]
-        s += x * x
-        x = e6 - c6[p]
-        s += x * x
-        x = e7 - c7[p]
-        s += x * x
-        out[p] = src[p] + s
+        out[p] = src[p] + _squared_distance(e, c, p)
 
 
 @njit(cache=True, _nrt=False)
