@@ -631,6 +631,32 @@ def test_sigkill_many_trials(tmp_path, reference, executor):
         INTERRUPT_LOG.append(f"SIGKILL {executor} slow trial {trial}: {done} tasks kept -> identical")
 
 
+def test_finished_files_are_flushed_to_disk_before_and_after_the_rename(tmp_path, monkeypatch):
+    """Durability against a machine crash: the temporary file is fsynced before it is renamed
+    into place, and its directory after."""
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd):
+        events.append(("fsync", os.readlink(f"/proc/self/fd/{fd}") if os.path.exists("/proc/self/fd") else fd))
+        real_fsync(fd)
+
+    def replace(src, dst):
+        events.append(("replace", str(src), str(dst)))
+        real_replace(src, dst)
+
+    monkeypatch.setattr(store.os, "fsync", fsync)
+    monkeypatch.setattr(store.os, "replace", replace)
+    target = tmp_path / "sub" / "data.json"
+    store.write_json({"a": 1}, target)
+    assert json.loads(target.read_text()) == {"a": 1}
+    kinds = [e[0] for e in events]
+    assert kinds == ["fsync", "replace", "fsync"]
+    if os.path.exists("/proc/self/fd"):
+        assert events[0][1] == events[1][1]           # the temporary file itself
+        assert events[2][1] == str(target.parent)    # then its directory
+
+
 def test_stale_temporaries_of_killed_writers_are_removed(tmp_path):
     root = store.experiment_dir(tmp_path, "set1") / "system=sins"
     root.mkdir(parents=True)
