@@ -4,7 +4,9 @@ Steps per second are kernel steps divided by the summed wall time of the worlds
 (one process: per core). The SINS / static ratio compares the mean time per
 world of SINS at the recommended setting (max-cases 20, max-size 15,
 control-interval 4) with static15 at 15% and static50 at 50% on the same worlds,
-in the same run. The jit speedup compares the same small workload with numba
+in the same run. ``retrieval_us`` times retrieve_best_case alone on the library
+SINS learned there (a new random association and one changed case per call).
+The jit speedup compares the same small workload with numba
 disabled (``NUMBA_DISABLE_JIT=1``, in a subprocess). Compile time is measured in
 a subprocess with an empty kernel cache, apart from every run time.
 """
@@ -18,6 +20,11 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+from numba import njit
+
+from .learning import retrieve_best_case
+from .rng import next_uniform
 
 
 def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str], repeats: int = 5) -> dict:
@@ -33,18 +40,65 @@ def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str], rep
                                           + extra))
     best = None
     for _ in range(repeats):
-        rows, _, _ = run_sequence(settings, "bench", f"c{clutter}", [{"clutter": clutter, "worlds": worlds}], 0,
-                                  system)
+        rows, library, _ = run_sequence(settings, "bench", f"c{clutter}", [{"clutter": clutter, "worlds": worlds}],
+                                        0, system)
         ms = sum(r["time_ms"] for r in rows)
         best = ms if best is None else min(best, ms)
     steps = sum(r["steps"] for r in rows)
-    return {"steps": steps, "seconds": best / 1e3, "steps_per_s": steps / (best / 1e3), "ms_per_world": best / worlds}
+    return {"steps": steps, "seconds": best / 1e3, "steps_per_s": steps / (best / 1e3), "ms_per_world": best / worlds,
+            "steps_per_world": steps / worlds, "retrievals_per_world": sum(r["retrievals"] for r in rows) / worlds,
+            "library": library}
+
+
+@njit(cache=True)
+def _retrieval_loop(hist, hist_meta, ct, lengths, meta, fresh, sums, clock, scratch, out, calls, rng_state):
+    """``calls`` retrievals on one library, each after a new random association, with one
+    case marked changed (as reinforcement leaves it in most intervals)."""
+    cap = hist.shape[0]
+    for k in range(calls):
+        head = hist_meta[0] + 1
+        if head == cap:
+            head = 0
+        hist_meta[0] = head
+        if hist_meta[1] < cap:
+            hist_meta[1] += 1
+        for d in range(hist.shape[1]):
+            hist[head, d] = next_uniform(rng_state)
+        fresh[k % meta[0]] = False
+        retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, True, sums, clock, scratch, out)
+
+
+def _retrieval_us(library, calls: int, repeats: int = 5) -> float:
+    """Microseconds per retrieval (one call per control interval) on a trained library:
+    the fastest of ``repeats`` runs of the same seeded workload."""
+    import numpy as np
+
+    from .learning import new_retrieval_state
+    from .rng import seed_state
+
+    best = None
+    for _ in range(repeats):
+        hist = np.zeros_like(library.hist)
+        hist_meta = np.array([hist.shape[0] - 1, 0], dtype=np.int64)
+        sums, clock, scratch = new_retrieval_state(library.max_cases, library.ct.shape[2])
+        fresh = np.ones(library.max_cases, dtype=np.bool_)
+        out = np.zeros(2, dtype=np.int64)
+        rng = seed_state(np.random.SeedSequence(1993))
+        args = (hist, hist_meta, library.ct, library.lengths, library.meta, fresh, sums, clock, scratch, out)
+        _retrieval_loop(*args, 10, rng)
+        t0 = time.perf_counter()
+        _retrieval_loop(*args, calls, rng)
+        us = (time.perf_counter() - t0) / calls * 1e6
+        best = us if best is None else min(best, us)
+    return best
 
 
 _PURE = """
 import json, sys, time
 from sins_cli.bench import _kernel_rate
-print(json.dumps(_kernel_rate(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), [], repeats=1)))
+rate = _kernel_rate(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), [], repeats=1)
+rate.pop("library")
+print(json.dumps(rate))
 """
 
 _COMPILE = """
@@ -96,6 +150,14 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
         result[f"static_ms_per_world_{tag}"] = st["ms_per_world"]
         result[f"sins_ms_per_world_{tag}"] = sn["ms_per_world"]
         result[f"sins_static_time_ratio_{tag}"] = sn["ms_per_world"] / st["ms_per_world"]
+        result[f"static_steps_per_world_{tag}"] = st["steps_per_world"]
+        result[f"sins_steps_per_world_{tag}"] = sn["steps_per_world"]
+        result[f"sins_retrievals_per_world_{tag}"] = sn["retrievals_per_world"]
+        lib = sn["library"]
+        result[f"sins_library_cases_{tag}"] = lib.n_cases
+        result[f"sins_library_mean_length_{tag}"] = float(lib.lengths[: lib.n_cases].mean()) if lib.n_cases else 0.0
+        if lib.n_cases:
+            result[f"retrieval_us_{tag}"] = _retrieval_us(lib, 2000 if quick else 20000)
     small = 5
     jit = _kernel_rate("sins", 0.5, small, [])
     pure = json.loads(_subprocess_json(_PURE, ["sins", "0.5", str(small)], {"NUMBA_DISABLE_JIT": "1"}))

@@ -339,3 +339,21 @@ def test_cached_composition_equals_hydra_compose():
             except Exception as exc:  # noqa: BLE001 - the same error either way
                 got.append((type(exc).__name__, str(exc)))
         assert got[0] == got[1], ov
+
+
+def test_bench_quick_writes_every_key_of_issue_6(tmp_path):
+    """`sins bench --quick` runs and writes bench.json with the keys issue 6 lists (its
+    numbers are measurements, so only their presence and sign are checked here)."""
+    import json
+
+    out = tmp_path / "bench.json"
+    res = subprocess.run([sys.executable, "-m", "sins_cli.cli", "bench", "--quick", "--out", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    data = json.loads(out.read_text())
+    for key in ("static_steps_per_s_15", "static_steps_per_s_50", "sins_steps_per_s_15", "sins_steps_per_s_50",
+                "sins_static_time_ratio_15", "sins_static_time_ratio_50", "jit_speedup", "compile_s",
+                "retrieval_us_15", "retrieval_us_50"):
+        assert data[key] > 0, key
+    assert data["quick"] is True and "paper_wall_s" not in data
+    assert "sins_static_time_ratio_15" in res.stdout
