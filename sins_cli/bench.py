@@ -127,6 +127,12 @@ def _wall(args: list[str]) -> float:
     return time.perf_counter() - t0
 
 
+def _fmt(value) -> str:
+    if isinstance(value, int):
+        return f"{value:,}"
+    return f"{value:,.3f}" if value < 100 else f"{value:,.1f}" if value < 1e4 else f"{value:,.0f}"
+
+
 def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: list[str] | None = None) -> dict:
     from rich.console import Console
     from rich.table import Table
@@ -182,7 +188,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
             continue
         tgt = targets.get(key)
         met = "" if tgt is None else ("yes" if (value >= tgt[1] if tgt[0] == ">=" else value <= tgt[1]) else "no")
-        table.add_row(key, f"{value:,.3f}" if value < 100 else f"{value:,.0f}",
+        table.add_row(key, _fmt(value),
                       "" if tgt is None else f"{tgt[0]} {tgt[1]:,.0f}" if tgt[1] >= 100 else f"{tgt[0]} {tgt[1]}", met)
     Console(width=120).print(table)
     Path(out).write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
