@@ -15,6 +15,7 @@ kernel argument and a config value.
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .perception import N_INPUTS, N_OUTPUTS, N_VALUES, history_row
@@ -85,38 +86,16 @@ def update_match_stats(mean, var, used, x):
     return new_mean, new_var
 
 
-@njit(cache=True, _nrt=False, inline="always")
-def recompute_sums(hist, hist_meta, cases, n, length, sums):
-    """sums[n, p] = similarity_sum(..., n, p) for every p of case n, in one sweep
-    over the history: for each E(i), oldest first, add its pair with C(p - i) to
-    every position p >= i. Each sum receives its terms in the same order as
-    ``similarity_sum`` (oldest pair first), so the values are identical."""
-    for p in range(length):
-        sums[n, p] = 0.0
-    top = min(length - 1, hist_meta[1] - 1)
-    if top < 0:
-        return
-    cap = hist.shape[0]
-    row = history_row(hist, hist_meta, top)
-    for i in range(top, -1, -1):
-        for p in range(i, length):
-            sums[n, p] += association_distance(hist, row, cases, n, p - i)
-        row += 1
-        if row == cap:
-            row = 0
-
-
 def padded_width(max_size):
     """Positions a library stores per case (``Library.ct``): max_size rounded up
     to a multiple of 8, so that per-position loops run on whole SIMD vectors."""
     return (max_size + 7) // 8 * 8
 
 
+@njit(cache=True)
 def new_retrieval_state(max_cases, width):
-    """(sums, clock, scratch) for ``retrieve_best_case``, as ``run_world`` makes
-    them at each world's start (for tests and tools that call retrieval alone)."""
-    import numpy as np
-
+    """(sums, clock, scratch) for ``retrieve_best_case``, fresh: ``run_world`` makes
+    them at each world's start (tests and the benchmark call it alone)."""
     return (np.zeros((2, max_cases, width + 1)), np.zeros(1, dtype=np.int64), np.zeros((2, width + 4)))
 
 
@@ -164,7 +143,7 @@ def _squared_distance(e, c, q):
 
 @njit(cache=True, _nrt=False, inline="always")
 def recompute_row(hist, hist_meta, ct, n, length, row_out):
-    """``recompute_sums`` for one case on the transposed storage ``ct``, into
+    """Every ``similarity_sum`` of one case, on the transposed storage ``ct``, into
     ``row_out[p]`` (float64[W + 4]): for each E(i), oldest first, add its pair with
     C(p - i) to every position p >= i, all positions of a row at once (one SIMD
     lane each). The terms reach each sum in the same order and each term sums its

@@ -25,6 +25,7 @@ from .learning import (
     extend_case,
     is_good_prediction,
     is_poor_match,
+    new_retrieval_state,
     prediction_similarity,
     recommended_position,
     reinforce_schemas,
@@ -101,9 +102,7 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     max_size = cases.shape[1]
     # retrieval's state (see learning.retrieve_best_case), fresh for each world
     width = ct.shape[2]
-    sums = np.zeros((2, max_cases, width + 1))
-    clock = np.zeros(1, dtype=np.int64)
-    scratch = np.zeros((2, width + 4))
+    sums, clock, scratch = new_retrieval_state(max_cases, width)
     fresh = np.ones(max_cases, dtype=np.bool_)
     best = np.zeros(2, dtype=np.int64)
     for k in range(N_OUT):
