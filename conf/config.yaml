@@ -67,6 +67,14 @@ sins:
   # ablation switches: false skips explore_schemas after a bad outcome / extend_case after a good one
   explore: true
   extend: true
+  # explore_schemas' random value: full = uniform over the allowed range; case = uniform between the
+  # case's own min and max of that output, as the paper prints random(min C_output_k, max C_output_k) (D29)
+  explore_range: full
+  # uses of a case before a poor match can create a new case (the literal formula: 1, D30)
+  create_min_uses: 1
+  # once the library is full: none = never create again; least_used = a poor match replaces the least
+  # used case (D31)
+  replacement: none
   # start from a saved library (Parquet), or null for an empty one
   initial_cases: null
   # the system whose parameters SINS starts each world with
@@ -75,6 +83,12 @@ sins:
   retrieval: incremental
   # save the case library at the end of each replication
   save_cases: true
+
+# how the tables average the estimators (section 3.1)
+estimators:
+  # actual/optimal distance averaged over the solved worlds (solved) or over all worlds like the
+  # distance (all); the paper's tables give distance / ratio = 40.6-40.8 in every column (D32)
+  ratio_over: solved
 
 # per-step traces (position and parameters) for these world indices, as Parquet
 trace:

@@ -382,12 +382,14 @@ class Int:
 
 
 class Num:
-    def __init__(self, lo: float, hi: float | None = None, incl: bool = True):
-        self.lo, self.hi, self.incl = lo, hi, incl
+    def __init__(self, lo: float, hi: float | None = None, incl: bool = True, optional: bool = False):
+        self.lo, self.hi, self.incl, self.optional = lo, hi, incl, optional
 
     def __call__(self, v, key):
+        if v is None and self.optional:
+            return
         if not _is_num(v):
-            raise ConfigError(f"{key}: must be a finite number, got {_show(v)}")
+            raise ConfigError(f"{key}: must be a finite number{' or null' if self.optional else ''}, got {_show(v)}")
         if (v < self.lo if self.incl else v <= self.lo) or (self.hi is not None and v > self.hi):
             rng = f"{'>=' if self.incl else '>'} {self.lo}" + (f" and <= {self.hi}" if self.hi is not None else "")
             raise ConfigError(f"{key}: must be {rng}, got {v}")
@@ -529,7 +531,10 @@ SCHEMA = {
         "reinforce_align": Choice("next", "printed"), "good_motion": Num(0.0, 1.0),
         "learning": Bool(), "initial_cases": PathStr(optional=True), "initial_system": Name(),
         "retrieval": Choice("incremental", "exhaustive"), "save_cases": Bool(),
+        "explore": Bool(), "extend": Bool(), "explore_range": Choice("case", "full"),
+        "create_min_uses": Int(1, MAX_STEPS), "replacement": Choice("none", "least_used"),
     },
+    "estimators": {"ratio_over": Choice("solved", "all")},
     "trace": {"worlds": ListOf(Int(0), what="a list of world indices")},
     "world": {
         "clutter": Num(0.0, CLUTTER_MAX),
@@ -542,6 +547,7 @@ SCHEMA = {
     "robot": {
         "max_step": Num(0.0, incl=False), "safety_margin": Num(0.0), "sphere_of_influence": Num(0.0, incl=False),
         "goal_radius": Num(0.0, incl=False), "sensor_range": Num(0.0), "density_norm": Num(0.0, incl=False),
+        "collision_distance": Num(0.0, optional=True),
     },
     "system": {"name": Name()},
     "experiment": {

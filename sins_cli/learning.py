@@ -325,12 +325,23 @@ def reject_value(collisions, velocity, max_velocity, alpha, beta, rho_mode):
 
 
 @njit(cache=True, _nrt=False)
-def explore_schemas(cases, lengths, n, p, rho, rng_state):
+def explore_schemas(cases, lengths, n, p, rho, rng_state, case_range):
     """explore_schemas (section 2.4.4): move the outputs at p_best + 1 towards a
-    random value in the allowed range, C = (1 - rho) C + rho random(0, 1)."""
+    random value, C = (1 - rho) C + rho random. With ``case_range`` false the
+    random value is uniform over the allowed range (0-1 normalised); with it
+    true it is uniform between the case's own minimum and maximum of that
+    output, as the paper prints random(min C_output_k, max C_output_k) (D29)."""
     q = recommended_position(lengths, n, p)
     for k in range(N_OUTPUTS):
         r = next_uniform(rng_state)
+        if case_range:
+            lo = cases[n, 0, N_INPUTS + k]
+            hi = lo
+            for i in range(1, lengths[n]):
+                v = cases[n, i, N_INPUTS + k]
+                lo = v if v < lo else lo
+                hi = v if v > hi else hi
+            r = lo + r * (hi - lo)
         cases[n, q, N_INPUTS + k] = (1.0 - rho) * cases[n, q, N_INPUTS + k] + rho * r
 
 
@@ -349,6 +360,15 @@ def create_case(cases, lengths, meta, stats, used, hist, hist_meta):
     """create_case (section 2.4.4): a new case of one association, C(0) = E(0).
     Returns its index; the caller checks that the library has room."""
     n = meta[0]
+    replace_case(cases, lengths, stats, used, hist, hist_meta, n)
+    meta[0] = n + 1
+    return n
+
+
+@njit(cache=True, _nrt=False)
+def replace_case(cases, lengths, stats, used, hist, hist_meta, n):
+    """Write case n afresh as one association, C(0) = E(0), with no past
+    (create_case's body; also the replacement of a full library's case, D31)."""
     head = hist_meta[0]
     for d in range(N_VALUES):
         cases[n, 0, d] = hist[head, d]
@@ -357,16 +377,25 @@ def create_case(cases, lengths, meta, stats, used, hist, hist_meta):
         stats[n, s] = 0.0
     used[n, 0] = 0
     used[n, 1] = 0
-    meta[0] = n + 1
-    return n
 
 
 @njit(cache=True, _nrt=False)
-def is_poor_match(stats, used, n, sm):
+def least_used_case(used, meta):
+    """The case retrieved fewest times (ties: the lowest index), for replacement (D31)."""
+    best = 0
+    for n in range(1, meta[0]):
+        if used[n, 0] < used[best, 0]:
+            best = n
+    return best
+
+
+@njit(cache=True, _nrt=False)
+def is_poor_match(stats, used, n, sm, min_uses):
     """The relative similarity criterion for create_case: the match is worse than
-    the case's past mean by more than one standard deviation. A case never
-    retrieved before has no past to compare with and is kept (D12)."""
-    if used[n, 0] == 0:
+    the case's past mean by more than one standard deviation. A case retrieved
+    fewer than ``min_uses`` times (at least 1) has too little past to compare
+    with and is kept (D12, D30)."""
+    if used[n, 0] < max(1, min_uses):
         return False
     return sm > stats[n, 0] + math.sqrt(stats[n, 1])
 

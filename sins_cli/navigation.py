@@ -39,7 +39,7 @@ def avoid_static_obstacle(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_
     obstacles (``repulsion_magnitude`` each), directed away from each centre.
     Writes the vector into ``out[0:2]``. (The control loop computes it together
     with the obstacle sensors in ``avoid_and_sense``.)"""
-    avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, 0.0, out)
+    avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, 0.0, safety_margin, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -97,12 +97,13 @@ def inside_any_obstacle(px, py, obs_x, obs_y, obs_r):
 
 
 @njit(cache=True, _nrt=False)
-def sense_obstacles(px, py, obs_x, obs_y, obs_r, safety_margin, sensor_range):
+def sense_obstacles(px, py, obs_x, obs_y, obs_r, collision_distance, sensor_range):
     """(virtual collision, obstacles sensed) at the robot's position.
 
-    A virtual collision is the robot within radius + safety margin of some
-    obstacle's centre (counted once per step, D5); an obstacle is sensed when its
-    surface is within ``sensor_range`` [u].
+    A virtual collision is the robot within radius + ``collision_distance`` of
+    some obstacle's centre (counted once per step, D5; the collision distance is
+    the safety margin unless ``robot.collision_distance`` sets it, D28); an
+    obstacle is sensed when its surface is within ``sensor_range`` [u].
     """
     collision = False
     sensed = 0
@@ -110,7 +111,7 @@ def sense_obstacles(px, py, obs_x, obs_y, obs_r, safety_margin, sensor_range):
         dx = px - obs_x[i]
         dy = py - obs_y[i]
         d = math.sqrt(dx * dx + dy * dy)
-        if d <= obs_r[i] + safety_margin:
+        if d <= obs_r[i] + collision_distance:
             collision = True
         if d - obs_r[i] <= sensor_range:
             sensed += 1
@@ -118,7 +119,8 @@ def sense_obstacles(px, py, obs_x, obs_y, obs_r, safety_margin, sensor_range):
 
 
 @njit(cache=True, _nrt=False)
-def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, sensor_range, out):
+def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influence, sensor_range,
+                    collision_distance, out):
     """``avoid_static_obstacle`` and ``sense_obstacles`` at one position in one pass
     over the obstacles (one square root each): writes the repulsion into ``out``
     and returns (virtual collision, obstacles sensed). Same arithmetic, same results."""
@@ -126,7 +128,7 @@ def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influe
     vy = 0.0
     collision = False
     sensed = 0
-    reach = max(safety_margin + sphere_of_influence, sensor_range)
+    reach = max(max(safety_margin + sphere_of_influence, sensor_range), collision_distance)
     for i in range(obs_x.shape[0]):
         dx = px - obs_x[i]
         dy = py - obs_y[i]
@@ -137,7 +139,7 @@ def avoid_and_sense(px, py, obs_x, obs_y, obs_r, safety_margin, sphere_of_influe
         if d2 > far * far:
             continue
         d = math.sqrt(d2)
-        if d <= obs_r[i] + safety_margin:
+        if d <= obs_r[i] + collision_distance:
             collision = True
         if d - obs_r[i] <= sensor_range:
             sensed += 1

@@ -67,6 +67,9 @@ def build_kernel(settings: dict, trace: bool = False) -> Kernel:
     geom[S.G_GOAL_RADIUS] = robot["goal_radius"]
     geom[S.G_SENSOR_RANGE] = robot["sensor_range"]
     geom[S.G_DENSITY_NORM] = robot["density_norm"]
+    # a virtual collision within radius + collision_distance; null = the safety margin (D28)
+    cd = robot.get("collision_distance")
+    geom[S.G_COLLISION] = robot["safety_margin"] if cd is None else cd
     modes = np.zeros(S.N_MODES, dtype=np.int64)
     modes[S.M_KIND] = kind
     modes[S.M_CONTROL_INTERVAL] = sins["control_interval"]
@@ -79,6 +82,9 @@ def build_kernel(settings: dict, trace: bool = False) -> Kernel:
     modes[S.M_TRACE] = 1 if trace else 0
     modes[S.M_EXPLORE] = 1 if sins.get("explore", True) else 0
     modes[S.M_EXTEND] = 1 if sins.get("extend", True) else 0
+    modes[S.M_EXPLORE_CASE_RANGE] = 1 if sins.get("explore_range", "full") == "case" else 0
+    modes[S.M_CREATE_MIN_USES] = int(sins.get("create_min_uses", 1))
+    modes[S.M_REPLACEMENT] = 1 if sins.get("replacement", "none") == "least_used" else 0
     knobs = np.zeros(S.N_KNOBS)
     knobs[S.K_ALPHA] = sins["alpha"]
     knobs[S.K_BETA] = sins["beta"]

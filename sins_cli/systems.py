@@ -25,11 +25,13 @@ from .learning import (
     extend_case,
     is_good_prediction,
     is_poor_match,
+    least_used_case,
     new_retrieval_state,
     prediction_similarity,
     recommended_position,
     reinforce_schemas,
     reject_value,
+    replace_case,
     retrieve_best_case,
     update_match_stats,
 )
@@ -42,15 +44,16 @@ RANDOM = 1
 SINS = 2
 
 # geom: float64 array of world / robot geometry
-G_WIDTH, G_HEIGHT, G_MAX_STEP, G_MARGIN, G_SPHERE, G_GOAL_RADIUS, G_SENSOR_RANGE, G_DENSITY_NORM = range(8)
-N_GEOM = 8
+(G_WIDTH, G_HEIGHT, G_MAX_STEP, G_MARGIN, G_SPHERE, G_GOAL_RADIUS, G_SENSOR_RANGE, G_DENSITY_NORM,
+ G_COLLISION) = range(9)
+N_GEOM = 9
 # knobs: float64 array of learning constants
 K_ALPHA, K_BETA, K_LAMBDA, K_GOOD_MOTION = range(4)
 N_KNOBS = 4
 # modes: int64 array of switches
 (M_KIND, M_CONTROL_INTERVAL, M_MAX_STEPS, M_LEARNING, M_RHO, M_WEIGHTS, M_ALIGN, M_INCREMENTAL, M_TRACE,
- M_EXPLORE, M_EXTEND) = range(11)
-N_MODES = 11
+ M_EXPLORE, M_EXTEND, M_EXPLORE_CASE_RANGE, M_CREATE_MIN_USES, M_REPLACEMENT) = range(14)
+N_MODES = 14
 # out: float64 array of per-world results
 (O_SOLVED, O_STEPS, O_DISTANCE, O_COLLISIONS, O_RETRIEVALS, O_CREATED, O_REINFORCED,
  O_EXPLORED, O_EXTENDED) = range(9)
@@ -84,6 +87,7 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     margin = geom[G_MARGIN]
     sensor_range = geom[G_SENSOR_RANGE]
     density_norm = geom[G_DENSITY_NORM]
+    collision_distance = geom[G_COLLISION]
 
     pos = np.empty(2)
     pos[0] = start[0]
@@ -95,7 +99,8 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     work = np.zeros(2)
     sphere = geom[G_SPHERE]
     avoid = np.zeros(2)
-    avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, avoid)
+    avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, collision_distance,
+                    avoid)
     hist_meta = np.zeros(2, dtype=np.int64)
     hist_meta[0] = hist.shape[0] - 1
     max_cases = cases.shape[0]
@@ -135,7 +140,8 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
         steps += 1
         distance += moved
         # perceive at the new position; its repulsion drives the next step
-        hit, sensed = avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, avoid)
+        hit, sensed = avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range,
+                                      collision_distance, avoid)
         if hit:
             collisions += 1
             interval_collisions += 1
@@ -184,7 +190,7 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
                 elif modes[M_EXPLORE] != 0:
                     rho = reject_value(interval_collisions, velocity, max_step,
                                        knobs[K_ALPHA], knobs[K_BETA], modes[M_RHO])
-                    explore_schemas(cases, lengths, n, previous_p, rho, rng_state)
+                    explore_schemas(cases, lengths, n, previous_p, rho, rng_state, modes[M_EXPLORE_CASE_RANGE] != 0)
                     out[O_EXPLORED] += 1
                 fresh[n] = False
             # RETRIEVE
@@ -194,7 +200,7 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
             n_best = best[0]
             p_best = best[1]
             if n_best >= 0:
-                poor = is_poor_match(stats, used, n_best, sm)
+                poor = is_poor_match(stats, used, n_best, sm, modes[M_CREATE_MIN_USES])
                 m, v = update_match_stats(stats[n_best, 0], stats[n_best, 1], used[n_best, 0], sm)
                 stats[n_best, 0] = m
                 stats[n_best, 1] = v
@@ -204,6 +210,13 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
             # LEARN: create a new case when the best one is not a good match
             if learning and poor and meta[0] < max_cases:
                 n_best = create_case(cases, lengths, meta, stats, used, hist, hist_meta)
+                p_best = 0
+                fresh[n_best] = False
+                out[O_CREATED] += 1
+            elif learning and poor and n_best >= 0 and modes[M_REPLACEMENT] != 0:
+                # a full library: the poor match replaces the least used case (D31)
+                n_best = least_used_case(used, meta)
+                replace_case(cases, lengths, stats, used, hist, hist_meta, n_best)
                 p_best = 0
                 fresh[n_best] = False
                 out[O_CREATED] += 1

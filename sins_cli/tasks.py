@@ -148,6 +148,7 @@ def warm_up() -> None:
     if _WARM:
         return
     from . import simulate
+    from . import systems as S
     from .cases import new_library
     from .rng import seed_state
     from .world import World
@@ -156,8 +157,11 @@ def warm_up() -> None:
                   np.array([1.0]))
     for kind in (0, 1, 2):
         for incremental in (0, 1):
-            kernel = simulate.Kernel(np.array([10.0, 10.0, 1.0, 0.3, 2.0, 1.0, 5.0, 5.0]),
-                                     np.array([kind, 4, 20, 1, 0, 0, 0, incremental, 0, 1, 1], dtype=np.int64),
+            geom = np.array([10.0, 10.0, 1.0, 0.3, 2.0, 1.0, 5.0, 5.0, 0.3])
+            modes = np.zeros(S.N_MODES, dtype=np.int64)
+            modes[[S.M_KIND, S.M_CONTROL_INTERVAL, S.M_MAX_STEPS, S.M_LEARNING, S.M_INCREMENTAL, S.M_EXPLORE,
+                   S.M_EXTEND, S.M_CREATE_MIN_USES, S.M_REPLACEMENT]] = [kind, 4, 20, 1, incremental, 1, 1, 1, 1]
+            kernel = simulate.Kernel(geom, modes,
                                      np.array([0.5, 1.0, 0.9, 0.2]), np.array([1.0, 1.0, 0.3, 2.0]),
                                      np.array([0.5, 0.1, 0.0, 1.0]), np.array([5.0, 2.0, 2.0, 15.0]))
             simulate.simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3))

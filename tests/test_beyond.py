@@ -88,7 +88,7 @@ def test_no_explore_emulation_is_exact():
     lengths = np.array([4, 2], dtype=np.int64)
     before = cases.copy()
     state = np.array([12345], dtype=np.int64)
-    explore_schemas(cases, lengths, 0, 1, 0.0, state)
+    explore_schemas(cases, lengths, 0, 1, 0.0, state, False)
     assert np.array_equal(cases, before)
     assert state[0] != 12345  # it still draws its random numbers
 

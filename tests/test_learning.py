@@ -225,12 +225,12 @@ def test_explore_moves_the_next_outputs_towards_random_values():
     state = np.array([99], dtype=np.int64)
     probe = np.array([99], dtype=np.int64)
     draws = [next_uniform.py_func(probe) for _ in range(4)]
-    L.explore_schemas(lib.cases, lib.lengths, 0, 0, 0.25, state)
+    L.explore_schemas(lib.cases, lib.lengths, 0, 0, 0.25, state, False)
     # position p_best + 1 = 1, outputs only
     assert lib.cases[0, 1, 4:] == pytest.approx([0.75 * 0.5 + 0.25 * r for r in draws])
     assert np.all(lib.cases[0, 1, :4] == 0.5) and np.all(lib.cases[0, 0] == 0.5) and np.all(lib.cases[0, 2] == 0.5)
     # rho = 0 leaves the case alone
-    L.explore_schemas(lib.cases, lib.lengths, 0, 1, 0.0, state)
+    L.explore_schemas(lib.cases, lib.lengths, 0, 1, 0.0, state, False)
     assert np.all(lib.cases[0, 2] == 0.5)
 
 
@@ -254,10 +254,10 @@ def test_create_case_copies_the_current_association():
 def test_create_trigger_is_mean_plus_one_std():
     stats = np.zeros((1, 4))
     used = np.zeros((1, 2), dtype=np.int64)
-    assert not L.is_poor_match(stats, used, 0, 100.0)  # never retrieved: nothing to compare with
+    assert not L.is_poor_match(stats, used, 0, 100.0, 1)  # never retrieved: nothing to compare with
     stats[0, 0], stats[0, 1], used[0, 0] = 0.2, 0.01, 5   # mean 0.2, std 0.1
-    assert not L.is_poor_match(stats, used, 0, 0.3)
-    assert L.is_poor_match(stats, used, 0, 0.3001)
+    assert not L.is_poor_match(stats, used, 0, 0.3, 1)
+    assert L.is_poor_match(stats, used, 0, 0.3001, 1)
 
 
 def test_extend_trigger_is_within_one_std_of_the_mean_prediction():
@@ -344,3 +344,45 @@ def test_explore_and_extend_switches_turn_the_rules_off():
     no_extend, lib, _ = run_sequence(settings_for("sins", "sins.extend=false"), "t", "c50", seg, 0, "sins")
     assert sum(r["extended"] for r in no_extend) == 0
     assert lib.lengths[: lib.n_cases].max() == 1
+
+
+def test_explore_case_range_draws_between_the_cases_own_outputs():
+    # outputs of the two positions: 0.2 and 0.6 for every k; the case range is [0.2, 0.6]
+    C = np.zeros((2, 8))
+    C[0, 4:] = 0.2
+    C[1, 4:] = 0.6
+    lib = make_library([C])
+    lib.cases[0, 1, 4:] = 0.6
+    state = np.array([7], dtype=np.int64)
+    from sins_cli.rng import next_uniform
+
+    probe = np.array([7], dtype=np.int64)
+    draws = [next_uniform.py_func(probe) for _ in range(4)]
+    L.explore_schemas(lib.cases, lib.lengths, 0, 0, 1.0, state, True)
+    assert lib.cases[0, 1, 4:] == pytest.approx([0.2 + 0.4 * r for r in draws])
+    # a one-association case has an empty range: explore leaves it where it is
+    one = make_library([np.full((1, 8), 0.3)])
+    L.explore_schemas(one.cases, one.lengths, 0, 0, 1.0, state, True)
+    assert np.all(one.cases[0, 0] == 0.3)
+
+
+def test_create_min_uses_keeps_young_cases():
+    stats = np.zeros((1, 4))
+    used = np.zeros((1, 2), dtype=np.int64)
+    stats[0, 0], stats[0, 1], used[0, 0] = 0.2, 0.0, 2
+    assert L.is_poor_match(stats, used, 0, 0.25, 1)
+    assert L.is_poor_match(stats, used, 0, 0.25, 2)
+    assert not L.is_poor_match(stats, used, 0, 0.25, 3)
+
+
+def test_replacement_overwrites_the_least_used_case():
+    E = np.random.default_rng(2).uniform(size=(3, 8))
+    hist, meta = make_history(E, capacity=3)
+    lib = make_library([np.zeros((2, 8)), np.ones((3, 8)), np.zeros((1, 8))], max_cases=3, max_size=3)
+    lib.used[:, 0] = [4, 1, 1]
+    lib.stats[1] = 0.5
+    n = L.least_used_case(lib.used, lib.meta)
+    assert n == 1  # fewest uses, the lowest index among ties
+    L.replace_case(lib.cases, lib.lengths, lib.stats, lib.used, hist, meta, n)
+    assert lib.lengths[1] == 1 and lib.meta[0] == 3
+    assert np.array_equal(lib.cases[1, 0], E[0]) and np.all(lib.stats[1] == 0) and np.all(lib.used[1] == 0)

@@ -3,6 +3,9 @@
 max_step: 1.0
 # virtual collision and "infinite" repulsion within radius + safety_margin [u]
 safety_margin: 0.3
+# a virtual collision is counted within radius + collision_distance of an obstacle's centre [u];
+# null = the safety margin, as in the same lab's code (D28)
+collision_distance: null
 # AVOID-STATIC-OBSTACLE's sphere of influence beyond the margin [u]
 sphere_of_influence: 2.0
 # the goal is reached within this distance [u]
