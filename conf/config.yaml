@@ -88,7 +88,7 @@ sins:
 estimators:
   # actual/optimal distance averaged over the solved worlds (solved) or over all worlds like the
   # distance (all); the paper's tables give distance / ratio = 40.6-40.8 in every column (D32)
-  ratio_over: solved
+  ratio_over: all
 
 # per-step traces (position and parameters) for these world indices, as Parquet
 trace:

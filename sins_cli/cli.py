@@ -350,9 +350,10 @@ def run_experiment(overrides: list[str], quiet: bool = False, suffix: str = "") 
         if not q:
             typer.echo(f"[report] {rep}", err=True)
     elif single:
-        from .estimators import final_table
+        from .estimators import final_table, use_ratio_over
         from .store import read_metrics
 
+        use_ratio_over(str(cfg.estimators.ratio_over))
         df = read_metrics(cfg.results_dir, cfg.experiment.name)
         _print_table(final_table(df), title=f"{cfg.experiment.name}: the six estimators")
     else:

@@ -3,8 +3,10 @@
 - percent of worlds solved;
 - average steps per world;
 - average distance per world [u];
-- average actual/optimal distance, over the solved worlds only (optimal = the
-  Euclidean start-goal distance);
+- average actual/optimal distance (optimal = the Euclidean start-goal
+  distance), over all worlds like the distance (``ratio_over="all"``, the
+  default: the paper's tables give distance / ratio = 40.6-40.8 in every column,
+  D32) or over the solved worlds only (``ratio_over="solved"``);
 - average virtual collisions per world;
 - average time per world [ms] (wall time of simulating the world).
 
@@ -33,14 +35,34 @@ LABELS = {
 }
 
 
+RATIO_READINGS = ("all", "solved")
+# the reading of the actual/optimal average in effect (the config key estimators.ratio_over, D32)
+_READING = {"ratio_over": "all"}
+
+
+def use_ratio_over(reading: str) -> None:
+    """Set how the actual/optimal distance is averaged: over ``all`` worlds or the ``solved`` ones."""
+    if reading not in RATIO_READINGS:
+        raise ValueError(f"estimators.ratio_over: must be one of {', '.join(RATIO_READINGS)}, got {reading!r}")
+    _READING["ratio_over"] = reading
+
+
+def ratio_over() -> str:
+    return _READING["ratio_over"]
+
+
 def estimators_of(rows: pd.DataFrame) -> dict:
     """The six final estimators of one group of worlds."""
     solved = rows["solved"].astype(bool)
+    if ratio_over() == "all":
+        ratio = rows["actual_optimal_ratio"].mean()
+    else:
+        ratio = rows.loc[solved, "actual_optimal_ratio"].mean() if solved.any() else float("nan")
     return {
         "percent_solved": 100.0 * solved.mean(),
         "avg_steps": rows["steps"].mean(),
         "avg_distance": rows["distance"].mean(),
-        "avg_actual_optimal": rows.loc[solved, "actual_optimal_ratio"].mean() if solved.any() else float("nan"),
+        "avg_actual_optimal": ratio,
         "avg_virtual_collisions": rows["virtual_collisions"].mean(),
         "avg_time_ms": rows["time_ms"].mean(),
     }
@@ -104,6 +126,8 @@ def cumulative(df: pd.DataFrame, estimator: str) -> pd.DataFrame:
         n = np.arange(1, len(g) + 1)
         if estimator == "percent_solved":
             val = 100.0 * np.cumsum(g["solved"].astype(float).to_numpy()) / n
+        elif estimator == "avg_actual_optimal" and ratio_over() == "all":
+            val = np.cumsum(g["actual_optimal_ratio"].astype(float).to_numpy()) / n
         elif estimator == "avg_actual_optimal":
             s = g["solved"].astype(bool).to_numpy()
             num = np.cumsum(np.where(s, g["actual_optimal_ratio"].to_numpy(), 0.0))

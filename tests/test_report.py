@@ -246,12 +246,32 @@ def test_table_cells_are_pandas_aggregates(report, results, table, sequence, sys
     assert text in md
 
 
-def test_actual_optimal_is_over_solved_worlds_only(report, results):
+def test_actual_optimal_is_over_all_worlds_by_default(report, results):
     rows = _per_rep(results, "set1", "staticH", "c50")
-    per_rep = rows[rows["solved"]].groupby("replication")["actual_optimal_ratio"].mean()
+    per_rep = rows.groupby("replication")["actual_optimal_ratio"].mean()
     t = pd.read_csv(report / "tables" / "table3.csv")
     cell = t[(t["estimator"] == "avg_actual_optimal") & (t["system"] == "staticH")].iloc[0]
     assert cell["mean"] == pytest.approx(per_rep.mean(), rel=1e-9)
+
+
+def test_ratio_over_solved_averages_the_solved_worlds_only():
+    from sins_cli import estimators as E
+
+    rows = pd.DataFrame({"solved": [True, False, True], "steps": [10, 1000, 30], "distance": [8.0, 400.0, 24.0],
+                         "actual_optimal_ratio": [1.0, 50.0, 3.0], "virtual_collisions": [0, 5, 1],
+                         "time_ms": [1.0, 2.0, 3.0]})
+    try:
+        E.use_ratio_over("solved")
+        assert E.estimators_of(rows)["avg_actual_optimal"] == pytest.approx(2.0)
+        E.use_ratio_over("all")
+        assert E.estimators_of(rows)["avg_actual_optimal"] == pytest.approx(18.0)
+        # with the ratio over all worlds, distance / ratio is the mean optimal distance (8 / 1 = 8 here)
+        est = E.estimators_of(rows)
+        assert est["avg_distance"] / est["avg_actual_optimal"] == pytest.approx(8.0)
+        with pytest.raises(ValueError):
+            E.use_ratio_over("some")
+    finally:
+        E.use_ratio_over("all")
 
 
 def test_final_table_of_set2_matches_pandas(report, results):
