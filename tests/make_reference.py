@@ -15,7 +15,20 @@ import pandas as pd
 from sins_cli.config import compose_config
 from sins_cli.tasks import plan_tasks, run_task
 
-OVERRIDES = ["experiment=set1", "worlds=15", "replications=2", "seed=11", "trace.worlds=[]"]
+# The reference was produced before the calibration fitted every static cell: pin the geometry, the
+# parameter ranges and the static systems it was made with, so the reference keeps guarding the kernels
+# whatever the calibrated defaults are.
+PINNED = ["world.radius_min=3.0", "world.radius_max=8.0", "world.width=50.0", "world.height=50.0",
+          "robot.safety_margin=0.3", "robot.sphere_of_influence=2.0", "robot.collision_distance=null",
+          "params.obstacle_gain=[0.5,5.0]", "params.goal_gain=[0.1,2.0]", "params.noise_gain=[0.0,2.0]",
+          "params.noise_persistence=[1.0,15.0]",
+          "systems.static15.obstacle_gain=4.0", "systems.static15.goal_gain=2.0",
+          "systems.static15.noise_gain=1.0", "systems.static15.noise_persistence=10",
+          "systems.static50.obstacle_gain=4.0", "systems.static50.goal_gain=2.0",
+          "systems.static50.noise_gain=1.5", "systems.static50.noise_persistence=15",
+          "systems.staticH.obstacle_gain=4.0", "systems.staticH.goal_gain=0.3",
+          "systems.staticH.noise_gain=0.5", "systems.staticH.noise_persistence=6"]
+OVERRIDES = ["experiment=set1", "worlds=15", "replications=2", "seed=11", "trace.worlds=[]"] + PINNED
 COLUMNS = ["sequence", "point", "replication", "world_index", "world_seed", "solved", "steps", "distance",
            "virtual_collisions", "retrievals", "created", "reinforced", "explored", "extended", "n_cases",
            "mean_case_length"]
