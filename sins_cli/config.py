@@ -498,10 +498,19 @@ class SystemSpec:
         kind = v.get("kind")
         if kind not in ("static", "random", "sins"):
             raise ConfigError(f"{key}.kind: must be static, random or sins, got {_show(kind)}")
-        allowed = {"kind", *PARAM_NAMES} if kind == "static" else {"kind"}
+        allowed = {"kind", *PARAM_NAMES} if kind == "static" else ({"kind", "sins"} if kind == "sins" else {"kind"})
         for k in v:
             if k not in allowed:
                 raise ConfigError(f"{key}.{k}: unknown key for a {kind} system{_suggest(k, allowed)}")
+        if kind == "sins" and v.get("sins") is not None:
+            # a SINS variant: sins.* settings this system always runs with (e.g. a frozen learner)
+            pinned = v["sins"]
+            if not isinstance(pinned, dict):
+                raise ConfigError(f"{key}.sins: must be a mapping of sins settings, got {_show(pinned)}")
+            for k, x in pinned.items():
+                if k not in SCHEMA["sins"]:
+                    raise ConfigError(f"{key}.sins.{k}: unknown sins setting{_suggest(k, list(SCHEMA['sins']))}")
+                _walk(SCHEMA["sins"][k], x, f"{key}.sins.{k}")
         if kind == "static":
             for p in PARAM_NAMES:
                 if p not in v:
@@ -825,6 +834,8 @@ def settings_of(cfg) -> dict:
     """
     data = OmegaConf.to_container(cfg, resolve=True)
     data["system"] = {"name": cfg.system.name, **data["systems"][cfg.system.name]}
+    # a SINS variant's own sins settings win over the shared ones (and over an experiment's grid)
+    data["sins"].update(data["system"].get("sins") or {})
     if data["world"].get("file"):
         data["world"]["file_sha256"] = _file_digest(data["world"]["file"], "world.file")
     if data["sins"].get("initial_cases"):

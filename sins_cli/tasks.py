@@ -86,8 +86,9 @@ def grid_points(cfg, overrides: list[str]) -> list[dict]:
     for name in exp.systems:
         sysname = cfg.system.name if name == "selected" else str(name)
         base = list(overrides) + [f"system={sysname}"]
-        if cfg.systems[sysname].kind == "sins" and len(exp.sins_grid) > 0:
-            keys = list(exp.sins_grid.keys())
+        pinned = {f"sins.{k}" for k in (cfg.systems[sysname].get("sins") or {})}
+        keys = [k for k in exp.sins_grid.keys() if k not in pinned]  # a variant's own settings are not swept
+        if cfg.systems[sysname].kind == "sins" and keys:
             for values in itertools.product(*[list(exp.sins_grid[k]) for k in keys]):
                 extra = [f"{k}={v}" for k, v in zip(keys, values)]
                 points.append(settings_of(compose_config(base + extra)))

@@ -5,7 +5,8 @@ experiment:
   sequences:
     c15: [{clutter: 0.15, worlds: "${worlds}"}]
     c50: [{clutter: 0.5, worlds: "${worlds}"}]
-  systems: [static15, static50, staticH, random, sins]
+  # sins_frozen: SINS that never learns (one point), the null control of the learning test (C6)
+  systems: [static15, static50, staticH, random, sins, sins_frozen]
   sins_grid:
     sins.max_cases: [10, 20, 30, 40]
     sins.max_size: [5, 10, 15, 20]
@@ -13,3 +14,7 @@ experiment:
   # label of the world seed stream (null: the experiment's name); sweep points share it
   world_stream: null
   stages: []
+# the frozen learner: SINS's code path with sins.learning=false (an empty library stays empty, so it
+# keeps staticH's starting parameters), at one grid point; its own settings are not swept by sins_grid
+systems:
+  sins_frozen: {kind: sins, sins: {learning: false, max_cases: 20, max_size: 15}}
