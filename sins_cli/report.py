@@ -36,7 +36,7 @@ import pyarrow.parquet as pq
 from matplotlib.ticker import MaxNLocator
 
 from . import claims as C
-from .estimators import ESTIMATORS, LABELS, cumulative, mean_ci, per_replication, t_quantile
+from .estimators import ESTIMATORS, LABELS, cumulative, mean_ci, per_replication, ratio_over, t_quantile
 from .plots import draw_world_on, plt, save_figure
 from .seeding import world_seed_sequence
 from .store import experiment_dir, load_manifest, read_metrics
@@ -561,6 +561,50 @@ def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: 
                         "and bottom, cumulative curves per max-cases and per max-size (mean and 95% CI band).")
 
 
+def library_growth(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (sequence, max_cases, world): the library size after the world and the cumulative case
+    creations (replacements included), averaged over max_size and replications."""
+    grid = C.sins_grid(df)
+    rows = df[df["point"].isin(list(grid))].copy()
+    rows["max_cases"] = rows["point"].map(lambda p: grid[p][0])
+    rows = rows.sort_values(["sequence", "point", "replication", "world_index"])
+    rows["created_cum"] = rows.groupby(["sequence", "point", "replication"])["created"].cumsum()
+    return (rows.groupby(["sequence", "max_cases", "world_index"], sort=True)[["n_cases", "created_cum"]]
+            .mean().reset_index())
+
+
+def fig_library_growth(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
+    """The library's life in set 2: its size and the cases created so far over the worlds, per max-cases
+    (mean over max-size and replications), at each clutter."""
+    growth = library_growth(df)
+    seqs = [C.sequence_of(df, c) for c in (0.15, 0.5) if np.isclose(df["clutter"], c).any()]
+    mcs = sorted(growth["max_cases"].unique())
+    colors = _sins_colors([f"mc{m}" for m in mcs])
+    fig, axes = plt.subplots(2, len(seqs), figsize=(5.5 * len(seqs), 7), layout="constrained", squeeze=False)
+    for j, seq in enumerate(seqs):
+        g = growth[growth["sequence"] == seq]
+        for mc in mcs:
+            h = g[g["max_cases"] == mc]
+            axes[0, j].plot(h["world_index"] + 1, h["n_cases"], color=colors[f"mc{mc}"], label=f"max-cases {mc}")
+            axes[1, j].plot(h["world_index"] + 1, h["created_cum"], color=colors[f"mc{mc}"],
+                            label=f"max-cases {mc}")
+        clutter = float(df[df["sequence"] == seq]["clutter"].iloc[0])
+        axes[0, j].set_title(f"library size after each world, {clutter:.0%} clutter", fontsize=9)
+        axes[1, j].set_title(f"cases created so far (replacements included), {clutter:.0%} clutter", fontsize=9)
+        for ax in axes[:, j]:
+            ax.set_xscale("log")
+            ax.set_xlabel("worlds (log scale)", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("The library's life in set 2 (mean over max-size and replications)", fontsize=10)
+    _save(fig, figures, stem)
+    return Figure(stem, "The library's life in set 2: top, the number of cases after each world; bottom, the "
+                        "cases created so far (a replacement counts as a creation), one line per max-cases, mean "
+                        "over max-size and replications. A library that is full early and never changes cannot "
+                        "show the slower learning of large libraries that Figures 7-8 describe.")
+
+
 def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
     """Figure 9: effect of control-interval on 50% cluttered worlds (max-cases 20, max-size 15): cumulative
     curves per control interval (top) and final values per control interval (bottom)."""
@@ -887,6 +931,7 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
             for clutter, stem, no in ((0.15, "fig7_set2_c15", 7), (0.5, "fig8_set2_c50", 8)):
                 if np.isclose(df["clutter"], clutter).any():
                     figs.append(("set2", fig_set2(df, C.sequence_of(df, clutter), figures, stem, no)))
+            figs.append(("set2", fig_library_growth(df, figures, "library_growth")))
     if "set3" in roles and C.sins_grid(roles["set3"]) and np.isclose(roles["set3"]["clutter"], 0.5).any():
         figs.append(("set3", fig9(roles["set3"], figures, "fig9_set3")))
     if "set4" in roles:
@@ -924,8 +969,9 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
             doc.p("Not run: no results for this experiment.")
 
     doc.h(2, "Method")
-    doc.p("Estimators (section 3.1): percent solved, average steps, distance, actual/optimal distance (solved "
-          "worlds only), virtual collisions and wall time per world, each computed per replication over the whole "
+    doc.p("Estimators (section 3.1): percent solved, average steps, distance, actual/optimal distance (averaged "
+          f"over {'all worlds, like the distance' if ratio_over() == 'all' else 'the solved worlds only'}; "
+          "`estimators.ratio_over`), virtual collisions and wall time per world, each computed per replication over the whole "
           "world sequence; tables show the mean over replications and its 95% CI (Student's t). Curves are "
           "cumulative averages over the world sequence, averaged over replications with a 95% CI band. Time is "
           "the wall time of simulating a world on the machine (and under the load) of the run, so only its ratios "

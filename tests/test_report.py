@@ -437,3 +437,28 @@ def test_html_renders_in_headless_chromium(report, tmp_path):
     assert run.returncode == 0 and shot.read_bytes().startswith(b"\x89PNG"), run.stderr[-2000:]
     console = [ln for ln in run.stderr.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
     assert console == [], console
+
+
+def test_library_growth_averages_size_and_cumulative_creations():
+    from sins_cli.report import library_growth
+
+    rows = []
+    for point, created in (("sins-mc2-ms5-ci4", [1, 1, 0]), ("sins-mc2-ms15-ci4", [2, 0, 0]),
+                           ("sins-mc4-ms5-ci4", [3, 0, 1])):
+        size = np.minimum(np.cumsum(created), int(point.split("-mc")[1].split("-")[0]))
+        for w in range(3):
+            rows.append({"point": point, "sequence": "c15", "replication": 0, "world_index": w, "clutter": 0.15,
+                         "created": created[w], "n_cases": int(size[w])})
+    rows.append({"point": "static15", "sequence": "c15", "replication": 0, "world_index": 0, "clutter": 0.15,
+                 "created": 0, "n_cases": 0})
+    g = library_growth(pd.DataFrame(rows))
+    mc2 = g[g["max_cases"] == 2].sort_values("world_index")
+    assert mc2["n_cases"].tolist() == [1.5, 2.0, 2.0]
+    assert mc2["created_cum"].tolist() == [1.5, 2.0, 2.0]
+    mc4 = g[g["max_cases"] == 4].sort_values("world_index")
+    assert mc4["created_cum"].tolist() == [3.0, 3.0, 4.0]
+
+
+def test_report_draws_the_library_growth(report):
+    assert (report / "figures" / "library_growth.png").is_file()
+    assert "library_growth" in (report / "report.md").read_text()
