@@ -1,4 +1,4 @@
-"""The paper's claims C1-C10, each tested on the results.
+"""The paper's claims C1-C12, each tested on the results (C11 and C12 read two more of its statements).
 
 Every claim is a function of the per-world result rows (``sins_cli.store.read_metrics``)
 and returns a :class:`Claim` whose verdict is one of ``holds``, ``does not hold``,
@@ -46,12 +46,12 @@ SOLVED_MARGIN_PP = 2.0
 STEPS_COMPARABLE = 0.10
 FAR_BETTER_SOLVED_PP = 5.0
 FAR_BETTER_STEPS_RATIO = 0.80
-LEARN_WINDOW = 20
-LEARN_TOLERANCE = 0.10
-LEARN_FINAL_FRACTION = 0.25
+LEARN_EARLY = 20
 LEARN_ABOUT_WORLDS = 40
-LEARN_ABOUT_SLACK = 1.25
+LEARN_GAIN = 0.10
+LEARN_TOLERANCE = 0.10
 NO_LATER_GAIN = 0.10
+COLLISION_SLACK = 0.1
 SWITCH_SOLVED_PCT = 97.0
 
 # one line of reason per constant (printed in the report's method section)
@@ -64,18 +64,21 @@ REASONS = {
     "STEPS_COMPARABLE": "'comparable steps' = at most 10% more steps (Table 2: sins 68.9 vs static15 69.1)",
     "FAR_BETTER_SOLVED_PP": "'far better' in solved worlds = more than 5 points (Table 3: sins 100 vs staticH 82)",
     "FAR_BETTER_STEPS_RATIO": "'far better' in steps = at least 20% fewer (Table 2: 68.9 vs 108.5 steps, 36% fewer)",
-    "LEARN_WINDOW": "worlds to learn: trailing moving average over 20 worlds, a tenth of the paper's 200",
-    "LEARN_TOLERANCE": "worlds to learn: the moving average stays within 10% of the final level from then on",
-    "LEARN_FINAL_FRACTION": "the final level is the mean steps of the last quarter of the worlds (50 of 200)",
-    "LEARN_ABOUT_WORLDS": "the paper's 'about 40 worlds' (section 3.4)",
-    "LEARN_ABOUT_SLACK": "'about' 40 read off a curve: 25% slack, i.e. at most 50 worlds",
-    "NO_LATER_GAIN": "'no appreciable later gain' = 30-40 cases end with at most 10% fewer steps than 10-20",
+    "LEARN_EARLY": "C6: the start of a learning curve = worlds 0-19 (a tenth of the paper's 200 worlds)",
+    "LEARN_ABOUT_WORLDS": "C6: the paper's 'about 40 worlds' (section 3.4): the settled level is worlds 40 to the end",
+    "LEARN_GAIN": "C6 'learns' = the median start world takes over 10% more steps than the median settled world",
+    "LEARN_TOLERANCE": "C6 'within about 40 worlds' = worlds 40-119 at most 10% above 120-199 (no further gain)",
+    "NO_LATER_GAIN": "C6 'no later gain' = 30-40 cases end (worlds 120-199) with at most 10% fewer steps than 10-20",
+    "COLLISION_SLACK": "C12 'as good' in collisions = at most 10% more plus 0.1 per world (1 in 10 worlds): "
+                       "a system with almost none is as good as one with none",
     "SWITCH_SOLVED_PCT": "'continued to solve 100%' = at least 97% (6 failures in 200 worlds)",
 }
 
 STATICS = ("static15", "static50", "staticH")
 BASELINES = STATICS + ("random",)
 SINS_POINT = re.compile(r"^(?P<name>.+)-mc(?P<mc>\d+)-ms(?P<ms>\d+)-ci(?P<ci>\d+)$")
+SINS_NAME = "sins"  # the paper's SINS; other SINS-kind systems (sins_frozen) are controls, not grid points
+FROZEN_NAME = "sins_frozen"
 
 
 @dataclass(frozen=True)
@@ -284,13 +287,20 @@ def compare(label: str, a: pd.DataFrame, b: pd.DataFrame | None, statistic: str,
 
 def sins_points(df: pd.DataFrame) -> list[str]:
     """The SINS grid points of an experiment, ordered by (max_cases, max_size, control_interval)."""
-    pts = [p for p in df["point"].unique() if SINS_POINT.match(str(p))]
+    pts = [p for p in df["point"].unique() if SINS_POINT.match(str(p)) and
+           SINS_POINT.match(str(p)).group("name") == SINS_NAME]
     return sorted(pts, key=lambda p: tuple(int(SINS_POINT.match(p).group(g)) for g in ("mc", "ms", "ci")))
 
 
 def sins_grid(df: pd.DataFrame) -> dict:
     """point -> (max_cases, max_size, control_interval)."""
     return {p: tuple(int(SINS_POINT.match(p).group(g)) for g in ("mc", "ms", "ci")) for p in sins_points(df)}
+
+
+def frozen_points(df: pd.DataFrame) -> list[str]:
+    """The frozen learner's points (SINS with sins.learning=false, set 2's null control of learning)."""
+    return sorted(p for p in df["point"].unique() if SINS_POINT.match(str(p)) and
+                  SINS_POINT.match(str(p)).group("name") == FROZEN_NAME)
 
 
 def _need(data: dict, experiment: str) -> pd.DataFrame:
@@ -398,81 +408,128 @@ def claim_c5(data: dict) -> list[Comparison]:
     return out
 
 
-def moving_average(x: np.ndarray, window: int) -> np.ndarray:
-    """Trailing moving average along the last axis (entry k averages worlds k .. k+window-1)."""
-    c = np.cumsum(np.concatenate([np.zeros(x.shape[:-1] + (1,)), x], axis=-1), axis=-1)
-    return (c[..., window:] - c[..., :-window]) / window
+def _median(m: np.ndarray, start: int, stop: int) -> np.ndarray:
+    """Per replication, the median steps of worlds start .. stop-1 (robust to the unsolved worlds'
+    1000-step outliers, which percent solved counts separately)."""
+    return np.median(np.asarray(m, float)[..., start:stop], axis=-1)
 
 
-def worlds_to_learn(steps: np.ndarray) -> np.ndarray:
-    """Worlds seen before the 20-world moving average of steps stays within 10% of its final level.
-
-    ``steps`` is (..., worlds) in world order; the final level is the mean over
-    the last quarter (at least one window) of the worlds. Returns (...,) counts;
-    the sequence length when the average never settles.
-    """
-    n = steps.shape[-1]
-    ma = moving_average(steps, LEARN_WINDOW)
-    tail = max(LEARN_WINDOW, int(round(LEARN_FINAL_FRACTION * n)))
-    final = steps[..., n - tail:].mean(axis=-1, keepdims=True)
-    ok = np.abs(ma - final) <= LEARN_TOLERANCE * np.abs(final)
-    settled = np.flip(np.cumprod(np.flip(ok, axis=-1), axis=-1), axis=-1).astype(bool)
-    first = np.where(settled.any(axis=-1), np.argmax(settled, axis=-1), ma.shape[-1])
-    return np.where(first < ma.shape[-1], first + LEARN_WINDOW, n).astype(float)
+def learn_windows(n: int) -> dict:
+    """The windows of a learning curve of n worlds: start, settled (from world 40), and the settled
+    part's two halves (n = 200: 0-19, 40-199, 40-119, 120-199)."""
+    if n < 2 * LEARN_ABOUT_WORLDS:
+        raise NotRun(f"set2 has fewer than {2 * LEARN_ABOUT_WORLDS} worlds")
+    half = (LEARN_ABOUT_WORLDS + n) // 2
+    return {"start": (0, LEARN_EARLY), "first40": (0, LEARN_ABOUT_WORLDS), "settled": (LEARN_ABOUT_WORLDS, n),
+            "mid": (LEARN_ABOUT_WORLDS, half), "late": (half, n)}
 
 
-def final_level(steps: np.ndarray) -> np.ndarray:
-    n = steps.shape[-1]
-    tail = max(LEARN_WINDOW, int(round(LEARN_FINAL_FRACTION * n)))
-    return steps[..., n - tail:].mean(axis=-1)
+def learning_gain(m: np.ndarray) -> np.ndarray:
+    """Per replication: median steps of the start / of the settled worlds (> 1: fewer steps later)."""
+    w = learn_windows(m.shape[-1])
+    return _median(m, *w["start"]) / _median(m, *w["settled"])
 
 
-def _curve_bootstrap(label: str, fn, mats: list[np.ndarray]):
-    """Bootstrap over replications of a statistic fn(mean curves...) of replication x world matrices."""
-    n_rep = mats[0].shape[0]
-    est = float(fn(*[m.mean(axis=0) for m in mats]))
-    if n_rep < 2:
-        return est, float("nan"), float("nan"), "needs >= 2 replications (world order cannot be resampled)"
-    idx = _rng(label).integers(0, n_rep, size=(BOOTSTRAP_RESAMPLES, n_rep))
-    stats = fn(*[m[idx].mean(axis=1) for m in mats])
-    q = (1.0 - CONFIDENCE) / 2.0
-    lo, hi = np.quantile(stats, [q, 1.0 - q])
-    return est, float(lo), float(hi), f"replications (n={n_rep})"
+def later_gain(m: np.ndarray) -> np.ndarray:
+    """Per replication: median steps of worlds 40-119 / 120-199 (> 1: still improving after world 40)."""
+    w = learn_windows(m.shape[-1])
+    return _median(m, *w["mid"]) / _median(m, *w["late"])
+
+
+def start_excess(m: np.ndarray) -> np.ndarray:
+    """Per replication: median steps of the first 40 worlds / of the settled worlds (the slower a
+    learner, the more of its first 40 worlds are still above its settled level)."""
+    w = learn_windows(m.shape[-1])
+    return _median(m, *w["first40"]) / _median(m, *w["settled"])
+
+
+def final_level(m: np.ndarray) -> np.ndarray:
+    """Per replication: median steps of the last half of the settled worlds (120-199)."""
+    return _median(m, *learn_windows(m.shape[-1])["late"])
+
+
+def replication_compare(label: str, values, statistic: str, test: str, margin: float, kind: str) -> Comparison:
+    """Bootstrap the mean over replications of a per-replication statistic of a learning curve and test it
+    against margin. World order matters here, so worlds cannot be resampled: one replication is inconclusive."""
+    v = np.asarray(values, dtype=float)
+    n = len(v)
+    est = float(v.mean())
+    if n < 2:
+        lo = hi = float("nan")
+        unit = "needs >= 2 replications (world order cannot be resampled)"
+    else:
+        idx = _rng(label).integers(0, n, size=(BOOTSTRAP_RESAMPLES, n))
+        q = (1.0 - CONFIDENCE) / 2.0
+        lo, hi = (float(x) for x in np.quantile(v[idx].mean(axis=1), [q, 1.0 - q]))
+        unit = f"replications (n={n})"
+    verdict = (above if test == "above" else below)(lo, hi, margin)
+    criterion = f"CI {'lower' if test == 'above' else 'upper'} bound {'>' if test == 'above' else '<'} {margin:g}"
+    return Comparison(label, statistic, est, lo, hi, criterion, verdict, unit, kind)
+
+
+def _span(w) -> str:
+    return f"{w[0]}-{w[1] - 1}"
+
+
+def check_learns(label: str, m: np.ndarray) -> Comparison:
+    """'learns': the start takes clearly more steps than the settled worlds (CI lower bound > 1.1)."""
+    w = learn_windows(m.shape[-1])
+    return replication_compare(f"{label} learns: median steps, worlds {_span(w['start'])} / {_span(w['settled'])}",
+                               learning_gain(m), "ratio", "above", 1.0 + LEARN_GAIN, "ratio")
+
+
+def check_settled(label: str, m: np.ndarray) -> Comparison:
+    """'within about 40 worlds': no appreciable further gain after world 40 (CI upper bound < 1.1)."""
+    w = learn_windows(m.shape[-1])
+    return replication_compare(f"{label} settled by world {LEARN_ABOUT_WORLDS}: median steps, worlds "
+                               f"{_span(w['mid'])} / {_span(w['late'])}", later_gain(m), "ratio", "below",
+                               1.0 + LEARN_TOLERANCE, "ratio")
+
+
+def check_slower(label: str, slow: np.ndarray, fast: np.ndarray) -> Comparison:
+    """'learn slower': more excess over the first 40 worlds than the fast group (ratio CI lower bound > 1)."""
+    w = learn_windows(fast.shape[-1])
+    return replication_compare(f"{label} learn slower: excess of worlds {_span(w['first40'])} over "
+                               f"{_span(w['settled'])}, (30-40) / (10-20) cases", start_excess(slow) /
+                               start_excess(fast), "ratio", "above", 1.0, "ratio")
+
+
+def check_no_later_gain(label: str, slow: np.ndarray, fast: np.ndarray) -> Comparison:
+    """'no later gain': the slow group's final level is not clearly better (ratio CI lower bound > 0.9)."""
+    w = learn_windows(fast.shape[-1])
+    return replication_compare(f"{label} final median steps (worlds {_span(w['late'])}), (30-40) / (10-20) cases",
+                               final_level(slow) / final_level(fast), "ratio", "above", 1.0 - NO_LATER_GAIN,
+                               "ratio")
+
+
+def c6_groups(df: pd.DataFrame) -> tuple[list, list]:
+    """Set 2's SINS points with 10-20 cases (fast) and with 30-40 cases (slow)."""
+    grid = sins_grid(df)
+    fast = [p for p, (mc, _, _) in grid.items() if mc in (10, 20)]
+    slow = [p for p, (mc, _, _) in grid.items() if mc in (30, 40)]
+    if not fast or not slow:
+        raise NotRun("set2 lacks max_cases 10-20 or 30-40")
+    return fast, slow
 
 
 def claim_c6(data: dict) -> list[Comparison]:
     """C6 (set 2, Figs 7-8): 10-20 cases learn within about 40 worlds; 30-40 learn slower, no later gain.
 
     Learning curves are the steps per world averaged over the grid points of a
-    group (max_cases in {10, 20} or {30, 40}, every max_size) and over the
-    resampled replications.
+    group (max_cases in {10, 20} or {30, 40}, every max_size); each statistic is
+    a ratio of window medians per replication, bootstrapped over replications.
+    Per clutter: the fast group learns and is settled by world 40, the slow group
+    has the larger excess over its first 40 worlds and a final level not clearly
+    below the fast group's.
     """
     df = _need(data, "set2")
-    grid = sins_grid(df)
-    fast = [p for p, (mc, _, _) in grid.items() if mc in (10, 20)]
-    slow = [p for p, (mc, _, _) in grid.items() if mc in (30, 40)]
-    if not fast or not slow:
-        raise NotRun("set2 lacks max_cases 10-20 or 30-40")
+    fast, slow = c6_groups(df)
     out = []
     for clutter in (0.15, 0.5):
         seq = sequence_of(df, clutter)
         a, b = _aligned(world_matrix(df, seq, fast, "steps"), world_matrix(df, seq, slow, "steps"))
-        if a.shape[1] < LEARN_WINDOW:
-            raise NotRun(f"set2 has fewer than {LEARN_WINDOW} worlds")
-        limit = LEARN_ABOUT_WORLDS * LEARN_ABOUT_SLACK
-        lab = f"{seq} worlds to learn, 10-20 cases"
-        est, lo, hi, unit = _curve_bootstrap(lab, worlds_to_learn, [a])
-        out.append(Comparison(lab, "worlds", est, lo, hi, f"CI upper bound < {limit:g}", below(lo, hi, limit),
-                              unit, "worlds"))
-        lab = f"{seq} worlds to learn, (30-40) - (10-20) cases"
-        est, lo, hi, unit = _curve_bootstrap(lab, lambda x, y: worlds_to_learn(y) - worlds_to_learn(x), [a, b])
-        out.append(Comparison(lab, "difference", est, lo, hi, "CI lower bound > 0", above(lo, hi, 0.0), unit,
-                              "worlds"))
-        lab = f"{seq} final steps, (30-40) / (10-20) cases"
-        est, lo, hi, unit = _curve_bootstrap(lab, lambda x, y: final_level(y) / final_level(x), [a, b])
-        margin = 1.0 - NO_LATER_GAIN
-        out.append(Comparison(lab, "ratio", est, lo, hi, f"CI lower bound > {margin:g}", above(lo, hi, margin),
-                              unit, "ratio"))
+        out += [check_learns(f"{seq} 10-20 cases", a), check_settled(f"{seq} 10-20 cases", a),
+                check_slower(seq, b, a), check_no_later_gain(seq, b, a)]
     return out
 
 
@@ -573,6 +630,81 @@ def claim_c10(data: dict) -> list[Comparison]:
     return out
 
 
+def claim_c11(data: dict) -> list[Comparison]:
+    """C11 (section 3.3): SINS does better than random (its consistent changes beat random ones).
+
+    At each clutter: SINS solves as many worlds as random (CI lower bound > -2 pp) and
+    either takes fewer steps (ratio CI upper bound < 1) or has fewer virtual collisions
+    (difference CI upper bound < 0). Returned as (per clutter) triples.
+    """
+    df, sins = _set1(data)
+    out = []
+    for clutter in (0.15, 0.5):
+        seq = sequence_of(df, clutter)
+        out += [compare(f"{seq} solved, sins - random", world_matrix(df, seq, sins, "solved"),
+                        world_matrix(df, seq, "random", "solved"), "difference", "above", -SOLVED_MARGIN_PP, "pp"),
+                compare(f"{seq} steps, sins / random", world_matrix(df, seq, sins, "steps"),
+                        world_matrix(df, seq, "random", "steps"), "ratio", "below", 1.0, "ratio"),
+                compare(f"{seq} virtual collisions, sins - random", world_matrix(df, seq, sins, "virtual_collisions"),
+                        world_matrix(df, seq, "random", "virtual_collisions"), "difference", "below", 0.0, "n")]
+    return out
+
+
+def _c11_verdict(verdicts) -> str:
+    v = list(verdicts)
+    return all_of(all_of([v[i], any_of(v[i + 1:i + 3])]) for i in range(0, len(v), 3))
+
+
+# C12's six estimators (section 3.1) as per-world columns; the "as good or better" test of each
+C12_ESTIMATORS = (("percent solved", "solved"), ("steps", "steps"), ("distance", "distance"),
+                  ("actual/optimal distance", "actual_optimal_ratio"), ("virtual collisions", "virtual_collisions"),
+                  ("time", "time_ms"))
+C12_AT_LEAST = 5
+C12_GROUP = 2 * len(BASELINES)  # comparisons per estimator: two clutters x four other systems
+
+
+def as_good(seq: str, name: str, column: str, other: str, mine: pd.DataFrame, theirs: pd.DataFrame) -> Comparison:
+    """SINS as good as or better than another system in one estimator, with the file's tolerances:
+    solved at most 2 points fewer; collisions at most 10% more plus 0.1 per world; every other
+    estimator (lower is better) a ratio at most 1.1."""
+    if column == "solved":
+        return compare(f"{seq} {name}, sins - {other}", mine, theirs, "difference", "above", -SOLVED_MARGIN_PP, "pp")
+    if column == "virtual_collisions":
+        return compare(f"{seq} {name}, sins - {1 + STEPS_COMPARABLE:g} x {other}", mine,
+                       theirs * (1.0 + STEPS_COMPARABLE), "difference", "below", COLLISION_SLACK, "n")
+    return compare(f"{seq} {name}, sins / {other}", mine, theirs, "ratio", "below", 1.0 + STEPS_COMPARABLE, "ratio")
+
+
+def claim_c12(data: dict) -> list[Comparison]:
+    """C12 (section 3.2, Fig 6): SINS performs as well as or better than the other systems in five of the
+    six estimators: an estimator counts when SINS is as good as every other system at both clutters.
+    Returned in estimator order, C12_GROUP comparisons per estimator."""
+    df, sins = _set1(data)
+    out = []
+    for name, column in C12_ESTIMATORS:
+        for clutter in (0.15, 0.5):
+            seq = sequence_of(df, clutter)
+            mine = world_matrix(df, seq, sins, column)
+            for other in BASELINES:
+                out.append(as_good(seq, name, column, other, mine, world_matrix(df, seq, other, column)))
+    return out
+
+
+def c12_estimator_verdicts(verdicts) -> list[str]:
+    """One verdict per estimator (all of its comparisons)."""
+    v = list(verdicts)
+    return [all_of(v[i:i + C12_GROUP]) for i in range(0, len(v), C12_GROUP)]
+
+
+def _c12_verdict(verdicts) -> str:
+    per = c12_estimator_verdicts(verdicts)
+    if sum(x == HOLDS for x in per) >= C12_AT_LEAST:
+        return HOLDS
+    if sum(x == FAILS for x in per) > len(per) - C12_AT_LEAST:
+        return FAILS
+    return INCONCLUSIVE
+
+
 def _c5_verdict(parts: list[Comparison]) -> str:
     return all_of(any_of(parts[i:i + 2]) for i in range(0, len(parts), 2))
 
@@ -599,11 +731,11 @@ CLAIMS = (
      f"{FAR_BETTER_STEPS_RATIO:g}; both clutters", claim_c5, _c5_verdict),
     ("C6", "set2", "With 10-20 cases SINS learns within about 40 worlds; 30-40 cases learn slower with no later "
      "gain.",
-     f"worlds to learn (first world after which the {LEARN_WINDOW}-world moving average of steps stays within "
-     f"{LEARN_TOLERANCE:.0%} of the final level, the mean of the last {LEARN_FINAL_FRACTION:.0%} of worlds); "
-     "final level ratio",
-     f"10-20 cases: CI upper bound < {LEARN_ABOUT_WORLDS * LEARN_ABOUT_SLACK:g} worlds; 30-40 minus 10-20: CI "
-     f"lower bound > 0; final level ratio CI lower bound > {1 - NO_LATER_GAIN:g}; both clutters",
+     f"ratios of median steps per replication: start (worlds 0-{LEARN_EARLY - 1}) / settled (world "
+     f"{LEARN_ABOUT_WORLDS} on); worlds {LEARN_ABOUT_WORLDS}-119 / 120-199; excess of the first "
+     f"{LEARN_ABOUT_WORLDS} worlds and final level, (30-40) / (10-20) cases",
+     f"10-20 cases learn: CI lower bound > {1 + LEARN_GAIN:g}; settled: CI upper bound < {1 + LEARN_TOLERANCE:g}; "
+     f"30-40 slower: CI lower bound > 1; final level ratio CI lower bound > {1 - NO_LATER_GAIN:g}; both clutters",
      claim_c6, all_of),
     ("C7", "set2", "Max-size 5 is best at 15% clutter, max-size 15 best at 50%.",
      "average steps per max_size (averaged over max_cases), target minus each other size",
@@ -619,34 +751,57 @@ CLAIMS = (
     ("C10", "set1", "SINS costs more time per world than the static systems.",
      "average time per world, sins / each static system, c15 and c50",
      "every ratio: CI lower bound > 1", claim_c10, all_of),
+    ("C11", "set1", "SINS does better than the random system (consistent changes beat random ones).",
+     "percent solved (difference), steps (ratio), virtual collisions (difference), sins vs random, per clutter",
+     f"per clutter: solved CI lower bound > -{SOLVED_MARGIN_PP:g} pp and (steps ratio CI upper bound < 1 or "
+     "collisions CI upper bound < 0); both clutters", claim_c11, _c11_verdict),
+    ("C12", "set1", "SINS performs as well as or better than the other systems in five of the six estimators.",
+     "each estimator, sins vs each other system, c15 and c50",
+     f"an estimator counts when every comparison holds: solved CI lower bound > -{SOLVED_MARGIN_PP:g} pp; "
+     f"collisions sins - {1 + STEPS_COMPARABLE:g} x other CI upper bound < {COLLISION_SLACK:g}; other estimators "
+     f"ratio CI upper bound < {1 + STEPS_COMPARABLE:g}; holds when at least {C12_AT_LEAST} of 6 count",
+     claim_c12, _c12_verdict),
 )
+
+
+def evaluate_claim(cid: str, data: dict) -> Claim:
+    """One claim (by id), tested on ``data``."""
+    for entry in CLAIMS:
+        if entry[0] == cid:
+            return _evaluate(entry, data)
+    raise KeyError(cid)
+
+
+def _evaluate(entry, data: dict) -> Claim:
+    cid, exp, text, quantity, test, fn, combine = entry
+    claim = Claim(cid, text, exp, quantity, test)
+    try:
+        parts = fn(data)
+    except NotRun as exc:
+        claim.verdict = NOT_RUN
+        claim.note = str(exc)
+        return claim
+    claim.comparisons = parts
+    claim.verdict = combine([c.verdict for c in parts])
+    claim.ours = "; ".join(describe(c) for c in parts)
+    units = sorted({c.unit for c in parts})
+    claim.note = "bootstrap over " + ", ".join(units)
+    if cid == "C12":
+        per = c12_estimator_verdicts([c.verdict for c in parts])
+        claim.note += "; per estimator: " + ", ".join(f"{n} {v}" for (n, _), v in zip(C12_ESTIMATORS, per))
+    if cid == "C7":
+        notes = []
+        for clutter in (0.15, 0.5):
+            seq = sequence_of(data["set2"], clutter)
+            best, _ = best_max_size(data["set2"], seq)
+            notes.append(f"{seq}: lowest steps at ms{best}")
+        claim.note += "; " + ", ".join(notes)
+    return claim
 
 
 def evaluate(data: dict) -> list[Claim]:
     """Every claim, tested on ``data`` (experiment name -> result rows; missing or empty = not run)."""
-    out = []
-    for cid, exp, text, quantity, test, fn, combine in CLAIMS:
-        claim = Claim(cid, text, exp, quantity, test)
-        try:
-            parts = fn(data)
-        except NotRun as exc:
-            claim.verdict = NOT_RUN
-            claim.note = str(exc)
-        else:
-            claim.comparisons = parts
-            claim.verdict = combine([c.verdict for c in parts])
-            claim.ours = "; ".join(describe(c) for c in parts)
-            units = sorted({c.unit for c in parts})
-            claim.note = "bootstrap over " + ", ".join(units)
-            if cid == "C7":
-                notes = []
-                for clutter in (0.15, 0.5):
-                    seq = sequence_of(data["set2"], clutter)
-                    best, _ = best_max_size(data["set2"], seq)
-                    notes.append(f"{seq}: lowest steps at ms{best}")
-                claim.note += "; " + ", ".join(notes)
-        out.append(claim)
-    return out
+    return [_evaluate(entry, data) for entry in CLAIMS]
 
 
 def verdict_counts(claims: list[Claim]) -> dict:

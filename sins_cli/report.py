@@ -849,6 +849,7 @@ def claims_section(doc: Doc, res: Results, tables: Path) -> list:
     notes = [f"{c.id}: {c.note}" for c in claims if c.note and c.comparisons]
     if notes:
         doc.ul(notes)
+    controls_section(doc, res, tables)
     _csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
                         "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note} for c in claims]),
          tables / "claims.csv")
@@ -859,6 +860,21 @@ def claims_section(doc: Doc, res: Results, tables: Path) -> list:
                                "verdict"]),
          tables / "claim_comparisons.csv")
     return claims
+
+
+def controls_section(doc: Doc, res: Results, tables: Path) -> None:
+    """The claim tests on controls whose verdict is known by construction (``sins_cli.controls``)."""
+    from . import controls as K
+
+    found = K.run_controls(res.by_role())
+    doc.h(3, "Controls of the claim tests")
+    doc.p("Before a claim's test decides anything it must give the known answer on controls: the same test on the "
+          "same result rows with one system's rows replaced by a copy of another's, or changed by a known amount "
+          "(`sins_cli/controls.py`). Expected *not holds* means does not hold or inconclusive. "
+          + K.summary(found))
+    t = K.table(found)
+    doc.table(["claim", "control", "expected", "verdict", "passed"], t.to_numpy().tolist())
+    _csv(t, tables / "null_controls.csv")
 
 
 PLURAL = {C.HOLDS: "hold", C.FAILS: "do not hold", C.INCONCLUSIVE: "inconclusive", C.NOT_RUN: "not run"}
