@@ -158,11 +158,20 @@ def world_matrix(df: pd.DataFrame, sequences, points, column: str, worlds=None) 
             raise NotRun(f"no rows for {p} on {', '.join(sequences)}")
         if worlds is not None:
             rows = rows[worlds(rows["world_index"])]
-        values = rows[column].astype(float) * (100.0 if column == "solved" else 1.0)
-        m = pd.DataFrame({"replication": rows["replication"].to_numpy(), "sequence": rows["sequence"].to_numpy(),
-                          "world_index": rows["world_index"].to_numpy(), "v": values.to_numpy()})
-        mats.append(m.pivot_table(index="replication", columns=["sequence", "world_index"], values="v",
-                                  aggfunc="mean").sort_index().sort_index(axis=1))
+        values = rows[column].to_numpy(float) * (100.0 if column == "solved" else 1.0)
+        # the mean of each (replication, world) cell, by codes (a pivot table, without its cost)
+        r_codes, r_uni = pd.factorize(rows["replication"].to_numpy(), sort=True)
+        c_codes, c_uni = pd.MultiIndex.from_arrays([rows["sequence"].to_numpy(), rows["world_index"].to_numpy()],
+                                                   names=["sequence", "world_index"]).factorize(sort=True)
+        ok = ~np.isnan(values)
+        sums = np.zeros((len(r_uni), len(c_uni)))
+        counts = np.zeros((len(r_uni), len(c_uni)))
+        np.add.at(sums, (r_codes[ok], c_codes[ok]), values[ok])
+        np.add.at(counts, (r_codes[ok], c_codes[ok]), 1.0)
+        with np.errstate(invalid="ignore"):
+            mean = np.where(counts > 0, sums / np.where(counts > 0, counts, 1.0), np.nan)
+        mats.append(pd.DataFrame(mean, index=pd.Index(r_uni, name="replication"),
+                                 columns=pd.MultiIndex.from_tuples(list(c_uni), names=["sequence", "world_index"])))
     return _mean_of_aligned(mats)
 
 

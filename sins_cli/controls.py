@@ -305,10 +305,13 @@ CONTROLS = (
 )
 
 
-def run_controls(data: dict) -> list[Control]:
-    """Every control, on ``data`` (role -> result rows, as for ``claims.evaluate``)."""
+def run_controls(data: dict, claims=None) -> list[Control]:
+    """Every control (or those of the given claim ids), on ``data`` (role -> result rows, as for
+    ``claims.evaluate``)."""
     out = []
     for cid, text, expected, build, verdict in CONTROLS:
+        if claims is not None and cid not in claims:
+            continue
         c = Control(cid, text, expected)
         try:
             c.verdict = verdict(build(data))

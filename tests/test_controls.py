@@ -1,0 +1,141 @@
+"""The claim tests on data whose verdict is known (unit tests of every claim function), and the
+controls table (sins_cli.controls) on synthetic results: every claim C1-C12 gets its known answer.
+
+Expected values here are written by hand from the construction of the data, never taken from the
+code under test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sins_cli import claims as C
+from sins_cli import controls as K
+
+from test_report import write_results
+
+REPS, N = 4, 200
+
+
+def _curve(kind: str, rng, n=N) -> np.ndarray:
+    """Steps per world, replications x worlds: flat noise, or a learner decaying to 100 steps."""
+    noise = rng.lognormal(0.0, 0.25, size=(REPS, n))
+    i = np.arange(n)
+    level = {"flat": 100.0 + 0 * i, "fast": 100.0 * (1 + 2.0 * np.exp(-i / 6.0)),
+             "slow": 100.0 * (1 + 2.0 * np.exp(-i / 25.0)), "late": 100.0 * (1 + 1.0 * np.exp(-i / 120.0))}[kind]
+    return level * noise
+
+
+def test_learning_test_rejects_a_flat_noisy_curve_and_detects_a_decaying_one():
+    rng = np.random.default_rng(11)
+    flat, fast = _curve("flat", rng), _curve("fast", rng)
+    assert C.check_learns("flat", flat).verdict != "holds"
+    assert C.check_learns("fast", fast).verdict == "holds"
+    assert C.check_settled("fast", fast).verdict == "holds"
+    # a curve still falling after world 40 is not "settled by world 40"
+    assert C.check_settled("late", _curve("late", rng)).verdict == "does not hold"
+    # one replication: world order cannot be resampled
+    assert C.check_learns("one", fast[:1]).verdict == "inconclusive"
+
+
+def test_slower_and_no_later_gain():
+    rng = np.random.default_rng(12)
+    fast, slow = _curve("fast", rng), _curve("slow", rng)
+    assert C.check_slower("x", slow, fast).verdict == "holds"
+    assert C.check_slower("x", fast, fast).verdict == "does not hold"  # identical: ratio exactly 1
+    assert C.check_no_later_gain("x", slow, fast).verdict == "holds"
+    assert C.check_no_later_gain("x", 0.5 * fast, fast).verdict == "does not hold"
+    with pytest.raises(C.NotRun):
+        C.learning_gain(fast[:, :60])
+
+
+def _set1_frame(levels: dict, worlds=30, reps=3) -> pd.DataFrame:
+    """set-1 rows: system -> (solved fraction, steps, collisions, distance, time) at both clutters."""
+    rng = np.random.default_rng(5)
+    frames = []
+    for seq, clutter in (("c15", 0.15), ("c50", 0.5)):
+        for point, (solved, steps, vc, dist, ms) in levels.items():
+            for r in range(reps):
+                idx = np.arange(worlds)
+                frames.append(pd.DataFrame({
+                    "point": point, "system": point.split("-")[0], "sequence": seq, "replication": r,
+                    "clutter": clutter, "world_index": idx, "solved": idx < round(solved * worlds),
+                    "steps": steps * rng.uniform(0.95, 1.05, worlds), "virtual_collisions": vc + 0 * idx,
+                    "distance": dist * rng.uniform(0.95, 1.05, worlds),
+                    "actual_optimal_ratio": dist / 40 * rng.uniform(0.95, 1.05, worlds),
+                    "time_ms": ms * rng.uniform(0.95, 1.05, worlds)}))
+    return pd.concat(frames, ignore_index=True)
+
+
+BASE = {"static15": (1.0, 100, 2.0, 60, 1.0), "static50": (1.0, 110, 2.0, 62, 1.0),
+        "staticH": (0.8, 200, 3.0, 60, 1.0), "random": (1.0, 120, 4.0, 70, 1.2)}
+SINS = "sins-mc10-ms10-ci4"
+
+
+def test_c11_and_c12_on_known_frames():
+    good = _set1_frame({**BASE, SINS: (1.0, 90, 1.0, 58, 5.0)})  # better everywhere but time
+    v = {c.id: c.verdict for c in C.evaluate({"set1": good})}
+    assert v["C11"] == "holds" and v["C12"] == "holds"
+    bad = _set1_frame({**BASE, SINS: (1.0, 150, 1.0, 90, 5.0)})  # more steps and distance than random
+    v = {c.id: c for c in C.evaluate({"set1": bad})}
+    assert v["C12"].verdict == "does not hold"  # steps, distance, actual/optimal and time fail
+    assert v["C11"].verdict == "holds"  # fewer collisions than random still counts
+    worse = _set1_frame({**BASE, SINS: (0.5, 150, 5.0, 90, 5.0)})
+    assert C.evaluate_claim("C11", {"set1": worse}).verdict == "does not hold"
+
+
+def test_c1_to_c5_and_c10_on_known_frames():
+    df = _set1_frame({**BASE, SINS: (1.0, 101, 1.0, 61, 5.0)})
+    v = {c.id: c.verdict for c in C.evaluate({"set1": df})}
+    assert v["C1"] == "holds" and v["C2"] == "holds" and v["C3"] == "holds" and v["C10"] == "holds"
+    assert v["C4"] == "holds"  # random solves more than staticH (all vs 80%) and travels farther than sins
+    df = _set1_frame({**BASE, SINS: (0.8, 200, 3.0, 60, 1.0)})  # sins behaves as staticH
+    v = {c.id: c.verdict for c in C.evaluate({"set1": df})}
+    assert v["C1"] == v["C3"] == v["C5"] == "does not hold"
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> dict:
+    from sins_cli import store
+
+    root = write_results(tmp_path_factory.mktemp("results"))
+    d = {e: store.read_metrics(root, e) for e in ("set1", "set2", "set3", "set4")}
+    s2 = d["set2"]
+    frozen = s2[s2["point"] == "staticH"].assign(point="sins_frozen-mc20-ms15-ci4", system="sins_frozen")
+    d["set2"] = pd.concat([s2, frozen], ignore_index=True)
+    return d
+
+
+def test_frozen_point_is_not_a_grid_point(data):
+    assert "sins_frozen-mc20-ms15-ci4" not in C.sins_points(data["set2"])
+    assert C.frozen_points(data["set2"]) == ["sins_frozen-mc20-ms15-ci4"]
+
+
+def test_every_claim_passes_its_controls_on_synthetic_results(data):
+    found = K.run_controls(data)
+    t = K.table(found)
+    assert list(t.columns[:4]) == ["claim", "control", "expected", "verdict"]
+    assert set(t["claim"]) == {f"C{i}" for i in range(1, 13)}
+    assert set(t["expected"]) <= {"holds", "does not hold", "not holds"}
+    for row in t.itertuples():
+        if row.expected == "not holds":
+            assert row.verdict in ("does not hold", "inconclusive"), row
+        else:
+            assert row.verdict == row.expected, row
+    assert (t["passed"] == "yes").all()
+    # each claim has a control that must not hold
+    for cid in t["claim"].unique():
+        assert (t[t["claim"] == cid]["expected"] != "holds").any(), cid
+    assert "passed all their controls; none failed" in K.summary(found)
+
+
+def test_a_broken_test_fails_its_control(data, monkeypatch):
+    """A learning test that always says 'learns' is caught by the non-learner controls."""
+    always = lambda label, m: C.Comparison(label + " learns", "ratio", 2.0, 2.0, 2.0, "", "holds", "", "ratio")  # noqa
+    monkeypatch.setattr(C, "check_learns", always)
+    c6 = K.run_controls(data, ["C6"])
+    found = [c for c in c6 if "learning test" in c.control]
+    assert found and all(c.passed == "no" for c in found)
+    assert "C6 failed at least one" in K.summary(c6)
