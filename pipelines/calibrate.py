@@ -42,14 +42,19 @@ Search (``GEOMETRY_SPACE``, ``PARAM_SPACE``):
    start-goal distance stays 40.
 2. For each geometry, generate its calibration worlds once per clutter (seed
    stream "calibration", sequence labels "search-c15" / "search-c50", disjoint
-   from every experiment) and evaluate a random sample of fixed parameter points
-   (obstacle gain, goal gain, noise gain, noise persistence) on them.
+   from every experiment) and evaluate a coarse grid (``PARAM_GRID``) plus a
+   random sample of fixed parameter points (obstacle gain, goal gain, noise
+   gain, noise persistence) on them.
 3. Each system's own score (its 10 cells) ranks the points; among each system's
    TOP_K points, the triple with the lowest total score (cells + ordering
    penalties) is the geometry's result.
-4. Stage 2: the best geometries are re-searched on more worlds, with the random
-   points plus local perturbations of the stage-1 winners.
-5. The winner is re-evaluated on FRESH calibration worlds (sequence labels
+4. Stage 2: the best geometries are re-searched on more worlds and system
+   seeds, with the random points plus local perturbations of the stage-1 winners.
+5. Stage 3 (selection): for the best stage-2 geometries, each system's best
+   points are evaluated again on fresh worlds (sequence labels "select-c15" /
+   "select-c50"), and the best triple there wins; this guards against the
+   winner's curse of picking the luckiest of many noisy estimates.
+6. The winner is re-evaluated on FRESH calibration worlds (sequence labels
    "verify-c15" / "verify-c50"), several system seeds, and written to
    ``docs/calibration.md`` and ``docs/calibration.json``.
 
@@ -58,6 +63,7 @@ Run: ``sins calibrate`` (``--quick`` for a small search of seconds).
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import math
@@ -97,10 +103,16 @@ GEOMETRY_SPACE = {
 PARAM_SPACE = {"obstacle_gain": (0.2, 5.0), "goal_gain": (0.1, 3.0), "noise_gain": (0.0, 2.0),
                "noise_persistence": (1, 15)}
 
-FULL = {"geometries": 60, "worlds": 40, "points": 400, "stage2_geometries": 4, "stage2_worlds": 100,
-        "stage2_local": 60, "verify_worlds": 200, "verify_seeds": 3}
-QUICK = {"geometries": 2, "worlds": 6, "points": 30, "stage2_geometries": 1, "stage2_worlds": 8,
-         "stage2_local": 5, "verify_worlds": 20, "verify_seeds": 1}
+# plus a coarse grid that reaches the corners random points rarely hit (no noise, the lowest gains)
+PARAM_GRID = {"obstacle_gain": [0.2, 0.5, 1.0, 2.0, 3.5, 5.0], "goal_gain": [0.3, 0.45, 0.6, 0.8, 1.2, 1.8, 2.5],
+              "noise_gain": [0.0, 0.2, 0.5, 1.0, 1.5, 2.0], "noise_persistence": [2, 8]}
+
+FULL = {"geometries": 60, "worlds": 30, "points": 200, "grid": True, "stage2_geometries": 4, "stage2_worlds": 200,
+        "stage2_seeds": 2, "stage2_local": 60, "stage3_geometries": 3, "stage3_keep": 12, "stage3_worlds": 300,
+        "stage3_seeds": 3, "verify_worlds": 300, "verify_seeds": 4}
+QUICK = {"geometries": 2, "worlds": 6, "points": 30, "grid": False, "stage2_geometries": 1, "stage2_worlds": 8, "stage2_seeds": 1,
+         "stage2_local": 5, "stage3_geometries": 1, "stage3_keep": 3, "stage3_worlds": 8, "stage3_seeds": 1,
+         "verify_worlds": 20, "verify_seeds": 1}
 
 
 # --- score and orderings ---------------------------------------------------------------------------
@@ -188,6 +200,10 @@ def sample_params(n: int, seed: int = 1) -> np.ndarray:
     return np.column_stack(cols)
 
 
+def grid_params() -> np.ndarray:
+    return np.array(list(itertools.product(*PARAM_GRID.values())), dtype=float)
+
+
 def local_params(centres: np.ndarray, n_each: int, seed: int = 2) -> np.ndarray:
     """Perturbations of the given points (about 15% of each range), clipped to PARAM_SPACE."""
     rng = np.random.default_rng(seed)
@@ -248,6 +264,30 @@ def evaluate(worlds, settings, points, labels=("static",)) -> np.ndarray:
     return res
 
 
+def _evaluate(worlds, settings, params_grid, label):
+    """Per parameter point: (solved fraction, mean steps, mean collisions) over the worlds, one
+    system seed label (the earlier calibration's cost; pipelines/beyond.py's static-best uses it)."""
+    from sins_cli import systems as S
+    from sins_cli.cases import new_library
+    from sins_cli.rng import seed_state
+    from sins_cli.seeding import system_seed
+    from sins_cli.simulate import build_kernel, simulate_world
+
+    kernel = build_kernel(settings)
+    lib = new_library(1, 1)
+    res = np.zeros((len(params_grid), 3))
+    for gi, params in enumerate(params_grid):
+        kernel.initial_params[:] = params
+        solved = steps = coll = 0.0
+        for ws, world in worlds:
+            out, _ = simulate_world(world, kernel, seed_state(system_seed(ws, label)), lib)
+            solved += out[S.O_SOLVED]
+            steps += out[S.O_STEPS]
+            coll += out[S.O_COLLISIONS]
+        res[gi] = (solved / len(worlds), steps / len(worlds), coll / len(worlds))
+    return res
+
+
 def _row(r) -> dict:
     return dict(zip(CELLS, (float(v) for v in r)))
 
@@ -274,19 +314,30 @@ def choose(res: dict, top_k: int = TOP_K):
     return {n: int(i) for n, i in idx.items()}, stats, score
 
 
+def _labels(n_seeds: int, stage: str) -> list[str]:
+    return ["static"] + [f"static-{stage}-{k}" for k in range(1, n_seeds)]
+
+
 def search_geometry(args):
-    """Evaluate one geometry: its worlds once per clutter, every parameter point on them."""
-    geometry, n_worlds, points, base_overrides = args
+    """Evaluate one geometry: its worlds once per clutter, every parameter point on them.
+    ``sequence`` names the worlds ("search": the search's own; "select": stage 3's fresh ones);
+    ``keep`` = how many of each system's best points (own cells) to return as candidates."""
+    geometry, n_worlds, points, base_overrides, n_seeds, sequence, keep = args
     t0 = time.time()
     settings = _settings(geometry, base_overrides)
     res = {}
     for c in CLUTTERS:
-        worlds = _worlds(settings, c, n_worlds, f"search-c{int(c * 100)}")
-        res[c] = evaluate(worlds, settings, points)
-    idx, stats, score = choose(res)
+        worlds = _worlds(settings, c, n_worlds, f"{sequence}-c{int(c * 100)}")
+        res[c] = evaluate(worlds, settings, points, _labels(n_seeds, sequence))
+    idx, stats, score = choose(res, top_k=min(TOP_K, len(points)))
+    candidates = {}
+    for name in SYSTEMS:
+        own = [system_score({(c, name): _row(res[c][i]) for c in CLUTTERS}, name) for i in range(len(points))]
+        candidates[name] = [points[i].tolist() for i in np.argsort(own)[:keep]]
     return {"geometry": geometry, "params": {n: points[i].tolist() for n, i in idx.items()},
             "stats": {f"{c}|{n}": v for (c, n), v in stats.items()}, "score": score,
-            "failures": [d for d, ok, _ in orderings(stats) if not ok], "seconds": time.time() - t0}
+            "failures": [d for d, ok, _ in orderings(stats) if not ok], "candidates": candidates,
+            "seconds": time.time() - t0}
 
 
 def _stats_of(result: dict) -> dict:
@@ -300,7 +351,7 @@ def _stats_of(result: dict) -> dict:
 def verify(geometry: dict, params: dict, n_worlds: int, n_seeds: int, base_overrides: list[str]) -> dict:
     """Re-evaluate the chosen systems on fresh calibration worlds, several system seeds."""
     settings = _settings(geometry, base_overrides)
-    labels = ["static"] + [f"static-verify-{k}" for k in range(1, n_seeds)]
+    labels = _labels(n_seeds, "verify")
     stats = {}
     for c in CLUTTERS:
         worlds = _worlds(settings, c, n_worlds, f"verify-c{int(c * 100)}")
@@ -324,7 +375,8 @@ def _fmt(k, v):
     return f"{v:.1f}" if k in ("solved", "steps", "distance") else f"{v:.2f}"
 
 
-def write_report(path: Path, best: dict, stats: dict, stage1: list, stage2: list, budget: dict, wall: float):
+def write_report(path: Path, best: dict, stats: dict, stage1: list, stage2: list, stage3: list, budget: dict,
+                 wall: float):
     g = best["geometry"]
     (rmin, rmax) = g["world.radius"]
     lines = ["# Calibration of the world geometry and the static systems", "",
@@ -343,7 +395,7 @@ def write_report(path: Path, best: dict, stats: dict, stage1: list, stage2: list
              "| system | obstacle gain | goal gain | noise gain | noise persistence |", "|---|---|---|---|---|"]
     for n in SYSTEMS:
         o, gg, ng, p = best["params"][n]
-        lines.append(f"| {n} | {o:.2f} | {gg:.2f} | {ng:.2f} | {int(round(p))} |")
+        lines.append(f"| {n} | {o:.3f} | {gg:.3f} | {ng:.3f} | {int(round(p))} |")
     lines += ["", f"## Verification beside the paper (Tables 2-3): {budget['verify_worlds']} fresh worlds per "
               f"clutter x {budget['verify_seeds']} system seeds", "",
               "Averages over all worlds (an unsolved world counts 1000 steps and the distance it travelled); "
@@ -359,8 +411,13 @@ def write_report(path: Path, best: dict, stats: dict, stage1: list, stage2: list
               "|---|---|---|"]
     for d, ok, detail in orderings(stats):
         lines.append(f"| {d} | {detail} | {'pass' if ok else 'FAIL'} |")
+    off = [(c, n, k) for c in CLUTTERS for n in SYSTEMS for k in CELLS
+           if abs(cell_error(k, stats[(c, n)][k], PAPER[(c, n)][k])) > math.log(1.3)]
+    lines += ["", "## Cells still more than 30% off (|e| > log 1.3)", ""]
+    lines += [f"- {int(c * 100)}% {n} {k}: ours {_fmt(k, stats[(c, n)][k])}, paper {PAPER[(c, n)][k]}"
+              for c, n, k in off] or ["- none"]
     lines += ["", f"Score on the verification worlds: {total_score(stats):.2f} "
-              f"(search worlds: {best['score']:.2f}).", "",
+              f"(stage-3 selection worlds, before rounding the gains to 3 decimals: {best['score']:.2f}).", "",
               "## Score", "",
               "Lower is better, zero on a perfect fit: the sum over the 3 systems x 2 clutters x 5 cells of "
               "w x |e|, plus " f"{ORDER_PENALTY:g} per failed ordering, with",
@@ -378,18 +435,27 @@ def write_report(path: Path, best: dict, stats: dict, stage1: list, stage2: list
               f"{GEOMETRY_SPACE['robot.sphere_of_influence']}; collision distance "
               f"{['= margin' if v is None else v for v in GEOMETRY_SPACE['robot.collision_distance']]} (kept "
               "within margin .. margin + sphere). Each geometry: "
-              f"{budget['worlds']} worlds per clutter, generated once, and {budget['points']} random parameter "
-              f"points, obstacle gain {PARAM_SPACE['obstacle_gain']}, goal gain {PARAM_SPACE['goal_gain']}, noise "
+              f"{budget['worlds']} worlds per clutter, generated once, and "
+              + (f"the {len(grid_params())} points of the grid {PARAM_GRID} plus " if budget.get("grid") else "")
+              + f"{budget['points']} random parameter points, obstacle gain {PARAM_SPACE['obstacle_gain']}, goal gain {PARAM_SPACE['goal_gain']}, noise "
               f"gain {PARAM_SPACE['noise_gain']}, persistence {PARAM_SPACE['noise_persistence']} (integer), shared "
               "by all geometries.",
               f"- Each system's own 10 cells rank the points; among each system's {TOP_K} best, the triple with the "
               "lowest total score (orderings included) is the geometry's result.",
               f"- Stage 2: the {budget['stage2_geometries']} best geometries again on {budget['stage2_worlds']} "
               f"worlds per clutter, with the same points plus {budget['stage2_local']} local perturbations of "
-              "each stage-1 winner (about 15% of each range).",
-              "- Worlds: seed stream \"calibration\", sequences \"search-c15\" / \"search-c50\" for the search and "
-              "\"verify-c15\" / \"verify-c50\" for the verification, disjoint from every experiment.",
-              "", "## Stage 2", "", "| geometry | score | failed orderings |", "|---|---|---|"]
+              f"each stage-1 winner (about 15% of each range), x {budget['stage2_seeds']} system seeds.",
+              f"- Stage 3 (selection, against the winner's curse of picking among noisy estimates): for the "
+              f"{budget['stage3_geometries']} best stage-2 geometries, each system's {budget['stage3_keep']} best "
+              f"points (own cells) again on {budget['stage3_worlds']} FRESH worlds per clutter x "
+              f"{budget['stage3_seeds']} system seeds; the best triple there (orderings included) wins.",
+              "- Worlds: seed stream \"calibration\", sequences \"search-c15\" / \"search-c50\" (stages 1-2), "
+              "\"select-c15\" / \"select-c50\" (stage 3) and \"verify-c15\" / \"verify-c50\" (verification), "
+              "disjoint from each other and from every experiment.",
+              "", "## Stage 3", "", "| geometry | score | failed orderings |", "|---|---|---|"]
+    for r in sorted(stage3, key=lambda r: r["score"]):
+        lines.append(f"| {_geom_text(r['geometry'])} | {r['score']:.2f} | {'; '.join(r['failures']) or 'none'} |")
+    lines += ["", "## Stage 2", "", "| geometry | score | failed orderings |", "|---|---|---|"]
     for r in sorted(stage2, key=lambda r: r["score"]):
         lines.append(f"| {_geom_text(r['geometry'])} | {r['score']:.2f} | {'; '.join(r['failures']) or 'none'} |")
     lines += ["", "## Stage 1 (every geometry searched)", "", "| geometry | score | failed orderings |",
@@ -407,25 +473,48 @@ def main(quick: bool = False, workers: int = 2, out: str = "docs/calibration.md"
     b = dict(budget or (QUICK if quick else FULL))
     b["workers"] = workers
     points = sample_params(b["points"])
+    if b.get("grid"):
+        points = np.vstack([grid_params(), points])
     geometries = sample_geometries(b["geometries"])
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        stage1 = list(pool.map(search_geometry, [(g, b["worlds"], points, base) for g in geometries]))
+    keep = b["stage3_keep"]
+    with contextlib.ExitStack() as stack:
+        # one worker: everything in this process (no pool to start)
+        pool = stack.enter_context(ProcessPoolExecutor(max_workers=workers)) if workers > 1 else None
+        pmap = pool.map if pool is not None else map
+        stage1 = list(pmap(search_geometry, [(g, b["worlds"], points, base, 1, "search", keep)
+                                                 for g in geometries]))
         leaders = sorted(stage1, key=lambda r: r["score"])[: b["stage2_geometries"]]
         jobs = []
         for r in leaders:
             centres = np.array([r["params"][n] for n in SYSTEMS])
             pts2 = np.vstack([points, local_params(centres, b["stage2_local"])])
-            jobs.append((r["geometry"], b["stage2_worlds"], pts2, base))
-        stage2 = list(pool.map(search_geometry, jobs))
-    best = min(stage2, key=lambda r: r["score"])
+            jobs.append((r["geometry"], b["stage2_worlds"], pts2, base, b["stage2_seeds"], "search", keep))
+        stage2 = list(pmap(search_geometry, jobs))
+        # stage 3: each system's best points of the leading geometries, chosen again on fresh worlds
+        leaders = sorted(stage2, key=lambda r: r["score"])[: b["stage3_geometries"]]
+        jobs = [(r["geometry"], b["stage3_worlds"], np.array([p for n in SYSTEMS for p in r["candidates"][n]]),
+                 base, b["stage3_seeds"], "select", keep) for r in leaders]
+        stage3 = list(pmap(search_geometry, jobs))
+    best = min(stage3, key=lambda r: r["score"])
+    return finish(best, stage1, stage2, stage3, b, base, out, t0)
+
+
+def rounded(params: dict) -> dict:
+    """The frozen form of the chosen points: gains to 3 decimals, persistence an integer."""
+    return {n: [round(float(v), 3) for v in p[:3]] + [int(round(float(p[3])))] for n, p in params.items()}
+
+
+def finish(best, stage1, stage2, stage3, b, base, out, t0):
+    """Round the winner to its frozen form, verify it on fresh worlds, write the report and the JSON."""
+    best = dict(best, params=rounded(best["params"]))
     stats = verify(best["geometry"], best["params"], b["verify_worlds"], b["verify_seeds"], base)
     wall = time.time() - t0
-    write_report(Path(out), best, stats, stage1, stage2, b, wall)
+    write_report(Path(out), best, stats, stage1, stage2, stage3, b, wall)
     Path(out).with_suffix(".json").write_text(json.dumps(
         {"best": best, "verification": {f"{c}|{n}": v for (c, n), v in stats.items()},
          "orderings": [{"ordering": d, "pass": ok, "ours": det} for d, ok, det in orderings(stats)],
          "verification_score": total_score(stats), "budget": b, "wall_seconds": wall,
-         "stage2": stage2, "stage1": stage1}, indent=1, default=float))
+         "stage3": stage3, "stage2": stage2, "stage1": stage1}, indent=1, default=float))
     return best, stats
 
 

@@ -71,7 +71,8 @@ def test_choose_picks_each_systems_own_point():
 
 def test_a_tiny_search_runs_and_writes_its_report(tmp_path):
     budget = {"geometries": 1, "worlds": 2, "points": 4, "stage2_geometries": 1, "stage2_worlds": 2,
-              "stage2_local": 1, "verify_worlds": 2, "verify_seeds": 1}
+              "stage2_seeds": 1, "stage2_local": 1, "stage3_geometries": 1, "stage3_keep": 2, "stage3_worlds": 2,
+              "stage3_seeds": 2, "verify_worlds": 2, "verify_seeds": 2}
     out = tmp_path / "calibration.md"
     best, stats = cal.main(workers=1, out=str(out), budget=budget)
     assert set(best["params"]) == set(cal.SYSTEMS)
