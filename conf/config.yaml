@@ -27,16 +27,17 @@ quiet: false
 
 # allowed range [min, max] of each schema parameter; outputs are normalised by it
 params:
-  obstacle_gain: [0.5, 5.0]
+  obstacle_gain: [0.2, 5.0]  # 0.2 since the calibration: staticH's pressing robot (D19)
   goal_gain: [0.1, 2.0]
   noise_gain: [0.0, 2.0]
   noise_persistence: [1.0, 15.0]
 
-# The fixed-parameter systems, as calibrated by pipelines/calibrate.py (docs/calibration.md).
+# The fixed-parameter systems, as calibrated by pipelines/calibrate.py on every static cell of
+# Tables 2-3 (docs/calibration.md: the fit, the orderings and the search; D17, D19, D23).
 systems:
-  static15: {kind: static, obstacle_gain: 4.0, goal_gain: 2.0, noise_gain: 1.0, noise_persistence: 10}
-  static50: {kind: static, obstacle_gain: 4.0, goal_gain: 2.0, noise_gain: 1.5, noise_persistence: 15}
-  staticH: {kind: static, obstacle_gain: 4.0, goal_gain: 0.3, noise_gain: 0.5, noise_persistence: 6}
+  static15: {kind: static, obstacle_gain: 0.813, goal_gain: 0.892, noise_gain: 0.703, noise_persistence: 3}
+  static50: {kind: static, obstacle_gain: 2.0, goal_gain: 1.8, noise_gain: 2.0, noise_persistence: 8}
+  staticH: {kind: static, obstacle_gain: 0.2, goal_gain: 0.45, noise_gain: 0.2, noise_persistence: 8}
   random: {kind: random}
   sins: {kind: sins}
 

@@ -4,8 +4,8 @@ clutter: 0.15
 # how clutter turns into covered area: occupied_over_free (covered = c/(1+c)) or occupied_over_total (D16)
 clutter_definition: occupied_over_free
 # world size [u]
-width: 50.0
-height: 50.0
+width: 45.0
+height: 45.0
 # Euclidean start-goal distance [u] (the paper's numbers imply about 40)
 start_goal_distance: 40.0
 # start and goal keep at least this distance from the world's edge [u]
@@ -13,8 +13,8 @@ border: 2.0
 # obstacle surfaces keep at least this distance from the start and the goal [u]
 start_goal_clearance: 1.0
 # obstacle radius range [u]
-radius_min: 3.0
-radius_max: 8.0
+radius_min: 2.0
+radius_max: 5.0
 # may obstacles overlap (MissionLab's builder allows it)
 allow_overlap: true
 # failed placements before the generator gives up and records the clutter reached
