@@ -167,7 +167,10 @@ def test_run_world_agrees_with_its_py_func(system):
     out_py, trace_py, lib_py = _trace_run(world, system, 5, max_steps=150, fn=S.run_world.py_func)
     assert np.array_equal(out_jit, out_py)
     assert np.array_equal(trace_jit, trace_py)
-    assert np.array_equal(lib_jit.cases, lib_py.cases)
+    # the library may differ in the last bit of a learned value (LLVM's and CPython's float
+    # arithmetic: 4e-16 at the calibrated defaults), which the exact outputs and trace above show
+    # does not change the run
+    assert np.allclose(lib_jit.cases, lib_py.cases, rtol=0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("kernel_name", ["avoid_static_obstacle", "sense_obstacles", "inside_any_obstacle"])
