@@ -61,8 +61,9 @@ sins:
   reinforce_weights: printed
   # reinforce alignment: printed = case position p_best with E(0) as printed; next = p_best+1 with E(0) (D11)
   reinforce_align: printed
-  # a good outcome: no virtual collision and net speed >= good_motion * max_step (D13)
-  good_motion: 0.2
+  # a good outcome: no virtual collision and net speed >= good_motion * max_step (D13; chosen by the
+  # ablation on calibration worlds, docs/ablation-defaults.md)
+  good_motion: 0.7
   # false freezes the library: retrieve and adapt, never learn
   learning: true
   # ablation switches: false skips explore_schemas after a bad outcome / extend_case after a good one

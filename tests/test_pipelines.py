@@ -41,7 +41,7 @@ def small(tmp_path, *extra, name="results"):
 
 @pytest.mark.parametrize("experiment,sequences,points", [
     ("set1", 2, 5),          # static15, static50, staticH, random, SINS (10, 10, 4)
-    ("set2", 2, 4 + 16),     # 4 fixed systems + SINS max-cases {10..40} x max-size {5..20}
+    ("set2", 2, 4 + 16 + 1),  # 4 fixed systems + SINS max-cases {10..40} x max-size {5..20} + the frozen learner
     ("set3", 1, 4 + 4),      # 4 fixed systems + SINS control-interval {2, 4, 6, 8}
     ("set4", 1, 4 + 4),      # 4 fixed systems + SINS max-cases {10..40}
 ])
@@ -53,8 +53,11 @@ def test_task_count_matches_the_paper_grid(experiment, sequences, points, replic
     assert len({t.task_id for t in tasks}) == len(tasks) and len({t.file for t in tasks}) == len(tasks)
     assert len({t.sequence for t in tasks}) == sequences
     assert {t.replication for t in tasks} == set(range(replications))
-    sins = [t for t in tasks if t.settings["system"]["kind"] == "sins"]
-    assert len(sins) == sequences * (points - 4) * replications
+    sins = [t for t in tasks if t.settings["system"]["kind"] == "sins" and t.settings["system"]["name"] == "sins"]
+    frozen = [t for t in tasks if t.settings["system"]["name"] == "sins_frozen"]
+    assert len(sins) + len(frozen) == sequences * (points - 4) * replications
+    assert len(frozen) == (sequences * replications if experiment == "set2" else 0)
+    assert all(not t.settings["sins"]["learning"] for t in frozen)
     grid = {(t.settings["sins"]["max_cases"], t.settings["sins"]["max_size"], t.settings["sins"]["control_interval"])
             for t in sins}
     expected = {"set1": {(10, 10, 4)},
