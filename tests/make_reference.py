@@ -27,7 +27,9 @@ PINNED = ["world.radius_min=3.0", "world.radius_max=8.0", "world.width=50.0", "w
           "systems.static50.obstacle_gain=4.0", "systems.static50.goal_gain=2.0",
           "systems.static50.noise_gain=1.5", "systems.static50.noise_persistence=15",
           "systems.staticH.obstacle_gain=4.0", "systems.staticH.goal_gain=0.3",
-          "systems.staticH.noise_gain=0.5", "systems.staticH.noise_persistence=6"]
+          "systems.staticH.noise_gain=0.5", "systems.staticH.noise_persistence=6",
+          # the learning readings it was made with (the ablation later moved good_motion)
+          "sins.good_motion=0.2", "sins.explore_range=full", "sins.create_min_uses=1", "sins.replacement=none"]
 OVERRIDES = ["experiment=set1", "worlds=15", "replications=2", "seed=11", "trace.worlds=[]"] + PINNED
 COLUMNS = ["sequence", "point", "replication", "world_index", "world_seed", "solved", "steps", "distance",
            "virtual_collisions", "retrievals", "created", "reinforced", "explored", "extended", "n_cases",

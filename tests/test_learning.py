@@ -323,14 +323,20 @@ def test_sins_learns_cases_and_records_them_per_world():
     assert lib2.n_cases == 0 and all(r["created"] == 0 for r in frozen)
 
 
-def test_sins_collides_less_late_than_early_at_50_percent():
-    """The honest learning test of issue 3: one learner over 200 worlds of 50% clutter, fixed seed."""
+def test_sins_collides_less_than_the_same_robot_without_learning_at_50_percent():
+    """Learning must matter: the same SINS on the same 60 worlds of 50% clutter, with and without
+    learning (sins.learning=false keeps staticH's starting parameters), fixed seed."""
     from sins_cli.simulate import run_sequence
 
-    rows, _, _ = run_sequence(settings_for("sins", "seed=0"), "learning-test", "c50",
-                              [{"clutter": 0.5, "worlds": 200}], 0, "sins")
+    seg = [{"clutter": 0.5, "worlds": 60}]
+    rows, _, _ = run_sequence(settings_for("sins", "seed=0"), "learning-test", "c50", seg, 0, "sins")
+    frozen, _, _ = run_sequence(settings_for("sins", "seed=0", "sins.learning=false"), "learning-test", "c50", seg,
+                                0, "sins")
+    assert [r["world_seed"] for r in rows] == [r["world_seed"] for r in frozen]
     coll = np.array([r["virtual_collisions"] for r in rows], dtype=float)
-    assert coll[150:].mean() < coll[:50].mean()
+    coll_frozen = np.array([r["virtual_collisions"] for r in frozen], dtype=float)
+    assert coll.mean() < 0.5 * coll_frozen.mean()
+    assert sum(r["solved"] for r in rows) >= sum(r["solved"] for r in frozen)
 
 
 def test_explore_and_extend_switches_turn_the_rules_off():
