@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import re
+import weakref
 import zlib
 from dataclasses import dataclass, field
 
@@ -140,6 +141,33 @@ def describe(c: Comparison) -> str:
 
 # --- data access -------------------------------------------------------------------------------
 
+_ARRAYS: dict[int, dict] = {}
+
+
+def _arrays(df: pd.DataFrame) -> dict:
+    """The frame's key columns as numpy arrays and its rows per point, computed once per frame and
+    dropped with it (claims and controls read the same frames hundreds of times; a frame is never
+    changed in place once a claim has read it)."""
+    key = id(df)
+    got = _ARRAYS.get(key)
+    if got is None or got["ref"]() is not df:
+        got = {"ref": weakref.ref(df),
+               "points": {k: np.asarray(v) for k, v in df.groupby("point", sort=False, observed=True).indices.items()},
+               "sequence": df["sequence"].to_numpy(object), "replication": df["replication"].to_numpy(),
+               "world_index": df["world_index"].to_numpy()}
+        _ARRAYS[key] = got
+        weakref.finalize(df, _ARRAYS.pop, key, None)
+    return got
+
+
+def _column(df: pd.DataFrame, column: str) -> np.ndarray:
+    a = _arrays(df)
+    key = "col:" + column
+    if key not in a:
+        a[key] = df[column].to_numpy(float)
+    return a[key]
+
+
 def world_matrix(df: pd.DataFrame, sequences, points, column: str, worlds=None) -> pd.DataFrame:
     """Replications x worlds of one per-world quantity, averaged over ``points``.
 
@@ -151,32 +179,42 @@ def world_matrix(df: pd.DataFrame, sequences, points, column: str, worlds=None) 
         sequences = [sequences]
     if isinstance(points, str):
         points = [points]
+    arrays = _arrays(df)
+    col = _column(df, column)
     mats = []
     for p in points:
-        rows = df[(df["point"] == p) & df["sequence"].isin(list(sequences))]
-        if rows.empty:
+        idx = arrays["points"].get(p, np.zeros(0, dtype=np.int64))
+        seq = arrays["sequence"][idx]
+        idx = idx[np.isin(seq, list(sequences))]
+        if len(idx) == 0:
             raise NotRun(f"no rows for {p} on {', '.join(sequences)}")
         if worlds is not None:
-            rows = rows[worlds(rows["world_index"])]
-        values = rows[column].to_numpy(float) * (100.0 if column == "solved" else 1.0)
+            idx = idx[np.asarray(worlds(pd.Series(arrays["world_index"][idx])), dtype=bool)]
+        values = col[idx] * (100.0 if column == "solved" else 1.0)
         # the mean of each (replication, world) cell, by codes (a pivot table, without its cost)
-        r_codes, r_uni = pd.factorize(rows["replication"].to_numpy(), sort=True)
-        c_codes, c_uni = pd.MultiIndex.from_arrays([rows["sequence"].to_numpy(), rows["world_index"].to_numpy()],
-                                                   names=["sequence", "world_index"]).factorize(sort=True)
+        r_codes, r_uni = pd.factorize(arrays["replication"][idx], sort=True)
+        # worlds in (sequence, world_index) order, by one integer key per world
+        s_codes, s_uni = pd.factorize(arrays["sequence"][idx], sort=True)
+        w = arrays["world_index"][idx].astype(np.int64)
+        span = int(w.max()) + 1
+        keys, c_codes = np.unique(s_codes.astype(np.int64) * span + w, return_inverse=True)
+        columns = pd.MultiIndex.from_arrays([np.asarray(s_uni, dtype=object)[keys // span], keys % span],
+                                            names=["sequence", "world_index"])
         ok = ~np.isnan(values)
-        sums = np.zeros((len(r_uni), len(c_uni)))
-        counts = np.zeros((len(r_uni), len(c_uni)))
+        sums = np.zeros((len(r_uni), len(keys)))
+        counts = np.zeros((len(r_uni), len(keys)))
         np.add.at(sums, (r_codes[ok], c_codes[ok]), values[ok])
         np.add.at(counts, (r_codes[ok], c_codes[ok]), 1.0)
         with np.errstate(invalid="ignore"):
             mean = np.where(counts > 0, sums / np.where(counts > 0, counts, 1.0), np.nan)
-        mats.append(pd.DataFrame(mean, index=pd.Index(r_uni, name="replication"),
-                                 columns=pd.MultiIndex.from_tuples(list(c_uni), names=["sequence", "world_index"])))
+        mats.append(pd.DataFrame(mean, index=pd.Index(r_uni, name="replication"), columns=columns))
     return _mean_of_aligned(mats)
 
 
 def _mean_of_aligned(mats: list[pd.DataFrame]) -> pd.DataFrame:
     """Mean of several replication x world matrices over their common cells."""
+    if len(mats) == 1:
+        return mats[0].dropna(axis=1, how="any")
     index = mats[0].index
     columns = mats[0].columns
     for m in mats[1:]:
