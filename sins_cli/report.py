@@ -849,7 +849,8 @@ def claims_section(doc: Doc, res: Results, tables: Path) -> list:
     notes = [f"{c.id}: {c.note}" for c in claims if c.note and c.comparisons]
     if notes:
         doc.ul(notes)
-    controls_section(doc, res, tables)
+    found = controls_section(doc, res, tables)
+    why_section(doc, claims, found, res)
     _csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
                         "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note} for c in claims]),
          tables / "claims.csv")
@@ -875,6 +876,20 @@ def controls_section(doc: Doc, res: Results, tables: Path) -> None:
     t = K.table(found)
     doc.table(["claim", "control", "expected", "verdict", "passed"], t.to_numpy().tolist())
     _csv(t, tables / "null_controls.csv")
+    return found
+
+
+def why_section(doc: Doc, claims: list, found: list, res: Results) -> None:
+    """For each claim that does not hold or is inconclusive: why, from the results (``sins_cli.evidence``)."""
+    from . import evidence as E
+
+    items = E.why(claims, found, res.by_role())
+    if not items:
+        return
+    doc.h(3, "Why the claims that do not hold do not")
+    doc.p("Computed from the same results: the comparisons that fail, whether the claim's test passed its controls, "
+          "and for some claims a measurement that explains the verdict.")
+    doc.ul([f"**{cid}** ({verdict}): " + " ".join(lines) for cid, verdict, lines in items])
 
 
 PLURAL = {C.HOLDS: "hold", C.FAILS: "do not hold", C.INCONCLUSIVE: "inconclusive", C.NOT_RUN: "not run"}

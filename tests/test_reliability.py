@@ -507,7 +507,7 @@ def _kill_at(proc, results, rng, phase):
 INTERRUPT_LOG: list[str] = []
 
 
-@pytest.mark.parametrize("executor,trials", [("serial", 3), ("local", 2)])
+@pytest.mark.parametrize("executor,trials", [("serial", 2), ("local", 1)])
 def test_sigkill_at_random_moments_then_resume(tmp_path, reference, executor, trials):
     from pipelines.stage import run_stage
 

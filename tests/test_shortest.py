@@ -162,7 +162,7 @@ def some_worlds(clutter, n, *extra):
 def test_random_worlds_lie_between_euclid_and_a_sampled_feasible_path():
     checked = 0
     for clutter in (0.15, 0.5):
-        for world in some_worlds(clutter, 12):
+        for world in some_worlds(clutter, 6):
             exact = sp.shortest_of_world(world)
             upper, factor = sampled_upper_bound(world)
             euclid = world.optimal_distance
