@@ -328,7 +328,7 @@ def _stage(experiment: str, overrides: list[str], quiet: bool) -> StageSummary:
 
 
 def run(overrides: list[str], quiet: bool | None = None) -> Path:
-    """Run (or resume) every part of issue 8 and write <reports_dir>/beyond/report.md; returns its path."""
+    """Run (or resume) every part beyond the paper and write <reports_dir>/beyond/report.md; returns its path."""
     from sins_cli.beyond_report import build_report
 
     t0 = time.perf_counter()

@@ -594,7 +594,7 @@ def calibrate(ctx: typer.Context, quick: bool = typer.Option(False, help="A smal
 @app.command(context_settings=EXTRA)
 @_guard
 def beyond(ctx: typer.Context):
-    """Beyond the paper (issue 8): true shortest paths, static-best, transfer, ablations and
+    """Beyond the paper: true shortest paths, static-best, transfer, ablations and
     unseen worlds, each a resumable stage; writes reports/beyond/report.md. Same as
     `python -m pipelines.beyond`; `beyond.*` overrides set the stage's own budget."""
     from pipelines import beyond as beyond_stage

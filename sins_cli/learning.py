@@ -45,7 +45,7 @@ def similarity_sum(hist, hist_meta, cases, n, p):
     """(p + 1) * SM(E, C^n, p): the squared differences of E(i) and C^n(p - i) for
     i = 0..min(p, l_E - 1), summed from the oldest pair (i = min(p, l_E - 1)) to the
     newest (i = 0). That order lets ``retrieve_best_case`` update the sums
-    incrementally with bit-identical results (issue 6, D15)."""
+    incrementally with bit-identical results (D15)."""
     s = 0.0
     top = min(p, hist_meta[1] - 1)
     if top < 0:
@@ -198,7 +198,7 @@ def retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, incremental, s
     minimum over p of (the minimum sum at p) / (p + 1), division being monotone;
     the first (n, p) reaching it is then found by a scan that divides only where
     the sum can reach it. ``scratch`` is float64[2, W + 4]. The results are
-    identical to ``similarity_metric`` everywhere (issue 6, D15).
+    identical to ``similarity_metric`` everywhere (D15).
     """
     head = hist_meta[0]
     cur = clock[0] & 1

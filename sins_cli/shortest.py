@@ -1,4 +1,4 @@
-"""The true shortest collision-free path from start to goal (issue 8, beyond the paper).
+"""The true shortest collision-free path from start to goal (beyond the paper).
 
 The paper's "optimal distance" is the Euclidean start-goal distance, which
 ignores the obstacles. This module computes the length of the shortest path of
