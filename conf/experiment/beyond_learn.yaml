@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 8, transfer: SINS (default settings) learns a case library per replication on training
+# Beyond the paper, transfer: SINS (default settings) learns a case library per replication on training
 # worlds (seed stream "beyond-training"); results/cases/experiment=beyond_learn/ keeps them.
 experiment:
   name: beyond_learn

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 8: SINS (default settings: max-cases 20, max-size 15, control-interval 4) and the
+# Beyond the paper: SINS (default settings: max-cases 20, max-size 15, control-interval 4) and the
 # fixed systems on the test worlds (seed stream "beyond-test") at 15% and 50% clutter.
 # The static-best run (pipelines/beyond.py) reuses this file with experiment.name=beyond_best,
 # experiment.systems=[static15,static50] and the searched parameters in systems.static15/50;

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 8, unseen worlds: 30% clutter (calibration used only 15% and 50%), default geometry.
+# Beyond the paper, unseen worlds: 30% clutter (calibration used only 15% and 50%), default geometry.
 experiment:
   name: beyond_unseen_c30
   sequences:

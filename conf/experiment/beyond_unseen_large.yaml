@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 8, unseen worlds: a 100 x 100 u world with start and goal 80 u apart (calibration used
+# Beyond the paper, unseen worlds: a 100 x 100 u world with start and goal 80 u apart (calibration used
 # 50 x 50 and 40 u), 15% and 50% clutter; max_steps stays 1000 (12.5 x the distance).
 experiment:
   name: beyond_unseen_large

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 8, unseen worlds: obstacle radii 1-3 u (calibration chose 3-8), so many more, smaller
+# Beyond the paper, unseen worlds: obstacle radii 1-3 u (calibration chose 2-5), so many more, smaller
 # obstacles at the same clutter; 15% and 50%.
 experiment:
   name: beyond_unseen_small
