@@ -1,9 +1,6 @@
-"""Shared fixtures: small configs composed the way the CLI composes them."""
+"""Shared fixtures: small configs composed the way the CLI composes them (helpers in tests/helpers.py)."""
 
-import numpy as np
 import pytest
-
-from sins_cli.config import compose_config, settings_of
 
 # shrink any experiment to a quick one
 SMALL = ["worlds=6", "replications=2", "executor=serial", "quiet=true"]
@@ -12,32 +9,3 @@ SMALL = ["worlds=6", "replications=2", "executor=serial", "quiet=true"]
 @pytest.fixture
 def small_overrides(tmp_path):
     return SMALL + [f"results_dir={tmp_path / 'results'}", f"reports_dir={tmp_path / 'reports'}"]
-
-
-def settings_for(system: str, *extra: str) -> dict:
-    return settings_of(compose_config(["experiment=single", f"system={system}", *extra]))
-
-
-def make_history(E, capacity=None):
-    """A circular history buffer holding E (E[0] newest), as perception keeps it."""
-    E = np.asarray(E, dtype=float)
-    cap = capacity or max(1, len(E))
-    hist = np.zeros((cap, 8))
-    meta = np.array([len(E) - 1 if len(E) else cap - 1, len(E)], dtype=np.int64)
-    for i, row in enumerate(E):
-        hist[(meta[0] - i) % cap] = row
-    return hist, meta
-
-
-def make_library(cases_list, max_cases=None, max_size=None):
-    from sins_cli.cases import new_library
-
-    mc = max_cases or max(1, len(cases_list))
-    ms = max_size or max([len(c) for c in cases_list] + [1])
-    lib = new_library(mc, ms)
-    for n, c in enumerate(cases_list):
-        c = np.asarray(c, dtype=float)
-        lib.cases[n, : len(c)] = c
-        lib.lengths[n] = len(c)
-    lib.meta[0] = len(cases_list)
-    return lib

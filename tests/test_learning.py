@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 from sins_cli import learning as L
 from sins_cli.perception import perceive
 
-from conftest import make_history, make_library, settings_for
+from helpers import make_history, make_library, settings_for
 
 VECTORS = json.loads((Path(__file__).parent / "data" / "formulas.json").read_text())
 

@@ -13,7 +13,7 @@ from sins_cli.rng import next_uniform, seed_state
 from sins_cli.simulate import build_kernel, run_sequence, simulate_world
 from sins_cli.world import World, generate_world
 
-from conftest import settings_for
+from helpers import settings_for
 
 
 def one_obstacle():

@@ -11,7 +11,7 @@ from sins_cli import shortest as sp
 from sins_cli.simulate import iter_worlds, run_sequence
 from sins_cli.world import World
 
-from conftest import settings_for
+from helpers import settings_for
 
 KERNELS = [sp.shortest_path, sp.shortest_path.py_func]
 
