@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 import pandas as pd
+from scipy.stats import t as _student_t
 
 ESTIMATORS = ("percent_solved", "avg_steps", "avg_distance", "avg_actual_optimal", "avg_virtual_collisions",
               "avg_time_ms")
@@ -78,16 +79,8 @@ def per_replication(df: pd.DataFrame, keys=("experiment", "sequence", "point")) 
 
 
 def t_quantile(df_: int) -> float:
-    """The 97.5% quantile of Student's t with df_ degrees of freedom."""
-    table = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262, 10: 2.228,
-             11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110, 18: 2.101, 19: 2.093,
-             20: 2.086, 25: 2.060, 30: 2.042, 40: 2.021, 60: 2.000, 120: 1.980}
-    if df_ in table:
-        return table[df_]
-    for k in sorted(table):
-        if k > df_:
-            return table[k]
-    return 1.960
+    """The 97.5% quantile of Student's t with df_ degrees of freedom (exact, scipy.stats.t)."""
+    return float(_student_t.ppf(0.975, df_))
 
 
 def mean_ci(values) -> tuple[float, float]:

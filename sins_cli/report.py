@@ -408,7 +408,8 @@ def band(values: pd.DataFrame):
         mean = np.where(n > 0, np.nansum(arr, axis=0) / np.maximum(n, 1), np.nan)
         dev = np.where(np.isnan(arr), 0.0, arr - mean)
         sd = np.sqrt(np.sum(dev ** 2, axis=0) / np.maximum(n - 1, 1))
-        tq = np.array([t_quantile(int(k) - 1) if k > 1 else np.nan for k in n])
+        quantiles = {int(k): t_quantile(int(k) - 1) for k in np.unique(n) if k > 1}
+        tq = np.array([quantiles.get(int(k), np.nan) for k in n])
         half = np.where(n > 1, tq * sd / np.sqrt(np.maximum(n, 1)), np.nan)
     return x, mean, half
 

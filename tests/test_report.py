@@ -467,3 +467,13 @@ def test_library_growth_averages_size_and_cumulative_creations():
 def test_report_draws_the_library_growth(report):
     assert (report / "figures" / "library_growth.png").is_file()
     assert "library_growth" in (report / "report.md").read_text()
+
+
+def test_student_t_quantiles_are_exact():
+    from sins_cli.estimators import t_quantile
+
+    # two-sided 95% critical values from printed tables (df 9, 22, 24: no longer rounded to df 25)
+    assert t_quantile(9) == pytest.approx(2.262, abs=5e-4)
+    assert t_quantile(22) == pytest.approx(2.074, abs=5e-4)
+    assert t_quantile(24) == pytest.approx(2.064, abs=5e-4)
+    assert t_quantile(1000) == pytest.approx(1.962, abs=5e-4)
