@@ -232,7 +232,7 @@ def test_table_cells_are_pandas_aggregates(report, results, table, sequence, sys
     rows = _per_rep(results, "set1", system, sequence)
     per_rep = rows.groupby("replication")[column].mean() * (100.0 if column == "solved" else 1.0)
     mean = per_rep.mean()
-    half = 4.303 * per_rep.std(ddof=1) / math.sqrt(REPS)  # Student's t, 2 degrees of freedom
+    half = 4.302652729911275 * per_rep.std(ddof=1) / math.sqrt(REPS)  # Student's t 97.5%, 2 degrees of freedom
     t = pd.read_csv(report / "tables" / f"table{table}.csv")
     cell = t[(t["estimator"] == estimator) & (t["system"] == system)].iloc[0]
     assert cell["mean"] == pytest.approx(mean, rel=1e-9)
