@@ -78,7 +78,7 @@ def _run(args):
     """One SINS variant on one calibration sequence: per-replication estimators and library sizes."""
     label, overrides, clutter, rep, worlds, system = args
     from sins_cli.config import compose_config, settings_of
-    from sins_cli.estimators import estimators_of
+    from sins_cli.estimators import estimators_of, use_ratio_over
     from sins_cli.simulate import run_sequence
 
     settings = settings_of(compose_config(["experiment=single", f"system={system}", "world.shortest_path=false"]
@@ -88,8 +88,6 @@ def _run(args):
     df = pd.DataFrame(rows)
     out = {"variant": label, "clutter": clutter, "replication": rep}
     for reading in ("all", "solved"):
-        from sins_cli.estimators import use_ratio_over
-
         use_ratio_over(reading)
         out[f"ratio_{reading}"] = estimators_of(df)["avg_actual_optimal"]
     use_ratio_over("all")
