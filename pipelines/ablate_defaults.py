@@ -78,8 +78,8 @@ def _run(args):
     """One SINS variant on one calibration sequence: per-replication estimators and library sizes."""
     label, overrides, clutter, rep, worlds, system = args
     from sins_cli.config import compose_config, settings_of
-    from sins_cli.estimators import estimators_of, use_ratio_over
-    from sins_cli.simulate import run_sequence
+    from sins_cli.analysis.estimators import estimators_of, use_ratio_over
+    from sins_cli.model.simulate import run_sequence
 
     settings = settings_of(compose_config(["experiment=single", f"system={system}", "world.shortest_path=false"]
                                           + overrides))
@@ -176,7 +176,7 @@ def main(quick: bool = False, out: str = "docs/ablation-defaults.md", workers: i
 
 
 def _paper_check() -> pd.DataFrame:
-    from sins_cli.report import paper_tables
+    from sins_cli.report.paper import paper_tables
 
     p = paper_tables()
     rows = []

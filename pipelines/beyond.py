@@ -16,7 +16,7 @@
 5. unseen worlds: 30% clutter, a 100 x 100 world, obstacle radii 1-3 (never used by the
    calibration): SINS against the static systems and static-best.
 
-Then ``sins_cli.beyond_report`` writes ``<reports_dir>/beyond/report.md`` and its figures
+Then ``sins_cli.report.extensions`` writes ``<reports_dir>/beyond/report.md`` and its figures
 from the results alone (plus the search's JSON).
 
 Run: ``python -m pipelines.beyond [overrides]`` (for example ``replications=10``,
@@ -40,11 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pipelines import stage
-from pipelines.stage import StageSummary, run_stage
-from sins_cli import store
+from sins_cli.run import stages as stage
+from sins_cli.run.stages import StageSummary, run_stage
+from sins_cli.run import store
 from sins_cli.config import compose_config, config_hash, settings_of
-from sins_cli.tasks import plan_tasks
+from sins_cli.run.tasks import plan_tasks
 
 TRAIN_STREAM = "beyond-training"
 TEST_STREAM = "beyond-test"
@@ -128,10 +128,8 @@ def beyond_dir(results_dir) -> Path:
 
 def time_shortest(hydra: list[str], n_worlds: int = 200) -> dict:
     """Wall time of the shortest-path kernel per world, on the test worlds of every condition."""
-    from sins_cli.seeding import world_seed, world_seed_sequence
-    from sins_cli.shortest import shortest_of_world
-    from sins_cli.simulate import world_settings
-    from sins_cli.world import generate_world
+    from sins_cli.kernels.shortest import shortest_of_world
+    from sins_cli.model.simulate import world_at
 
     out = {}
     for exp in ("beyond_main",) + UNSEEN:
@@ -140,9 +138,7 @@ def time_shortest(hydra: list[str], n_worlds: int = 200) -> dict:
         stream = cfg.experiment.world_stream
         for seq, segs in settings["experiment"]["sequences"].items():
             clutter = float(segs[0]["clutter"])
-            wcfg = world_settings(settings, clutter)
-            worlds = [generate_world(world_seed_sequence(world_seed(settings["seed"], stream, seq, 0, i)), wcfg)
-                      for i in range(n_worlds)]
+            worlds = [world_at(settings, stream, seq, 0, i, clutter)[1] for i in range(n_worlds)]
             shortest_of_world(worlds[0])  # compiled or loaded before timing
             t0 = time.perf_counter_ns()
             for w in worlds:
@@ -156,13 +152,9 @@ def time_shortest(hydra: list[str], n_worlds: int = 200) -> dict:
 # --- 2. static-best: the offline search -----------------------------------------------------------
 
 def _training_worlds(settings: dict, clutter: float, n: int, sequence: str):
-    from sins_cli.seeding import world_seed, world_seed_sequence
-    from sins_cli.simulate import world_settings
-    from sins_cli.world import generate_world
+    from sins_cli.model.simulate import world_at
 
-    wcfg = world_settings(settings, clutter)
-    return [(ws, generate_world(world_seed_sequence(ws), wcfg))
-            for ws in (world_seed(settings["seed"], TRAIN_STREAM, sequence, 0, i) for i in range(n))]
+    return [world_at(settings, TRAIN_STREAM, sequence, 0, i, clutter) for i in range(n)]
 
 
 def _evaluate_chunk(args):
@@ -298,7 +290,7 @@ def learned_libraries(results_dir, sequence: str) -> dict[int, Path]:
 
 
 def run_planned(cfg, tasks, quiet: bool) -> StageSummary:
-    """``pipelines.stage.run_planned``, with the summary line logged."""
+    """``sins_cli.run.stages.run_planned``, with the summary line logged."""
     summary = stage.run_planned(cfg, tasks, quiet)
     _log(summary.line(), quiet)
     return summary
@@ -329,7 +321,7 @@ def _stage(experiment: str, overrides: list[str], quiet: bool) -> StageSummary:
 
 def run(overrides: list[str], quiet: bool | None = None) -> Path:
     """Run (or resume) every part beyond the paper and write <reports_dir>/beyond/report.md; returns its path."""
-    from sins_cli.beyond_report import build_report
+    from sins_cli.report.extensions import build_report
 
     t0 = time.perf_counter()
     hydra, own = split_overrides(list(overrides))

@@ -225,26 +225,19 @@ def _settings(geometry: dict, base_overrides: list[str]):
 
 
 def _worlds(settings, clutter, n, sequence):
-    from sins_cli.seeding import world_seed, world_seed_sequence
-    from sins_cli.simulate import world_settings
-    from sins_cli.world import generate_world
+    from sins_cli.model.simulate import world_at
 
-    wcfg = world_settings(settings, clutter)
-    out = []
-    for i in range(n):
-        ws = world_seed(settings["seed"], "calibration", sequence, 0, i)
-        out.append((ws, generate_world(world_seed_sequence(ws), wcfg)))
-    return out
+    return [world_at(settings, "calibration", sequence, 0, i, clutter) for i in range(n)]
 
 
 def evaluate(worlds, settings, points, labels=("static",)) -> np.ndarray:
     """Per parameter point, the five cells averaged over all worlds (and system seed labels):
     float[P, 5] = (percent solved, steps, distance, actual/optimal, virtual collisions)."""
-    from sins_cli import systems as S
-    from sins_cli.cases import new_library
-    from sins_cli.rng import seed_state
-    from sins_cli.seeding import system_seed
-    from sins_cli.simulate import build_kernel, simulate_world
+    from sins_cli.kernels import control as S
+    from sins_cli.model.library import new_library
+    from sins_cli.kernels.rng import seed_state
+    from sins_cli.model.seeding import system_seed
+    from sins_cli.model.simulate import build_kernel, simulate_world
 
     kernel = build_kernel(settings)
     lib = new_library(1, 1)
@@ -267,11 +260,11 @@ def evaluate(worlds, settings, points, labels=("static",)) -> np.ndarray:
 def _evaluate(worlds, settings, params_grid, label):
     """Per parameter point: (solved fraction, mean steps, mean collisions) over the worlds, one
     system seed label (the earlier calibration's cost; pipelines/beyond.py's static-best uses it)."""
-    from sins_cli import systems as S
-    from sins_cli.cases import new_library
-    from sins_cli.rng import seed_state
-    from sins_cli.seeding import system_seed
-    from sins_cli.simulate import build_kernel, simulate_world
+    from sins_cli.kernels import control as S
+    from sins_cli.model.library import new_library
+    from sins_cli.kernels.rng import seed_state
+    from sins_cli.model.seeding import system_seed
+    from sins_cli.model.simulate import build_kernel, simulate_world
 
     kernel = build_kernel(settings)
     lib = new_library(1, 1)

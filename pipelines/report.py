@@ -5,8 +5,8 @@ from __future__ import annotations
 
 def run(overrides: list[str], experiments: list[str], name: str) -> str:
     from sins_cli.config import compose_config
-    from sins_cli.estimators import use_ratio_over
-    from sins_cli.report import build_report
+    from sins_cli.analysis.estimators import use_ratio_over
+    from sins_cli.report.paper import build_report
 
     cfg = compose_config([o for o in overrides if not o.startswith("experiment=")])
     use_ratio_over(str(cfg.estimators.ratio_over))

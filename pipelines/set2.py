@@ -1,6 +1,6 @@
 """Experiment set 2 (section 3.2) as a pipeline stage; its grid is conf/experiment/set2.yaml."""
 
-from pipelines.stage import StageSummary, run_stage
+from sins_cli.run.stages import StageSummary, run_stage
 
 EXPERIMENT = "set2"
 

@@ -1,6 +1,6 @@
 """Experiment set 4 (section 3.2) as a pipeline stage; its grid is conf/experiment/set4.yaml."""
 
-from pipelines.stage import StageSummary, run_stage
+from sins_cli.run.stages import StageSummary, run_stage
 
 EXPERIMENT = "set4"
 

@@ -85,7 +85,7 @@ def _quiet_broken_pipe() -> int:
 def _usage_message(exc) -> str:
     from typer._click import exceptions as cx
 
-    from .config import label
+    from sins_cli.config import label
 
     ctx = getattr(exc, "ctx", None)
     where = f" (see {ctx.command_path} --help)" if ctx is not None else ""
@@ -135,11 +135,11 @@ def _guard(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        from .cases import CaseFileError
-        from .config import ConfigError
-        from .executors import ExecutorError
-        from .store import StoreError
-        from .world import WorldFileError
+        from sins_cli.model.library import CaseFileError
+        from sins_cli.config import ConfigError
+        from sins_cli.run.executors import ExecutorError
+        from sins_cli.run.store import StoreError
+        from sins_cli.model.world import WorldFileError
 
         try:
             return fn(*args, **kwargs)
@@ -158,7 +158,7 @@ def _guard(fn):
 
 
 def _overrides(ctx: typer.Context) -> list[str]:
-    from .config import label
+    from sins_cli.config import label
 
     args = list(ctx.args)
     for a in args:
@@ -186,7 +186,7 @@ def _print_table(df, title: str | None = None) -> None:
 
 def _sweep_points(overrides: list[str]) -> list[list[str]]:
     """Hydra-style multirun: key=a,b (or choice(a,b), range(1,4)) crosses the values of every such key."""
-    from .config import ConfigError, parse_override
+    from sins_cli.config import ConfigError, parse_override
 
     axes = []
     for ov in overrides:
@@ -230,8 +230,8 @@ def plan_run(overrides: list[str], suffix: str = "") -> tuple:
     """Compose and check everything a run needs before anything runs or is written:
     the config, every stage's config and task grid (so a bad grid point, world file or
     case library fails now), and the executor. Returns (cfg, [(stage, overrides, tasks)])."""
-    from .config import ConfigError, compose_config
-    from .tasks import plan_tasks
+    from sins_cli.config import ConfigError, compose_config
+    from sins_cli.run.tasks import plan_tasks
 
     cfg = compose_config(overrides)
     plans = []
@@ -265,7 +265,7 @@ def _check_executor(cfg) -> None:
     import re
     import socket
 
-    from .executors import ExecutorError
+    from sins_cli.run.executors import ExecutorError
 
     exe = cfg.executor
     if exe.name != "dask":
@@ -292,9 +292,7 @@ def clutter_warnings(plans) -> list[str]:
     """One line per requested clutter the world generator cannot reach (D18): a sample world
     (the first of its sequence) is generated; when it covers less than 95% of the request the
     run goes on, and every row records ``achieved_clutter`` beside ``clutter``."""
-    from .seeding import world_seed, world_seed_sequence
-    from .simulate import world_settings
-    from .world import generate_world
+    from sins_cli.model.simulate import world_at
 
     seen = set()
     lines = []
@@ -309,8 +307,7 @@ def clutter_warnings(plans) -> list[str]:
                 if key in seen or key[0] <= 0:
                     continue
                 seen.add(key)
-                ws = world_seed(int(t.settings["seed"]), t.stream, t.sequence, 0, 0)
-                world = generate_world(world_seed_sequence(ws), world_settings(t.settings, key[0]))
+                _ws, world = world_at(t.settings, t.stream, t.sequence, 0, 0, key[0])
                 if world.achieved_clutter < 0.95 * key[0]:
                     lines.append(f"warning: clutter {key[0]} (sequence {t.sequence!r} of {t.experiment}) is beyond "
                                  f"the world generator's reach with world.allow_overlap={str(w['allow_overlap']).lower()}"
@@ -326,9 +323,9 @@ def run_experiment(overrides: list[str], quiet: bool = False, suffix: str = "") 
     task runs and before the results or reports directory is created.
     """
     from pipelines import report as report_stage
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
-    from .store import check_writable
+    from sins_cli.run.store import check_writable
 
     cfg, plans = plan_run(overrides, suffix)
     staged = len(cfg.experiment.stages) > 0
@@ -350,8 +347,8 @@ def run_experiment(overrides: list[str], quiet: bool = False, suffix: str = "") 
         if not q:
             typer.echo(f"[report] {rep}", err=True)
     elif single:
-        from .estimators import final_table, use_ratio_over
-        from .store import read_metrics
+        from sins_cli.analysis.estimators import final_table, use_ratio_over
+        from sins_cli.run.store import read_metrics
 
         use_ratio_over(str(cfg.estimators.ratio_over))
         df = read_metrics(cfg.results_dir, cfg.experiment.name)
@@ -386,7 +383,7 @@ def run(ctx: typer.Context,
     t0 = time.perf_counter()
     overrides = _overrides(ctx)
     if multirun:
-        from .config import compose_config
+        from sins_cli.config import compose_config
 
         points = _sweep_points(overrides)
         runs = []
@@ -414,7 +411,7 @@ def config_show(ctx: typer.Context):
     """Print the resolved configuration for the given overrides."""
     from omegaconf import OmegaConf
 
-    from .config import compose_config
+    from sins_cli.config import compose_config
 
     cfg = compose_config(_overrides(ctx))
     typer.echo(OmegaConf.to_yaml(cfg, resolve=True))
@@ -423,9 +420,8 @@ def config_show(ctx: typer.Context):
 # --- world --------------------------------------------------------------------------------------
 
 def _world_for(cfg, experiment: str, sequence: str | None, replication: int, index: int, seed: int | None):
-    from .seeding import world_seed, world_seed_sequence
-    from .simulate import world_settings
-    from .world import generate_world
+    from sins_cli.model.seeding import world_seed
+    from sins_cli.model.simulate import world_of_seed
 
     if seed is None:
         sequences = dict(cfg.experiment.sequences)
@@ -447,7 +443,7 @@ def _world_for(cfg, experiment: str, sequence: str | None, replication: int, ind
         seed = world_seed(int(cfg.seed), stream, label, replication, index)
     else:
         clutter = float(cfg.world.clutter)
-    world = generate_world(world_seed_sequence(seed), world_settings({"world": dict(cfg.world)}, clutter))
+    world = world_of_seed(dict(cfg.world), seed, clutter)
     return seed, world
 
 
@@ -464,8 +460,8 @@ def world_show(ctx: typer.Context,
                out: Path = typer.Option(None, help="Write the drawing here (PNG or SVG)."),
                save: Path = typer.Option(None, help="Save the world as a JSON world file.")):
     """Regenerate any world of any run from its seed (or load a world file), describe it, draw it."""
-    from .config import compose_config
-    from .world import WorldFileError, load_world, save_world
+    from sins_cli.config import compose_config
+    from sins_cli.model.world import WorldFileError, load_world, save_world
 
     overrides = [o for o in _overrides(ctx) if not o.startswith("experiment=")]
     if experiment not in _groups():
@@ -485,8 +481,8 @@ def world_show(ctx: typer.Context,
                f"start=({world.start[0]:.2f}, {world.start[1]:.2f}) goal=({world.goal[0]:.2f}, {world.goal[1]:.2f})")
     path = None
     if system is not None:
-        from .config import compose_config as cc, settings_of
-        from .simulate import run_sequence
+        from sins_cli.config import compose_config as cc, settings_of
+        from sins_cli.model.simulate import run_sequence
 
         if system not in cfg.systems:
             raise UserError(f"--system: unknown system {system!r} (known: {', '.join(cfg.systems)})")
@@ -503,7 +499,7 @@ def world_show(ctx: typer.Context,
         save_world(world, save)
         typer.echo(f"saved {save}")
     if out is not None:
-        from .plots import draw_world
+        from sins_cli.report.figures import draw_world
 
         draw_world(world, out, path=path, title=f"world_seed {ws}")
         typer.echo(f"wrote {out}")
@@ -526,7 +522,7 @@ def cases_show(path: Path = typer.Argument(..., help="A case library (Parquet) s
     """Summarise a case library: per case its length, uses, match statistics, mean recommendations."""
     import pandas as pd
 
-    from .cases import load_library, summarise
+    from sins_cli.model.library import load_library, summarise
 
     lib = load_library(path)
     typer.echo(f"{lib.n_cases} cases (max_cases {lib.max_cases}, max_size {lib.max_size})")
@@ -539,8 +535,8 @@ def cases_show(path: Path = typer.Argument(..., help="A case library (Parquet) s
 def cases_plot(path: Path = typer.Argument(..., help="A case library (Parquet)."),
                out: Path = typer.Option(..., help="Output image (PNG or SVG).")):
     """Draw each case's input and output vectors over its positions (like the paper's Figure 3)."""
-    from .cases import load_library
-    from .plots import draw_cases
+    from sins_cli.model.library import load_library
+    from sins_cli.report.figures import draw_cases
 
     _check_image_path(out, "--out")
     draw_cases(load_library(path), out)
@@ -556,8 +552,8 @@ def report(ctx: typer.Context,
     """Regenerate a report from the Parquet results alone (reports/<experiment>/)."""
     from pipelines import report as report_stage
 
-    from .config import ConfigError, Name, compose_config
-    from .store import check_writable, experiment_dir
+    from sins_cli.config import ConfigError, Name, compose_config
+    from sins_cli.run.store import check_writable, experiment_dir
 
     overrides = _overrides(ctx)
     try:
@@ -575,7 +571,7 @@ def report(ctx: typer.Context,
 
 
 def _groups() -> set[str]:
-    from .config import conf_dir
+    from sins_cli.config import conf_dir
 
     return {p.stem for p in (conf_dir() / "experiment").glob("*.yaml")}
 
@@ -607,7 +603,7 @@ def beyond(ctx: typer.Context):
 def bench(ctx: typer.Context, quick: bool = typer.Option(False, help="A short workload (under a minute)."),
           out: Path = typer.Option(Path("bench.json"), help="Where to write bench.json.")):
     """Benchmark the kernels and the pipeline; prints a table and writes bench.json."""
-    from .bench import run_bench
+    from sins_cli.run.bench import run_bench
 
     run_bench(quick=quick, out=out, overrides=_overrides(ctx))
 

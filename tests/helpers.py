@@ -20,7 +20,7 @@ def make_history(E, capacity=None):
 
 
 def make_library(cases_list, max_cases=None, max_size=None):
-    from sins_cli.cases import new_library
+    from sins_cli.model.library import new_library
 
     mc = max_cases or max(1, len(cases_list))
     ms = max_size or max([len(c) for c in cases_list] + [1])

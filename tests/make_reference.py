@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.config import compose_config
-from sins_cli.tasks import plan_tasks, run_task
+from sins_cli.run.tasks import plan_tasks, run_task
 
 # The reference was produced before the calibration fitted every static cell: pin the geometry, the
 # parameter ranges and the static systems it was made with, so the reference keeps guarding the kernels

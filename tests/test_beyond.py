@@ -9,10 +9,10 @@ import pandas as pd
 import pytest
 
 from pipelines import beyond
-from sins_cli import beyond_report as br
-from sins_cli.learning import explore_schemas, reject_value
-from sins_cli.seeding import world_seed
-from sins_cli.store import load_manifest, read_metrics
+from sins_cli.report import extensions as br
+from sins_cli.kernels.learning import explore_schemas, reject_value
+from sins_cli.model.seeding import world_seed
+from sins_cli.run.store import load_manifest, read_metrics
 
 TINY_SEARCH = ["beyond.search.points=4", "beyond.search.refine_rounds=1", "beyond.search.refine_points=2",
                "beyond.search.worlds=4", "beyond.search.finalists=2", "beyond.search.select_worlds=4"]

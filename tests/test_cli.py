@@ -151,10 +151,10 @@ def test_config_show_reports_the_same(override, key, fragment):
 def test_staged_experiment_checks_every_stage_before_running(dirs, monkeypatch):
     """A grid point that only set2 reaches fails before set1 runs."""
     results, reports, where = dirs
-    import pipelines.stage
+    import sins_cli.run.stages
 
     ran = []
-    monkeypatch.setattr(pipelines.stage, "run_stage", lambda *a, **k: ran.append(a))
+    monkeypatch.setattr(sins_cli.run.stages, "run_stage", lambda *a, **k: ran.append(a))
     r = invoke("run", "worlds=2", "replications=1", *where, "sins.max_steps_typo=1")
     assert_one_line_error(r, "sins.max_steps_typo")
     r = invoke("run", "worlds=2", "replications=1", *where, "max_steps=3")  # set3's control interval 8 > 3
@@ -321,7 +321,7 @@ def test_cached_composition_equals_hydra_compose():
     Hydra's own code: the result must be Hydra's compose, errors included."""
     from omegaconf import OmegaConf
 
-    from sins_cli import config as C
+    from sins_cli.config import compose as C
 
     cases = [[], ["experiment=set2", "sins.max_cases=30"], ["system=static50", "experiment=single", "world.clutter=0.5"],
              ["+foo=1"], ["sins.max_case=3"], ["sins=3"], ["++seed=4"], ["+seed=3"], ["trace=[1]"],

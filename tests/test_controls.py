@@ -1,5 +1,5 @@
 """The claim tests on data whose verdict is known (unit tests of every claim function), and the
-controls table (sins_cli.controls) on synthetic results: every claim C1-C12 gets its known answer.
+controls table (sins_cli.analysis.controls) on synthetic results: every claim C1-C12 gets its known answer.
 
 Expected values here are written by hand from the construction of the data, never taken from the
 code under test.
@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sins_cli import claims as C
-from sins_cli import controls as K
+from sins_cli.analysis import claims as C
+from sins_cli.analysis import controls as K
 
 from test_report import write_results
 
@@ -98,7 +98,7 @@ def test_c1_to_c5_and_c10_on_known_frames():
 
 @pytest.fixture(scope="module")
 def data(tmp_path_factory) -> dict:
-    from sins_cli import store
+    from sins_cli.run import store
 
     root = write_results(tmp_path_factory.mktemp("results"))
     d = {e: store.read_metrics(root, e) for e in ("set1", "set2", "set3", "set4")}

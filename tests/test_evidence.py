@@ -2,9 +2,9 @@
 
 import pandas as pd
 
-from sins_cli import claims as C
-from sins_cli import evidence as E
-from sins_cli.controls import Control
+from sins_cli.analysis import claims as C
+from sins_cli.analysis import evidence as E
+from sins_cli.analysis.controls import Control
 
 
 def _set2_rows():

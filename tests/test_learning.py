@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from sins_cli import learning as L
-from sins_cli.perception import perceive
+from sins_cli.kernels import learning as L
+from sins_cli.kernels.perception import perceive
 
 from helpers import make_history, make_library, settings_for
 
@@ -218,7 +218,7 @@ def test_rho_by_hand():
 
 
 def test_explore_moves_the_next_outputs_towards_random_values():
-    from sins_cli.rng import next_uniform
+    from sins_cli.kernels.rng import next_uniform
 
     C = np.full((3, 8), 0.5)
     lib = make_library([C])
@@ -310,7 +310,7 @@ def test_perceive_writes_normalised_inputs_and_outputs():
 
 
 def test_sins_learns_cases_and_records_them_per_world():
-    from sins_cli.simulate import run_sequence
+    from sins_cli.model.simulate import run_sequence
 
     rows, lib, _ = run_sequence(settings_for("sins", "sins.max_cases=5", "sins.max_size=4"), "t", "c50",
                                 [{"clutter": 0.5, "worlds": 10}], 0, "sins")
@@ -326,7 +326,7 @@ def test_sins_learns_cases_and_records_them_per_world():
 def test_sins_collides_less_than_the_same_robot_without_learning_at_50_percent():
     """Learning must matter: the same SINS on the same 60 worlds of 50% clutter, with and without
     learning (sins.learning=false keeps staticH's starting parameters), fixed seed."""
-    from sins_cli.simulate import run_sequence
+    from sins_cli.model.simulate import run_sequence
 
     seg = [{"clutter": 0.5, "worlds": 60}]
     rows, _, _ = run_sequence(settings_for("sins", "seed=0"), "learning-test", "c50", seg, 0, "sins")
@@ -340,7 +340,7 @@ def test_sins_collides_less_than_the_same_robot_without_learning_at_50_percent()
 
 
 def test_explore_and_extend_switches_turn_the_rules_off():
-    from sins_cli.simulate import run_sequence
+    from sins_cli.model.simulate import run_sequence
 
     seg = [{"clutter": 0.5, "worlds": 8}]
     base, _, _ = run_sequence(settings_for("sins"), "t", "c50", seg, 0, "sins")
@@ -360,7 +360,7 @@ def test_explore_case_range_draws_between_the_cases_own_outputs():
     lib = make_library([C])
     lib.cases[0, 1, 4:] = 0.6
     state = np.array([7], dtype=np.int64)
-    from sins_cli.rng import next_uniform
+    from sins_cli.kernels.rng import next_uniform
 
     probe = np.array([7], dtype=np.int64)
     draws = [next_uniform.py_func(probe) for _ in range(4)]

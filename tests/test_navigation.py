@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from sins_cli import navigation as nav
-from sins_cli import systems as S
-from sins_cli.cases import new_library
-from sins_cli.rng import next_uniform, seed_state
-from sins_cli.simulate import build_kernel, run_sequence, simulate_world
-from sins_cli.world import World, generate_world
+from sins_cli.kernels import navigation as nav
+from sins_cli.kernels import control as S
+from sins_cli.model.library import new_library
+from sins_cli.kernels.rng import next_uniform, seed_state
+from sins_cli.model.simulate import build_kernel, run_sequence, simulate_world
+from sins_cli.model.world import World, generate_world
 
 from helpers import settings_for
 
@@ -145,7 +145,7 @@ def _trace_run(world, system, seed, max_steps=400, fn=None):
        system=st.sampled_from(["static15", "static50", "staticH", "random", "sins"]))
 def test_robot_never_inside_an_obstacle_nor_outside_the_world(seed, clutter, system):
     wcfg = settings_for(system)["world"]
-    from sins_cli.simulate import world_settings
+    from sins_cli.model.simulate import world_settings
 
     world = generate_world(np.random.SeedSequence(seed), world_settings({"world": wcfg}, clutter))
     out, trace, _ = _trace_run(world, system, seed)
@@ -160,7 +160,7 @@ def test_robot_never_inside_an_obstacle_nor_outside_the_world(seed, clutter, sys
 
 @pytest.mark.parametrize("system", ["static15", "random", "sins"])
 def test_run_world_agrees_with_its_py_func(system):
-    from sins_cli.simulate import world_settings
+    from sins_cli.model.simulate import world_settings
 
     world = generate_world(np.random.SeedSequence(11), world_settings(settings_for(system), 0.5))
     out_jit, trace_jit, lib_jit = _trace_run(world, system, 5, max_steps=150)
@@ -212,8 +212,8 @@ def test_all_systems_of_a_replication_see_the_same_worlds():
 
 
 def test_generated_world_reaches_its_covered_area():
-    from sins_cli.simulate import world_settings
-    from sins_cli.world import covered_fraction
+    from sins_cli.model.simulate import world_settings
+    from sins_cli.model.world import covered_fraction
 
     wcfg = world_settings(settings_for("static15"), 0.5)
     w = generate_world(np.random.SeedSequence(1), wcfg)

@@ -17,12 +17,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import pipelines.stage as stage_mod
-from pipelines.stage import run_stage
-from sins_cli import store
-from sins_cli.cases import load_library
+import sins_cli.run.stages as stage_mod
+from sins_cli.run.stages import run_stage
+from sins_cli.run import store
+from sins_cli.model.library import load_library
 from sins_cli.config import compose_config
-from sins_cli.tasks import plan_tasks
+from sins_cli.run.tasks import plan_tasks
 
 KEYS = ["system", "point", "sequence", "replication", "world_index"]
 

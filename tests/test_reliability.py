@@ -40,11 +40,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from sins_cli import store
-from sins_cli.cases import CaseFileError, library_table, load_library, new_library, save_library
+from sins_cli.run import store
+from sins_cli.model.library import CaseFileError, library_table, load_library, new_library, save_library
 from sins_cli.cli import app
 from sins_cli.config import ConfigError, compose_config
-from sins_cli.world import World, WorldFileError, load_world, save_world, world_from_dict
+from sins_cli.model.world import World, WorldFileError, load_world, save_world, world_from_dict
 
 LINE = re.compile(r"^error: \S.*?: .+$")
 SINS = Path(sys.executable).parent / "sins"
@@ -154,14 +154,14 @@ def test_bad_world_bytes_and_paths(tmp_path):
 
 
 def test_good_and_generated_worlds_roundtrip(tmp_path):
-    from sins_cli.seeding import world_seed_sequence
-    from sins_cli.simulate import world_settings
+    from sins_cli.model.seeding import world_seed_sequence
+    from sins_cli.model.simulate import world_settings
 
     w = world_from_dict(good_world())
     assert w.obs_x.shape == (3,) and w.clutter == 0.15
     settings = {"world": dict(compose_config([]).world)}
     for seed in range(20):
-        world = __import__("sins_cli.world", fromlist=["generate_world"]).generate_world(
+        world = __import__("sins_cli.model.world", fromlist=["generate_world"]).generate_world(
             world_seed_sequence(seed), world_settings(settings, 0.5))
         save_world(world, tmp_path / "g.json")
         back = load_world(tmp_path / "g.json")
@@ -182,9 +182,9 @@ def test_bad_world_file_is_one_line_in_the_cli(tmp_path, name):
 
 def test_bad_inputs_fail_before_any_task_runs(tmp_path, monkeypatch):
     """world.file and sins.initial_cases are checked in the parent, during planning; the
-    worker (sins_cli.tasks.run_task) is never reached."""
-    import sins_cli.executors as ex
-    import sins_cli.tasks as tasks
+    worker (sins_cli.run.tasks.run_task) is never reached."""
+    import sins_cli.run.executors as ex
+    import sins_cli.run.tasks as tasks
 
     def never(*a, **k):
         raise AssertionError("a task ran")
@@ -216,7 +216,7 @@ def test_world_file_brings_its_size(tmp_path):
 
 
 def test_changing_a_world_file_changes_the_task_hash(tmp_path):
-    from sins_cli.tasks import plan_tasks
+    from sins_cli.run.tasks import plan_tasks
 
     p = tmp_path / "w.json"
     p.write_text(json.dumps(good_world()))
@@ -366,7 +366,7 @@ def test_nothing_is_loaded_with_pickle(tmp_path, monkeypatch):
     (tmp_path / "p.json").write_bytes(pickle.dumps({"a": 1}))
     with pytest.raises(WorldFileError):
         load_world(tmp_path / "p.json")
-    for f in ("world.py", "cases.py", "store.py", "config.py"):
+    for f in ("model/world.py", "model/library.py", "model/files.py", "run/store.py", "config/compose.py"):
         text = (Path(__file__).resolve().parent.parent / "sins_cli" / f).read_text()
         assert "import pickle" not in text and "allow_pickle=True" not in text and "read_pickle" not in text
 
@@ -432,7 +432,7 @@ def _libraries(results) -> dict:
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """An uninterrupted run of the crash grid (in-process, serial)."""
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
     root = tmp_path_factory.mktemp("reference")
     run_stage("set1", CRASH_GRID + ["executor=serial", f"results_dir={root / 'results'}"], quiet=True)
@@ -509,7 +509,7 @@ INTERRUPT_LOG: list[str] = []
 
 @pytest.mark.parametrize("executor,trials", [("serial", 2), ("local", 1)])
 def test_sigkill_at_random_moments_then_resume(tmp_path, reference, executor, trials):
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
     want = _metrics(reference)
     want_libs = _libraries(reference)
@@ -571,7 +571,7 @@ def _interrupt(tmp_path, executor, group: bool, seed: int):
 
 
 def _resume_identical(results, reference, done):
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
     store.read_metrics(results, "set1")  # what was kept is whole
     summary = run_stage("set1", CRASH_GRID + ["executor=serial", f"results_dir={results}"], quiet=True)
@@ -611,7 +611,7 @@ def test_ctrl_c_with_local_workers_prints_one_line(tmp_path):
 @pytest.mark.parametrize("executor", ["serial", "local"])
 def test_sigkill_many_trials(tmp_path, reference, executor):
     """More seeded kill trials (slow)."""
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
     want = _metrics(reference)
     for trial in range(10):
@@ -669,7 +669,7 @@ def test_stale_temporaries_of_killed_writers_are_removed(tmp_path):
 
 
 def test_manifest_entry_whose_file_is_gone_is_recomputed(tmp_path):
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
     ov = ["experiment=single", "system=static15", "worlds=2", "replications=3", "executor=serial",
           f"results_dir={tmp_path}"]
@@ -683,7 +683,7 @@ def test_manifest_entry_whose_file_is_gone_is_recomputed(tmp_path):
 
 
 def test_damaged_manifest_is_one_line(tmp_path):
-    from pipelines.stage import run_stage
+    from sins_cli.run.stages import run_stage
 
     ov = ["experiment=single", "system=static15", "worlds=2", "executor=serial", f"results_dir={tmp_path}"]
     run_stage("single", ov, quiet=True)
@@ -733,7 +733,7 @@ class _Ran(Exception):
 def no_run(monkeypatch, tmp_path):
     import socket
 
-    import pipelines.stage
+    import sins_cli.run.stages
 
     def ran(*a, **k):
         raise _Ran()
@@ -741,7 +741,7 @@ def no_run(monkeypatch, tmp_path):
     def refused(*a, **k):
         raise ConnectionRefusedError(111, "Connection refused")
 
-    monkeypatch.setattr(pipelines.stage, "run_stage", ran)
+    monkeypatch.setattr(sins_cli.run.stages, "run_stage", ran)
     monkeypatch.setattr(socket, "create_connection", refused)
     monkeypatch.chdir(tmp_path)
     return tmp_path

@@ -22,11 +22,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sins_cli import claims as C
-from sins_cli import store
-from sins_cli.report import build_report, load_results
-from sins_cli.seeding import world_seed, world_seed_sequence
-from sins_cli.world import generate_world
+from sins_cli.analysis import claims as C
+from sins_cli.run import store
+from sins_cli.report.paper import build_report, load_results
+from sins_cli.model.seeding import world_seed, world_seed_sequence
+from sins_cli.model.world import generate_world
 
 EXPERIMENTS = ["set1", "set2", "set3", "set4"]
 REPS = 3
@@ -255,7 +255,7 @@ def test_actual_optimal_is_over_all_worlds_by_default(report, results):
 
 
 def test_ratio_over_solved_averages_the_solved_worlds_only():
-    from sins_cli import estimators as E
+    from sins_cli.analysis import estimators as E
 
     rows = pd.DataFrame({"solved": [True, False, True], "steps": [10, 1000, 30], "distance": [8.0, 400.0, 24.0],
                          "actual_optimal_ratio": [1.0, 50.0, 3.0], "virtual_collisions": [0, 5, 1],
@@ -445,7 +445,7 @@ def test_html_renders_in_headless_chromium(report, tmp_path):
 
 
 def test_library_growth_averages_size_and_cumulative_creations():
-    from sins_cli.report import library_growth
+    from sins_cli.report.paper import library_growth
 
     rows = []
     for point, created in (("sins-mc2-ms5-ci4", [1, 1, 0]), ("sins-mc2-ms15-ci4", [2, 0, 0]),
@@ -470,7 +470,7 @@ def test_report_draws_the_library_growth(report):
 
 
 def test_student_t_quantiles_are_exact():
-    from sins_cli.estimators import t_quantile
+    from sins_cli.analysis.estimators import t_quantile
 
     # two-sided 95% critical values from printed tables (df 9, 22, 24: no longer rounded to df 25)
     assert t_quantile(9) == pytest.approx(2.262, abs=5e-4)

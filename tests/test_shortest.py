@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from sins_cli import shortest as sp
-from sins_cli.simulate import iter_worlds, run_sequence
-from sins_cli.world import World
+from sins_cli.kernels import shortest as sp
+from sins_cli.model.simulate import iter_worlds, run_sequence
+from sins_cli.model.world import World
 
 from helpers import settings_for
 

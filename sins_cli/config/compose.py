@@ -59,7 +59,7 @@ GRID_KEYS = ("sins.max_cases", "sins.max_size", "sins.control_interval")
 def conf_dir() -> Path:
     """The ``conf/`` directory: the repository's own when run from a checkout,
     else the copy installed with the package."""
-    here = Path(__file__).resolve().parent.parent / "conf"
+    here = Path(__file__).resolve().parents[2] / "conf"
     if (here / "config.yaml").is_file():
         return here
     return Path(str(resources.files("sins_cli.conf")))
@@ -713,7 +713,7 @@ def _check_random_worlds(c: dict) -> None:
         most = math.hypot(span_x, span_y)
         raise ConfigError(f"world.start_goal_distance: {d} does not fit in the {w['width']} x {w['height']} world "
                           f"with border {w['border']} (keep it well under {most:.1f})")
-    from .world import covered_fraction
+    from sins_cli.model.world import covered_fraction
 
     clutters = [w["clutter"]] + [seg["clutter"] for segs in c["experiment"]["sequences"].values() for seg in segs]
     covered = covered_fraction(max(clutters), w["clutter_definition"])
@@ -796,7 +796,7 @@ def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
 
 def load_world_checked(path: str):
     """load_world for ``world.file``: ConfigError on any problem; cached by content."""
-    from .world import WorldFileError, world_from_bytes
+    from sins_cli.model.world import WorldFileError, world_from_bytes
 
     digest = _file_digest(path, "world.file")
     key = ("world", digest)
@@ -812,7 +812,7 @@ def load_world_checked(path: str):
 
 def load_library_checked(path: str, max_cases: int, max_size: int):
     """load_library for ``sins.initial_cases``: ConfigError on any problem."""
-    from .cases import CaseFileError, load_library
+    from sins_cli.model.library import CaseFileError, load_library
 
     key = ("cases", _file_digest(path, "sins.initial_cases"), max_cases, max_size)
     if key not in _INPUT_CACHE:

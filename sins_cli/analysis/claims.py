@@ -1,6 +1,6 @@
 """The paper's claims C1-C12, each tested on the results (C11 and C12 read two more of its statements).
 
-Every claim is a function of the per-world result rows (``sins_cli.store.read_metrics``)
+Every claim is a function of the per-world result rows (``sins_cli.run.store.read_metrics``)
 and returns a :class:`Claim` whose verdict is one of ``holds``, ``does not hold``,
 ``inconclusive`` or ``not run``; nothing here is typed in by hand.
 

@@ -1,6 +1,6 @@
 """The report beyond the paper: ``<reports_dir>/beyond/report.md`` and its figures.
 
-It reads only the Parquet results of the ``beyond_*`` experiments (``sins_cli.store``), the
+It reads only the Parquet results of the ``beyond_*`` experiments (``sins_cli.run.store``), the
 static-best search and the timing that ``pipelines/beyond.py`` saved beside them, and the
 world seeds in the rows (to redraw example worlds). Every comparison is a paired bootstrap
 over replications (within a replication all systems see the same worlds), seeded per
@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .estimators import mean_ci
-from .store import load_manifest, read_metrics
+from sins_cli.analysis.estimators import mean_ci
+from sins_cli.run.store import load_manifest, read_metrics
 
 BETTER, WORSE, UNCLEAR, NA = "better", "worse", "no clear difference", "n/a"
 
@@ -210,7 +210,7 @@ def _plt():
 
 def bar_figure(groups: dict, metric_names, out: Path, title: str) -> None:
     """groups: group title -> list of (label, stats); one panel per metric, bars with 95% CIs."""
-    from .plots import save_figure
+    from sins_cli.report.figures import save_figure
 
     plt = _plt()
     fig, axes = plt.subplots(len(metric_names), len(groups), figsize=(3.6 * len(groups), 2.6 * len(metric_names)),
@@ -244,7 +244,7 @@ def bar_figure(groups: dict, metric_names, out: Path, title: str) -> None:
 
 def forest_figure(items: list[tuple[str, tuple]], out: Path, xlabel: str, title: str) -> None:
     """items: (label, (estimate, lo, hi, verdict)); a horizontal CI per item around 0."""
-    from .plots import save_figure
+    from sins_cli.report.figures import save_figure
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.5, 0.35 * len(items) + 1.2))
@@ -264,19 +264,16 @@ def forest_figure(items: list[tuple[str, tuple]], out: Path, xlabel: str, title:
 
 
 def _world_of(results_dir, experiment: str, row) -> object:
-    from .seeding import world_seed_sequence
-    from .simulate import world_settings
-    from .world import generate_world
+    from sins_cli.model.simulate import world_of_seed
 
     prov = load_manifest(results_dir, experiment).get("provenance", {})
-    wcfg = world_settings({"world": prov["config"]["world"]}, float(row["clutter"]))
-    return generate_world(world_seed_sequence(int(row["world_seed"])), wcfg)
+    return world_of_seed(prov["config"]["world"], int(row["world_seed"]), float(row["clutter"]))
 
 
 def shortest_figures(results_dir, data: dict, outdir: Path) -> list[str]:
     """Example worlds with their shortest paths, and the distribution of shortest / Euclidean."""
-    from .plots import draw_world_on, save_figure
-    from .shortest import path_of_world
+    from sins_cli.report.figures import draw_world_on, save_figure
+    from sins_cli.kernels.shortest import path_of_world
 
     plt = _plt()
     files = []

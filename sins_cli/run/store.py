@@ -28,6 +28,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from sins_cli.model.files import atomic_write_bytes, fsync_path, write_json, write_table  # noqa: F401
+
 MANIFEST = "_manifest.json"
 PARTITION_COLUMNS = ("experiment", "system")
 
@@ -38,41 +40,6 @@ class StoreError(OSError):
 
 def experiment_dir(results_dir: str | Path, experiment: str) -> Path:
     return Path(results_dir) / "metrics" / f"experiment={experiment}"
-
-
-def _fsync_path(path: Path, directory: bool = False) -> None:
-    """Flush a file (or a directory's entries) to the disk."""
-    if directory and os.name != "posix":
-        return  # directories cannot be opened for fsync on Windows
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _atomic_write_bytes(path: Path, write) -> None:
-    """Write via a hidden temporary file, fsync it, rename it into place and fsync
-    the directory: a reader never sees a partial file, and a finished file survives
-    a crash of the process or of the machine (about 0.5 ms per file here)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        _fsync_path(tmp)
-        os.replace(tmp, path)
-        _fsync_path(path.parent, directory=True)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def write_table(table: pa.Table, path: Path) -> None:
-    _atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
-
-
-def write_json(data, path: Path) -> None:
-    _atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, sort_keys=True, default=str)))
 
 
 def check_writable(results_dir: str | Path, key: str = "results_dir") -> None:

@@ -16,7 +16,7 @@ import os
 import signal
 from collections.abc import Iterator
 
-from .tasks import Task, TaskResult, run_task, warm_up
+from sins_cli.run.tasks import Task, TaskResult, run_task, warm_up
 
 
 class ExecutorError(RuntimeError):

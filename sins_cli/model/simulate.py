@@ -13,12 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import systems as S
-from .cases import Library, new_library
-from .rng import seed_state
-from .seeding import system_seed, world_seed, world_seed_sequence
-from .shortest import shortest_of_world
-from .world import World, generate_world
+from sins_cli.kernels import control as S
+from sins_cli.model.library import Library, new_library
+from sins_cli.kernels.rng import seed_state
+from sins_cli.model.seeding import system_seed, world_seed, world_seed_sequence
+from sins_cli.kernels.shortest import shortest_of_world
+from sins_cli.model.world import World, generate_world
 
 PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
 KINDS = {"static": S.STATIC, "random": S.RANDOM, "sins": S.SINS}
@@ -121,14 +121,27 @@ def world_settings(settings: dict, clutter: float) -> _Attr:
     return w
 
 
+def world_of_seed(world: dict, ws: int, clutter: float) -> World:
+    """The random world (section 3.1) a ``world_seed`` names, under the ``world`` settings, at ``clutter``."""
+    wcfg = _Attr(world)
+    wcfg["clutter"] = float(clutter)
+    return generate_world(world_seed_sequence(int(ws)), wcfg)
+
+
+def world_at(settings: dict, stream: str, sequence: str, replication: int, index: int,
+             clutter: float) -> tuple[int, World]:
+    """World ``index`` of a stream's sequence in one replication: (its world_seed, the world)."""
+    ws = world_seed(settings["seed"], stream, sequence, replication, index)
+    return ws, world_of_seed(settings["world"], ws, clutter)
+
+
 def iter_worlds(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int):
     """Yield (index, world_seed, world) over a sequence of clutter segments."""
     index = 0
     for seg in segments:
-        wcfg = world_settings(settings, float(seg["clutter"]))
         for _ in range(int(seg["worlds"])):
-            ws = world_seed(settings["seed"], experiment, sequence_label, replication, index)
-            yield index, ws, generate_world(world_seed_sequence(ws), wcfg)
+            ws, world = world_at(settings, experiment, sequence_label, replication, index, float(seg["clutter"]))
+            yield index, ws, world
             index += 1
 
 

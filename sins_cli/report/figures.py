@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .cases import VALUE_NAMES  # noqa: E402
+from sins_cli.model.library import VALUE_NAMES  # noqa: E402
 
 # byte-stable output: no dates or random ids in the files
 SAVE_META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}

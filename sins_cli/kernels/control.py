@@ -9,7 +9,7 @@ control interval:
 - ``SINS``: learn from the last interval, retrieve the best case, create one if
   the match is poor, adapt the schema parameters (Table 1, section 2.4).
 
-One case library (arrays, see ``sins_cli.learning``) lives across all the worlds
+One case library (arrays, see ``sins_cli.kernels.learning``) lives across all the worlds
 of a sequence: that is how SINS improves from world to world.
 """
 
@@ -18,7 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .learning import (
+from sins_cli.kernels.learning import (
     adapt_schemas,
     create_case,
     explore_schemas,
@@ -35,9 +35,9 @@ from .learning import (
     retrieve_best_case,
     update_match_stats,
 )
-from .navigation import avoid_and_sense, execute_step
-from .perception import perceive
-from .rng import next_uniform
+from sins_cli.kernels.navigation import avoid_and_sense, execute_step
+from sins_cli.kernels.perception import perceive
+from sins_cli.kernels.rng import next_uniform
 
 STATIC = 0
 RANDOM = 1
@@ -76,7 +76,7 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     when ``modes[M_TRACE]`` is set. ``hist`` is the environment history buffer
     (float64[max_size, 8]), reset here: each world starts a fresh experience.
     ``cases`` is a transposed view of ``ct``, the library's storage (float64
-    [max_cases, 8, W], see ``sins_cli.cases.Library``): learning writes through
+    [max_cases, 8, W], see ``sins_cli.model.library.Library``): learning writes through
     ``cases``, retrieval reads ``ct``.
     """
     kind = modes[M_KIND]

@@ -1,6 +1,6 @@
 """The on-line adaptation and learning module (sections 2.4.2-2.4.4).
 
-A case library is plain arrays (see ``new_library`` in ``sins_cli.cases``):
+A case library is plain arrays (see ``new_library`` in ``sins_cli.model.library``):
 
 - ``cases``   float64[max_cases, max_size, 8]: C^n(q), q = 0 the oldest association
 - ``lengths`` int64[max_cases]: l_C of each case (0 = slot unused)
@@ -8,7 +8,7 @@ A case library is plain arrays (see ``new_library`` in ``sins_cli.cases``):
 - ``stats``   float64[max_cases, 4]: SM mean, SM variance, prediction mean, prediction variance
 - ``used``    int64[max_cases, 2]: times retrieved (C_used), predictions recorded
 
-The environment E is the circular history of ``sins_cli.perception``.
+The environment E is the circular history of ``sins_cli.kernels.perception``.
 Choices the paper leaves open are ``docs/decisions.md`` D8-D14; each is a
 kernel argument and a config value.
 """
@@ -18,8 +18,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .perception import N_INPUTS, N_OUTPUTS, N_VALUES, history_row
-from .rng import next_uniform
+from sins_cli.kernels.perception import N_INPUTS, N_OUTPUTS, N_VALUES, history_row
+from sins_cli.kernels.rng import next_uniform
 
 RHO_TEXT = 0
 RHO_LITERAL = 1
@@ -187,7 +187,7 @@ def retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, incremental, s
     per control interval, after ``perceive``. Writes (n_best, p_best) into ``out``
     and returns the best SM (inf with an empty library).
 
-    ``ct`` is the library's transposed storage (``sins_cli.cases.Library``).
+    ``ct`` is the library's transposed storage (``sins_cli.model.library.Library``).
     ``sums`` (float64[2, max_cases, W + 1], zero at a world's start) holds
     (p + 1) * SM of every case and position at column p + 1, in two buffers used
     in turn (``clock``, int64[1], counts the searches); column 0 stays 0. With

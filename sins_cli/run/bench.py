@@ -23,17 +23,17 @@ from pathlib import Path
 
 from numba import njit
 
-from .learning import retrieve_best_case
-from .rng import next_uniform
+from sins_cli.kernels.learning import retrieve_best_case
+from sins_cli.kernels.rng import next_uniform
 
 
 def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str], repeats: int = 5) -> dict:
     """Steps per second of one system on a fixed sequence of worlds: the fastest of
     ``repeats`` identical runs (the results are deterministic; the fastest run is
     the one least disturbed by the rest of the machine)."""
-    from .config import compose_config, settings_of
-    from .simulate import run_sequence
-    from .tasks import warm_up
+    from sins_cli.config import compose_config, settings_of
+    from sins_cli.model.simulate import run_sequence
+    from sins_cli.run.tasks import warm_up
 
     warm_up()
     settings = settings_of(compose_config(["experiment=single", f"system={system}", "world.shortest_path=false"]
@@ -73,8 +73,8 @@ def _retrieval_us(library, calls: int, repeats: int = 5) -> float:
     the fastest of ``repeats`` runs of the same seeded workload."""
     import numpy as np
 
-    from .learning import new_retrieval_state
-    from .rng import seed_state
+    from sins_cli.kernels.learning import new_retrieval_state
+    from sins_cli.kernels.rng import seed_state
 
     best = None
     for _ in range(repeats):
@@ -95,7 +95,7 @@ def _retrieval_us(library, calls: int, repeats: int = 5) -> float:
 
 _PURE = """
 import json, sys, time
-from sins_cli.bench import _kernel_rate
+from sins_cli.run.bench import _kernel_rate
 rate = _kernel_rate(sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), [], repeats=1)
 rate.pop("library")
 print(json.dumps(rate))
@@ -104,7 +104,7 @@ print(json.dumps(rate))
 _COMPILE = """
 import time
 t0 = time.perf_counter()
-from sins_cli.tasks import warm_up
+from sins_cli.run.tasks import warm_up
 warm_up()
 print(time.perf_counter() - t0)
 """
@@ -143,7 +143,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     with tempfile.TemporaryDirectory() as cache:
         result["compile_s"] = float(_subprocess_json(_COMPILE, [], {"NUMBA_CACHE_DIR": cache}))
     t0 = time.perf_counter()
-    from .tasks import warm_up
+    from sins_cli.run.tasks import warm_up
 
     warm_up()
     result["warm_load_s"] = time.perf_counter() - t0

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from .config import compose_config, config_hash, settings_of
+from sins_cli.config import compose_config, config_hash, settings_of
 
 # settings that do not change a task's results
 _NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "executor", "replications", "experiment", "trace",
@@ -119,8 +119,8 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
 
 def _inputs(settings: dict, loaded: dict) -> dict:
     """The input files a task needs, read (and checked) once per path."""
-    from .cases import load_library
-    from .world import load_world
+    from sins_cli.model.library import load_library
+    from sins_cli.model.world import load_world
 
     out = {}
     wfile = settings["world"].get("file")
@@ -149,11 +149,11 @@ def warm_up() -> None:
     global _WARM
     if _WARM:
         return
-    from . import simulate
-    from . import systems as S
-    from .cases import new_library
-    from .rng import seed_state
-    from .world import World
+    from sins_cli.model import simulate
+    from sins_cli.kernels import control as S
+    from sins_cli.model.library import new_library
+    from sins_cli.kernels.rng import seed_state
+    from sins_cli.model.world import World
 
     world = World(10.0, 10.0, np.array([1.0, 1.0]), np.array([9.0, 9.0]), np.array([5.0]), np.array([5.0]),
                   np.array([1.0]))
@@ -172,9 +172,9 @@ def warm_up() -> None:
 
 def run_task(task: Task) -> TaskResult:
     """Run one task: its system through its world sequence, one replication."""
-    from .cases import Library
-    from .simulate import run_sequence
-    from .world import world_from_dict
+    from sins_cli.model.library import Library
+    from sins_cli.model.simulate import run_sequence
+    from sins_cli.model.world import world_from_dict
 
     warm_up()
     t0 = time.perf_counter()

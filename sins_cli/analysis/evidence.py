@@ -2,7 +2,7 @@
 
 For every claim whose verdict is not "holds", the report prints (1) the comparisons that
 failed or were inconclusive, (2) whether the claim's test gave the known answer on all its
-controls (``sins_cli.controls``), so that the verdict is about the data and not about the
+controls (``sins_cli.analysis.controls``), so that the verdict is about the data and not about the
 test, and (3) for some claims a measurement that explains the verdict: how fast the case
 library fills (C6), SINS's own level at 50% clutter before any switch (C9), which
 estimators do not count (C12). Every number here is computed from the result rows.
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from . import claims as C
+from sins_cli.analysis import claims as C
 
 ABLATION_DOC = "../../docs/ablation-defaults.md"
 

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .learning import padded_width
-from .perception import N_VALUES
+from sins_cli.kernels.learning import padded_width
+from sins_cli.kernels.perception import N_VALUES
 
 FORMAT = "sins-cases"
 VERSION = 1
@@ -102,7 +102,7 @@ def library_table(lib: Library):
 
 def save_library(lib: Library, path: str | Path, extra_meta: dict | None = None) -> None:
     """Write a library atomically (temporary file, then rename)."""
-    from .store import write_table
+    from sins_cli.model.files import write_table
 
     table = library_table(lib)
     if extra_meta:

@@ -13,7 +13,7 @@ import math
 
 from numba import njit
 
-from .rng import next_uniform
+from sins_cli.kernels.rng import next_uniform
 
 # "Infinite" repulsion inside radius + safety margin (MissionLab uses a very large
 # constant); it only has to dominate every other term before the clip to max step.

@@ -3,7 +3,7 @@
 A stage composes its experiment's config (``conf/experiment/<name>.yaml`` plus
 the user's overrides), plans its tasks, skips those the manifest lists with the
 same config hash, runs the rest on the chosen executor and writes each task's
-rows the moment it finishes (``sins_cli.store``). It knows nothing of numba.
+rows the moment it finishes (``sins_cli.run.store``). It knows nothing of numba.
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from sins_cli import store
-from sins_cli.cases import Library, save_library
+from sins_cli.run import store
+from sins_cli.model.library import Library, save_library
 from sins_cli.config import compose_config, settings_of
-from sins_cli.executors import run_tasks
-from sins_cli.tasks import plan_tasks
+from sins_cli.run.executors import run_tasks
+from sins_cli.run.tasks import plan_tasks
 
 
 @dataclass

@@ -5,7 +5,7 @@ give the known answer on controls. Every control is built from the real result r
 by substitution or relabelling (a system's rows replaced by a copy of another
 system's rows, or by the same rows with a known change), so the controls run on
 every report, on the very worlds and noise the claims are tested on. The tests are
-the functions of ``sins_cli.claims`` (the single home of the tests); this module only
+the functions of ``sins_cli.analysis.claims`` (the single home of the tests); this module only
 builds the data and compares the verdict with the expected one.
 
 Expected values: ``holds``, ``does not hold``, or ``not holds`` (does not hold or
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from . import claims as C
+from sins_cli.analysis import claims as C
 
 NOT_HOLDS = "not holds"
 EXPECTED = (C.HOLDS, C.FAILS, NOT_HOLDS)

@@ -1,7 +1,7 @@
 """The report: the paper's tables, figures and claims, regenerated from the results alone.
 
 ``build_report(results_dir, experiments, name)`` reads only the Parquet results
-and their manifests (``sins_cli.store``) plus the paper's Tables 2-3
+and their manifests (``sins_cli.run.store``) plus the paper's Tables 2-3
 (``sins_cli/data/paper_tables.csv``) and writes ``reports/<name>/``:
 
 - ``report.md`` and ``report.html`` (self-contained: figures embedded as PNG);
@@ -11,7 +11,7 @@ and their manifests (``sins_cli.store``) plus the paper's Tables 2-3
 
 Everything is byte-stable for the same results: no current time (the date shown
 is the newest manifest's), sorted iteration, a seeded bootstrap
-(``sins_cli.claims``) and ``plots.save_figure``. An experiment named
+(``sins_cli.analysis.claims``) and ``plots.save_figure``. An experiment named
 ``set1__<swept key>-<value>`` (a sweep point) is reported as set 1, and so on; other
 experiments get their final-estimator table and cumulative curves.
 """
@@ -35,12 +35,11 @@ import pandas as pd
 import pyarrow.parquet as pq
 from matplotlib.ticker import MaxNLocator
 
-from . import claims as C
-from .estimators import ESTIMATORS, LABELS, cumulative, mean_ci, per_replication, ratio_over, t_quantile
-from .plots import draw_world_on, plt, save_figure
-from .seeding import world_seed_sequence
-from .store import experiment_dir, load_manifest, read_metrics
-from .world import generate_world
+from sins_cli.analysis import claims as C
+from sins_cli.analysis.estimators import ESTIMATORS, LABELS, cumulative, mean_ci, per_replication, ratio_over, t_quantile
+from sins_cli.report.figures import draw_world_on, plt, save_figure
+from sins_cli.run.store import experiment_dir, load_manifest, read_metrics
+from sins_cli.model.simulate import world_of_seed
 
 ROLES = ("set1", "set2", "set3", "set4")
 PAPER_SYSTEMS = ("static15", "static50", "staticH", "random", "sins")
@@ -686,10 +685,6 @@ def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: Pa
 
 # --- sample runs (Figures 2 and 5) ---------------------------------------------------------------------
 
-class _Attr(dict):
-    __getattr__ = dict.__getitem__
-
-
 @dataclass
 class SampleRun:
     sequence: str
@@ -748,9 +743,7 @@ def sample_run(res: Results) -> SampleRun | None:
         world = None
         row = df[(df["sequence"] == seq) & (df["replication"] == rep) & (df["world_index"] == w)]
         try:
-            wcfg = _Attr(settings["world"])
-            wcfg["clutter"] = float(row["clutter"].iloc[0])
-            world = generate_world(world_seed_sequence(int(row["world_seed"].iloc[0])), wcfg)
+            world = world_of_seed(settings["world"], int(row["world_seed"].iloc[0]), float(row["clutter"].iloc[0]))
         except (KeyError, IndexError, TypeError, ValueError):
             world = None
         return SampleRun(seq, rep, w, world, traces, outcome, ranges)
@@ -865,8 +858,8 @@ def claims_section(doc: Doc, res: Results, tables: Path) -> list:
 
 
 def controls_section(doc: Doc, res: Results, tables: Path) -> None:
-    """The claim tests on controls whose verdict is known by construction (``sins_cli.controls``)."""
-    from . import controls as K
+    """The claim tests on controls whose verdict is known by construction (``sins_cli.analysis.controls``)."""
+    from sins_cli.analysis import controls as K
 
     found = K.run_controls(res.by_role())
     doc.h(3, "Controls of the claim tests")
@@ -881,8 +874,8 @@ def controls_section(doc: Doc, res: Results, tables: Path) -> None:
 
 
 def why_section(doc: Doc, claims: list, found: list, res: Results) -> None:
-    """For each claim that does not hold or is inconclusive: why, from the results (``sins_cli.evidence``)."""
-    from . import evidence as E
+    """For each claim that does not hold or is inconclusive: why, from the results (``sins_cli.analysis.evidence``)."""
+    from sins_cli.analysis import evidence as E
 
     items = E.why(claims, found, res.by_role())
     if not items:

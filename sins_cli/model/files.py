@@ -1,0 +1,49 @@
+"""Files written atomically: via a hidden temporary name, fsynced, renamed into place.
+
+A reader never sees a partial file, and a finished file survives a crash of the
+process or of the machine. Used by the results store, case libraries and reports.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+
+def fsync_path(path: Path, directory: bool = False) -> None:
+    """Flush a file (or a directory's entries) to the disk."""
+    if directory and os.name != "posix":
+        return  # directories cannot be opened for fsync on Windows
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write_bytes(path: Path, write) -> None:
+    """Write via a hidden temporary file, fsync it, rename it into place and fsync
+    the directory: a reader never sees a partial file, and a finished file survives
+    a crash of the process or of the machine (about 0.5 ms per file here)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        fsync_path(tmp)
+        os.replace(tmp, path)
+        fsync_path(path.parent, directory=True)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_table(table: pa.Table, path: Path) -> None:
+    atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
+
+
+def write_json(data, path: Path) -> None:
+    atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, sort_keys=True, default=str)))
