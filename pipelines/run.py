@@ -1,0 +1,83 @@
+"""Running an experiment end to end: its stages (sets 1-4 of section 3), then its report.
+
+``run(overrides)`` is what ``sins run`` does and what tests call directly; everything is
+checked first (``sins_cli.run.plan.plan_run``), so a mistake fails with one line before
+any task runs and before the results or reports directory is created.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from pipelines import report as report_stage
+from sins_cli.analysis.estimators import final_table, use_ratio_over
+from sins_cli.config import ConfigError, Name, compose_config, group_options
+from sins_cli.run import stages
+from sins_cli.run.plan import clutter_warnings, plan_run, report_experiments, sweep_runs
+from sins_cli.run.store import MANIFEST, check_writable, experiment_dir, read_metrics
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+@dataclass
+class RunOutcome:
+    """What a run did: its stages' summaries, the report it wrote, or a single experiment's table."""
+
+    summaries: list = field(default_factory=list)
+    report: str | None = None
+    table: pd.DataFrame | None = None  # the six estimators of a single experiment (no report)
+    title: str = ""
+
+
+def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr) -> RunOutcome:
+    """Run the experiment the overrides select (its stages, then its report)."""
+    cfg, plans = plan_run(overrides, suffix)
+    staged = len(cfg.experiment.stages) > 0
+    single = not staged and (cfg.experiment.name == "single" or plans[0][0] == "single")
+    check_writable(cfg.results_dir)
+    if not single:
+        check_writable(cfg.reports_dir, "reports_dir")
+    for line in clutter_warnings(plans):
+        log(line)
+    q = quiet or cfg.quiet
+    outcome = RunOutcome()
+    for stage, sov, _tasks in plans:
+        outcome.summaries.append(stages.run_stage(stage, sov, quiet=q))
+        if not q:
+            log(outcome.summaries[-1].line())
+    if single:
+        use_ratio_over(str(cfg.estimators.ratio_over))
+        outcome.table = final_table(read_metrics(cfg.results_dir, cfg.experiment.name))
+        outcome.title = f"{cfg.experiment.name}: the six estimators"
+        return outcome
+    name = cfg.experiment.name + suffix if staged else cfg.experiment.name
+    experiments = [s.experiment for s in outcome.summaries] if staged else [cfg.experiment.name]
+    outcome.report = report_stage.run(overrides, experiments=experiments, name=name)
+    if not q:
+        log(f"[report] {outcome.report}")
+    return outcome
+
+
+def multirun(overrides: list[str], quiet: bool = False, log=_stderr) -> list[RunOutcome]:
+    """A sweep: every point (key=a,b crossed with the other swept keys) is checked, then run
+    as its own experiment."""
+    return [run(point, quiet, suffix, log) for point, suffix in sweep_runs(overrides)]
+
+
+def report(overrides: list[str], experiment: str = "paper") -> str:
+    """Regenerate a report from the Parquet results alone (``sins report``): ``paper`` reads
+    the results of sets 1-4, any other name that experiment's. Returns the report's path."""
+    Name()(experiment, "--experiment")
+    groups = set(group_options("experiment"))
+    cfg = compose_config(overrides + [f"experiment={experiment}"] if experiment in groups else overrides)
+    experiments = report_experiments(cfg, experiment, groups)
+    if not any((experiment_dir(cfg.results_dir, e) / MANIFEST).is_file() for e in experiments):
+        raise ConfigError(f"results_dir: no results of {', '.join(experiments)} under {str(cfg.results_dir)!r} "
+                          f"(run `sins run` first, or set results_dir)")
+    check_writable(cfg.reports_dir, "reports_dir")
+    return report_stage.run(overrides, experiments=experiments, name=experiment)

@@ -1,0 +1,171 @@
+"""The ``sins`` command: a Typer CLI whose settings come from Hydra's Compose API.
+
+Every command that takes settings accepts Hydra overrides after its options,
+e.g. ``sins run experiment=set2 sins.max_cases=30 seed=7``. A mistake a user
+can make prints one line, ``error: <key>: <what is wrong>``, and exits 2.
+Each command is a few lines around a plain function that tests call directly:
+``pipelines.run.run``, ``pipelines.report.run``, ``sins_cli.inspection`` ...
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import typer
+
+from sins_cli.cli.errors import OneLineGroup, guard, overrides_of
+
+EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
+
+app = typer.Typer(cls=OneLineGroup, add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="SINS, the Self-Improving Navigation System (Ram & Santamaria, 1993): run the paper's "
+                       "experiments, inspect worlds and case libraries, and regenerate the report. Settings are "
+                       "Hydra overrides (key=value) after the command; `sins config show` prints them all.")
+config_app = typer.Typer(no_args_is_help=True, help="Inspect the configuration.")
+world_app = typer.Typer(no_args_is_help=True, help="Inspect and draw worlds.")
+cases_app = typer.Typer(no_args_is_help=True, help="Inspect saved SINS case libraries.")
+app.add_typer(config_app, name="config")
+app.add_typer(world_app, name="world")
+app.add_typer(cases_app, name="cases")
+
+
+def print_table(df, title: str | None = None) -> None:
+    """A data frame as a rich table on stdout (floats to two decimals)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in df.columns:
+        table.add_column(str(col), justify="right" if df[col].dtype.kind in "fi" else "left")
+    floats = [df[c].dtype.kind == "f" for c in df.columns]
+    for row in df.itertuples(index=False):  # itertuples keeps each column's own type
+        table.add_row(*[f"{v:.2f}" if f else str(v) for v, f in zip(row, floats)])
+    Console(width=200).print(table)
+
+
+def _log(line: str) -> None:
+    typer.echo(line, err=True)
+
+
+@app.command(context_settings=EXTRA)
+@guard
+def run(ctx: typer.Context,
+        multirun: bool = typer.Option(False, "--multirun", "-m", help="Sweep: key=a,b,c runs each value (crossed "
+                                      "with other swept keys) as its own experiment."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="Plain log lines only at the end, no progress bar.")):
+    """Run an experiment: `sins run` alone runs the whole paper (sets 1-4 and the report).
+
+    Examples: `sins run experiment=set3`; `sins run experiment=single system=static50 world.clutter=0.5
+    worlds=200`; `sins run -m experiment=set1 sins.max_cases=10,20`. Finished tasks are skipped on a rerun
+    (`overwrite=true` recomputes); results go to results_dir (default results/).
+    """
+    from pipelines import run as pipeline
+
+    t0 = time.perf_counter()
+    overrides = overrides_of(ctx)
+    outcomes = pipeline.multirun(overrides, quiet, _log) if multirun else [pipeline.run(overrides, quiet, log=_log)]
+    for outcome in outcomes:
+        if outcome.table is not None:
+            print_table(outcome.table, title=outcome.title)
+    typer.echo(f"done in {time.perf_counter() - t0:.1f} s", err=True)
+
+
+@config_app.command("show", context_settings=EXTRA)
+@guard
+def config_show(ctx: typer.Context):
+    """Print the resolved configuration for the given overrides."""
+    from omegaconf import OmegaConf
+
+    from sins_cli.config import compose_config
+
+    typer.echo(OmegaConf.to_yaml(compose_config(overrides_of(ctx)), resolve=True))
+
+
+@world_app.command("show", context_settings=EXTRA)
+@guard
+def world_show(ctx: typer.Context,
+               experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, single)."),
+               sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
+               replication: int = typer.Option(0, min=0, help="Replication."),
+               index: int = typer.Option(0, min=0, help="World index in the sequence."),
+               seed: int = typer.Option(None, min=0, help="A world_seed from a results row (overrides the above)."),
+               file: Path = typer.Option(None, help="Draw this world file instead."),
+               system: str = typer.Option(None, help="Also run this system on the world and draw its path."),
+               out: Path = typer.Option(None, help="Write the drawing here (PNG or SVG)."),
+               save: Path = typer.Option(None, help="Save the world as a JSON world file.")):
+    """Regenerate any world of any run from its seed (or load a world file), describe it, draw it."""
+    from sins_cli.inspection.worlds import show_world
+
+    for line in show_world(overrides_of(ctx), experiment, sequence, replication, index, seed, file, system, out,
+                           save):
+        typer.echo(line)
+
+
+@cases_app.command("show")
+@guard
+def cases_show(path: Path = typer.Argument(..., help="A case library (Parquet) saved by a run.")):
+    """Summarise a case library: per case its length, uses, match statistics, mean recommendations."""
+    from sins_cli.inspection.cases import library_summary
+
+    head, table = library_summary(path)
+    typer.echo(head)
+    if table is not None:
+        print_table(table)
+
+
+@cases_app.command("plot")
+@guard
+def cases_plot(path: Path = typer.Argument(..., help="A case library (Parquet)."),
+               out: Path = typer.Option(..., help="Output image (PNG or SVG).")):
+    """Draw each case's input and output vectors over its positions (like the paper's Figure 3)."""
+    from sins_cli.inspection.cases import plot_library
+
+    typer.echo(plot_library(path, out))
+
+
+@app.command(context_settings=EXTRA)
+@guard
+def report(ctx: typer.Context,
+           experiment: str = typer.Option("paper", help="paper (sets 1-4) or one experiment's name.")):
+    """Regenerate a report from the Parquet results alone (reports/<experiment>/)."""
+    from pipelines import run as pipeline
+
+    typer.echo(pipeline.report(overrides_of(ctx), experiment))
+
+
+@app.command(context_settings=EXTRA)
+@guard
+def calibrate(ctx: typer.Context, quick: bool = typer.Option(False, help="A small search (a minute)."),
+              out: Path = typer.Option(Path("docs/calibration.md"), help="Where to write the calibration table.")):
+    """Calibrate the world geometry and the static systems (never SINS); writes docs/calibration.md."""
+    from pipelines import calibrate as pipeline
+
+    best, _ = pipeline.main(quick=quick, out=str(out), overrides=overrides_of(ctx))
+    typer.echo(json.dumps(best, indent=1, default=float))
+
+
+@app.command(context_settings=EXTRA)
+@guard
+def beyond(ctx: typer.Context):
+    """Beyond the paper: true shortest paths, static-best, transfer, ablations and
+    unseen worlds, each a resumable stage; writes reports/beyond/report.md. Same as
+    `python -m pipelines.beyond`; `beyond.*` overrides set the stage's own budget."""
+    from pipelines import beyond as pipeline
+
+    typer.echo(pipeline.run(overrides_of(ctx)))
+
+
+@app.command(context_settings=EXTRA)
+@guard
+def bench(ctx: typer.Context, quick: bool = typer.Option(False, help="A short workload (under a minute)."),
+          out: Path = typer.Option(Path("bench.json"), help="Where to write bench.json.")):
+    """Benchmark the kernels and the pipeline; prints a table and writes bench.json."""
+    from sins_cli.run.bench import run_bench
+
+    run_bench(quick=quick, out=out, overrides=overrides_of(ctx))
+
+
+def main() -> None:
+    app()

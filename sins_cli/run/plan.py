@@ -1,0 +1,171 @@
+"""Planning a run: everything is composed and checked before anything runs or is written.
+
+``plan_run`` composes the experiment's config, every stage's config and task grid (so a
+bad grid point, world file or case library fails now, with one line), and checks the
+executor. Sweeps (``key=a,b``) expand Hydra-style into one experiment per point.
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+import socket
+
+from sins_cli.config import ConfigError, compose_config, parse_override
+from sins_cli.model.simulate import world_at
+from sins_cli.run.executors import ExecutorError
+from sins_cli.run.tasks import Task, plan_tasks
+
+DEFAULT_EXPERIMENT = "paper"
+SAMPLE_CLUTTER_SHARE = 0.95  # a sample world below this share of the requested clutter warns (D18)
+
+Plan = tuple[str, list[str], list[Task]]  # (stage, its overrides, its tasks)
+
+
+def experiment_group(overrides: list[str]) -> str:
+    """The experiment config group the overrides select (``paper`` unless ``experiment=...``)."""
+    group = DEFAULT_EXPERIMENT
+    for ov in overrides:
+        if ov.startswith("experiment="):
+            group = ov.split("=", 1)[1]
+    return group
+
+
+def sweep_points(overrides: list[str]) -> list[list[str]]:
+    """Hydra-style multirun: key=a,b (or choice(a,b), range(1,4)) crosses the values of every such key."""
+    axes = []
+    for ov in overrides:
+        parsed = parse_override(ov)
+        if parsed.is_sweep_override():
+            if parsed.value_type is not None and parsed.value_type.name == "GLOB_CHOICE_SWEEP":
+                raise ConfigError(f"{parsed.key_or_group}: glob() sweeps are not supported; list the values")
+            key_text = ov.split("=", 1)[0]
+            try:
+                values = list(parsed.sweep_string_iterator())
+            except Exception as exc:  # e.g. a range() Hydra cannot expand
+                raise ConfigError(f"{parsed.key_or_group}: cannot expand the sweep {ov!r} ({exc})") from None
+            if not values:
+                raise ConfigError(f"{parsed.key_or_group}: the sweep {ov!r} has no values")
+            axes.append([f"{key_text}={v}" for v in values])
+        else:
+            axes.append([ov])
+    return [list(c) for c in itertools.product(*axes)]
+
+
+def sweep_name(base: str, swept: list[str]) -> str:
+    """A sweep point's experiment name, safe in a path and a hive partition:
+    set1 with sins.max_cases=10 -> set1__max_cases-10."""
+    parts = [re.sub(r"[^A-Za-z0-9_.-]", "-", ov.split("=", 1)[0].split(".")[-1] + "-" + ov.split("=", 1)[1])
+             for ov in swept]
+    return "__".join([base] + parts)
+
+
+def sweep_runs(overrides: list[str]) -> list[tuple[list[str], str]]:
+    """The (overrides, suffix) of every sweep point, each checked by ``plan_run`` before the first runs."""
+    runs = []
+    for point in sweep_points(overrides):
+        base = experiment_group(point)
+        swept = [ov for ov, orig in zip(point, overrides) if ov != orig]
+        suffix = sweep_name(base, swept)[len(base):]
+        if len(compose_config(point).experiment.stages) > 0:
+            runs.append((point, suffix))
+        else:
+            runs.append((point + [f"experiment.name={base}{suffix}", f"experiment.world_stream={base}"], ""))
+        plan_run(*runs[-1])
+    return runs
+
+
+def stage_overrides(stage: str, overrides: list[str], suffix: str) -> list[str]:
+    """The overrides a stage of a staged experiment (paper) runs with; a sweep point's stages get
+    their own names (set1__max_cases-10) and keep their own world streams."""
+    out = [o for o in overrides if not o.startswith("experiment=")]
+    if suffix:
+        out += [f"experiment.name={stage}{suffix}", f"experiment.world_stream={stage}"]
+    return out
+
+
+def plan_run(overrides: list[str], suffix: str = ""):
+    """Compose and check everything a run needs before anything runs or is written:
+    the config, every stage's config and task grid, and the executor.
+    Returns (cfg, [(stage, overrides, tasks)])."""
+    cfg = compose_config(overrides)
+    plans: list[Plan] = []
+    if len(cfg.experiment.stages) > 0:
+        for key in ("experiment.name", "experiment.world_stream"):
+            if not suffix and any(o.split("=", 1)[0].lstrip("+") == key for o in overrides):
+                raise ConfigError(f"{key}: cannot be set for {cfg.experiment.name}, whose stages keep their own")
+        for stage in cfg.experiment.stages:
+            sov = stage_overrides(str(stage), overrides, suffix)
+            full = sov + [f"experiment={stage}"]
+            scfg = compose_config(full)
+            if len(scfg.experiment.stages) > 0:
+                raise ConfigError(f"experiment.stages: {stage} has stages of its own")
+            plans.append((str(stage), sov, plan_tasks(scfg, full)))
+    else:
+        group = experiment_group(overrides)
+        full = [o for o in overrides if not o.startswith("experiment=")] + [f"experiment={group}"]
+        plans.append((group, overrides, plan_tasks(compose_config(full), full)))
+    names = [p[2][0].experiment for p in plans if p[2]]
+    for n in names:
+        if names.count(n) > 1:
+            raise ConfigError(f"experiment.name: two stages would both write experiment {n!r}")
+    if not any(p[2] for p in plans):
+        raise ConfigError("experiment: the grid has no tasks")
+    check_executor(cfg)
+    return cfg, plans
+
+
+def check_executor(cfg) -> None:
+    """executor=dask with an address: the scheduler must answer now (a few seconds at most)."""
+    exe = cfg.executor
+    if exe.name != "dask":
+        return
+    try:
+        import distributed  # noqa: F401  (an optional dependency, imported only to check it is there)
+    except ImportError:
+        raise ExecutorError("executor: dask.distributed is not installed") from None
+    if not exe.address:
+        return
+    m = re.match(r"^(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[^\]]+\]|[^:/]+)(?::(?P<port>\d+))?$", str(exe.address))
+    if m is None or (m.group("scheme") or "tcp") not in ("tcp", "tls", "ws", "wss"):
+        return
+    host = m.group("host").strip("[]")
+    port = int(m.group("port") or 8786)
+    try:
+        socket.create_connection((host, port), timeout=5).close()
+    except OSError as exc:
+        raise ExecutorError(f"executor.address: cannot reach the dask scheduler at {str(exe.address)!r}: "
+                            f"{exc.strerror or exc or type(exc).__name__}") from None
+
+
+def clutter_warnings(plans: list[Plan]) -> list[str]:
+    """One line per requested clutter the world generator cannot reach (D18): a sample world
+    (the first of its sequence) is generated; when it covers less than 95% of the request the
+    run goes on, and every row records ``achieved_clutter`` beside ``clutter``."""
+    seen = set()
+    lines = []
+    for _stage, _sov, tasks in plans:
+        for t in tasks:
+            w = t.settings["world"]
+            if w.get("file"):
+                continue
+            geometry = tuple(sorted((k, str(v)) for k, v in w.items() if k != "clutter"))
+            for seg in t.segments:
+                key = (float(seg["clutter"]), geometry)
+                if key in seen or key[0] <= 0:
+                    continue
+                seen.add(key)
+                _ws, world = world_at(t.settings, t.stream, t.sequence, 0, 0, key[0])
+                if world.achieved_clutter < SAMPLE_CLUTTER_SHARE * key[0]:
+                    lines.append(f"warning: clutter {key[0]} (sequence {t.sequence!r} of {t.experiment}) is beyond "
+                                 f"the world generator's reach with world.allow_overlap={str(w['allow_overlap']).lower()}"
+                                 f" and world.max_attempts={w['max_attempts']}: a sample world reaches "
+                                 f"{world.achieved_clutter:.3f}; rows record achieved_clutter")
+    return lines
+
+
+def report_experiments(cfg, experiment: str, groups: set[str]) -> list[str]:
+    """The experiments a report of ``experiment`` reads: a staged group's stages, else itself."""
+    if len(cfg.experiment.stages) and experiment in groups:
+        return [str(s) for s in cfg.experiment.stages]
+    return [experiment]
