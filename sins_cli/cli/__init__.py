@@ -103,6 +103,23 @@ def world_show(ctx: typer.Context,
         typer.echo(line)
 
 
+@world_app.command("import")
+@guard
+def world_import(path: Path = typer.Argument(..., help="A ROS map_server .yaml (with its PGM/PNG image), an "
+                                                       "occupancy .npy grid, or a directory of them."),
+                 resolution: float = typer.Option(None, help="Cell side [m] of a .npy grid (else its sidecar's)."),
+                 start: str = typer.Option(None, help="Start X,Y in the map's frame (else the map's or sidecar's)."),
+                 goal: str = typer.Option(None, help="Goal X,Y in the map's frame (else the map's or sidecar's)."),
+                 scale: float = typer.Option(1.0, help="Robot units per map metre."),
+                 out: Path = typer.Option(None, help="World file to write (a directory for a directory of maps).")):
+    """Import occupancy maps as world files: each border cell of the occupied region becomes one
+    circle through its corners (obstacles grow by at most 0.21 cells, never shrink)."""
+    from sins_cli.model.importers import import_maps
+
+    for target, world in import_maps(path, out, resolution, start, goal, scale):
+        typer.echo(f"wrote {target} ({len(world.obs_x)} obstacles, {world.width:g} x {world.height:g})")
+
+
 @cases_app.command("show")
 @guard
 def cases_show(path: Path = typer.Argument(..., help="A case library (Parquet) saved by a run.")):

@@ -1,0 +1,264 @@
+"""Occupancy maps into ``sins-world`` files: ROS ``map_server`` maps and occupancy arrays.
+
+A ``map_server`` map is a YAML file (``image``, ``resolution`` [m/cell], ``origin``
+[x, y, yaw], ``occupied_thresh``, ``negate``) beside a PGM or PNG image; an occupancy
+array is a ``.npy`` grid (BARN ships its worlds so), non-zero (or above 0.5) meaning
+occupied, row 0 at the top as in an image.
+
+Circles from cells: SINS senses circular obstacles (section 2.2). Every occupied cell on
+the border of the occupied region (a 4-neighbour free or outside the map) becomes one
+circle through the cell's corners: centre at the cell's centre, radius ``s / sqrt 2`` for
+a cell of side ``s``. Interior cells are left out: a point robot cannot reach one without
+first entering a border circle (the circles of the cells around a corner cover it). So
+the obstacles are the occupied cells grown by at most ``(sqrt 2 - 1) / 2 * s``
+(0.21 cells) and never shrunk: no free path appears that the map does not have, and a
+gap between occupied cells narrower than about 0.41 cells closes.
+
+Coordinates: the world's lower-left corner is the map's lower-left corner; a point given
+in the map's frame (metres, as ``origin``) maps to ``(p - origin) * scale``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sins_cli.model.world import World, WorldFileError, world_from_dict
+
+MAP_SUFFIXES = (".yaml", ".yml", ".npy")
+MAX_CELLS = 4_000_000  # cells of a map we agree to read (2000 x 2000)
+
+
+class MapError(WorldFileError):
+    """A map that cannot be imported; the message names the file and the problem."""
+
+
+@dataclass
+class Grid:
+    """An occupancy grid: ``occupied[row, col]``, row 0 at the top; cells of side ``resolution``;
+    ``origin`` is the map-frame position of the lower-left corner."""
+
+    occupied: np.ndarray
+    resolution: float
+    origin: tuple[float, float] = (0.0, 0.0)
+    start: tuple[float, float] | None = None
+    goal: tuple[float, float] | None = None
+
+
+def _positive(value, what: str, where: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise MapError(f"{where}: {what} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise MapError(f"{where}: {what} must be a positive number, got {value!r}")
+    return v
+
+
+def _point(value, what: str, where: str) -> tuple[float, float]:
+    if isinstance(value, str):
+        value = value.split(",")
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise MapError(f"{where}: {what} must be two numbers x,y, got {value!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise MapError(f"{where}: {what} must be finite, got {value!r}")
+    return x, y
+
+
+def _sidecar(path: Path) -> dict:
+    """Start, goal (and for an array its resolution) from ``<stem>.json`` or ``<stem>.yaml`` beside it."""
+    import yaml
+
+    for cand in (path.with_suffix(".json"), path.with_suffix(".yaml"), path.with_suffix(".yml")):
+        if cand.is_file() and cand != path:
+            try:
+                data = json.loads(cand.read_text()) if cand.suffix == ".json" else yaml.safe_load(cand.read_text())
+            except (OSError, ValueError, yaml.YAMLError) as exc:
+                raise MapError(f"{cand}: cannot read the sidecar ({exc})") from None
+            return data if isinstance(data, dict) else {}
+    return {}
+
+
+def read_map_server(path: Path) -> Grid:
+    """Read a ROS ``map_server`` map (its YAML and image), as ``map_server`` reads it (trinary mode)."""
+    import yaml
+    from PIL import Image, UnidentifiedImageError
+
+    where = str(path)
+    try:
+        meta = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise MapError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+    except yaml.YAMLError as exc:
+        raise MapError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(meta, dict):
+        raise MapError(f"{where}: a map_server YAML must be a mapping (image, resolution, origin, ...)")
+    for key in ("image", "resolution"):
+        if key not in meta:
+            raise MapError(f"{where}: missing key {key!r}")
+    resolution = _positive(meta["resolution"], "resolution", where)
+    origin = meta.get("origin", [0.0, 0.0, 0.0])
+    if not isinstance(origin, list) or len(origin) < 2:
+        raise MapError(f"{where}: origin must be [x, y, yaw], got {origin!r}")
+    ox, oy = _point(origin[:2], "origin", where)
+    if len(origin) > 2 and float(origin[2]) != 0.0:
+        raise MapError(f"{where}: origin yaw {origin[2]} is not supported (rotate the image instead)")
+    thresh = meta.get("occupied_thresh", 0.65)
+    try:
+        thresh = float(thresh)
+    except (TypeError, ValueError):
+        thresh = float("nan")
+    if not 0.0 <= thresh <= 1.0:
+        raise MapError(f"{where}: occupied_thresh must lie in [0, 1], got {meta.get('occupied_thresh')!r}")
+    negate = meta.get("negate", 0)
+    if negate not in (0, 1, True, False):
+        raise MapError(f"{where}: negate must be 0 or 1, got {negate!r}")
+    image = path.parent / str(meta["image"])
+    try:
+        with Image.open(image) as im:
+            if im.width * im.height > MAX_CELLS:
+                raise MapError(f"{image}: {im.width} x {im.height} cells is more than {MAX_CELLS:,}")
+            pixels = np.asarray(im.convert("L"), dtype=np.float64)
+    except FileNotFoundError:
+        raise MapError(f"{where}: image {str(meta['image'])!r} not found beside it") from None
+    except (UnidentifiedImageError, OSError) as exc:
+        raise MapError(f"{image}: not a readable image ({exc})") from None
+    occupancy = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
+    side = _sidecar(path) if "start" not in meta else {}
+    start = meta.get("start", side.get("start"))
+    goal = meta.get("goal", side.get("goal"))
+    return Grid(occupancy > thresh, resolution, (ox, oy),
+                None if start is None else _point(start, "start", where),
+                None if goal is None else _point(goal, "goal", where))
+
+
+def read_array(path: Path, resolution: float | None) -> Grid:
+    """Read an occupancy array (``.npy``); ``resolution`` from the argument or the sidecar."""
+    where = str(path)
+    try:
+        with open(path, "rb") as fh:
+            version = np.lib.format.read_magic(fh)  # the header alone, before any data is read
+            read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                           else np.lib.format.read_array_header_2_0)
+            shape, _, dtype = read_header(fh)
+    except OSError as exc:
+        raise MapError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+    except ValueError as exc:
+        raise MapError(f"{where}: not a .npy array ({exc})") from None
+    if len(shape) != 2 or min(shape) < 1:
+        raise MapError(f"{where}: an occupancy grid must be 2-D, got shape {shape}")
+    if shape[0] * shape[1] > MAX_CELLS:
+        raise MapError(f"{where}: {shape[0]} x {shape[1]} cells is more than {MAX_CELLS:,}")
+    if dtype.kind not in "biuf":
+        raise MapError(f"{where}: an occupancy grid must be numeric, got {dtype}")
+    try:
+        grid = np.load(path, allow_pickle=False)
+    except ValueError as exc:
+        raise MapError(f"{where}: not a numeric .npy array ({exc})") from None
+    if grid.dtype.kind == "f" and not np.isfinite(grid).all():
+        raise MapError(f"{where}: the grid holds NaN or infinite values")
+    side = _sidecar(path)
+    if resolution is None:
+        if "resolution" not in side:
+            raise MapError(f"{where}: no resolution (give --resolution, or a sidecar {path.stem}.json with one)")
+        resolution = side["resolution"]
+    res = _positive(resolution, "resolution", where)
+    occupied = grid > 0.5 if grid.dtype.kind == "f" else grid != 0
+    start, goal = side.get("start"), side.get("goal")
+    return Grid(occupied, res, (0.0, 0.0), None if start is None else _point(start, "start", where),
+                None if goal is None else _point(goal, "goal", where))
+
+
+def border_cells(occupied: np.ndarray) -> np.ndarray:
+    """Occupied cells with a 4-neighbour that is free or outside the map."""
+    padded = np.pad(occupied, 1, constant_values=False)
+    interior = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
+    return occupied & ~interior
+
+
+def grid_to_world(grid: Grid, start=None, goal=None, scale: float = 1.0, name: str = "<map>") -> World:
+    """The world of an occupancy grid (circles as in the module's docstring); start and goal in the
+    map's frame. Raises MapError when start or goal is missing, outside the map or inside an obstacle."""
+    rows, cols = grid.occupied.shape
+    s = grid.resolution * scale
+    width, height = cols * s, rows * s
+    r_idx, c_idx = np.nonzero(border_cells(grid.occupied))
+    xs = (c_idx + 0.5) * s
+    ys = (rows - r_idx - 0.5) * s
+    radius = s / math.sqrt(2.0)
+    points = {}
+    for what, given, default in (("start", start, grid.start), ("goal", goal, grid.goal)):
+        p = given if given is not None else default
+        if p is None:
+            raise MapError(f"{name}: no {what} (give --{what} X,Y in the map's frame, or a sidecar with one)")
+        x, y = (p[0] - grid.origin[0]) * scale, (p[1] - grid.origin[1]) * scale
+        if not (0 <= x <= width and 0 <= y <= height):
+            raise MapError(f"{name}: {what} ({p[0]}, {p[1]}) is outside the map")
+        col, row = min(int(x / s), cols - 1), min(int((height - y) / s), rows - 1)
+        inside = grid.occupied[row, col] or (len(xs) and bool((np.hypot(xs - x, ys - y) < radius).any()))
+        if inside:
+            raise MapError(f"{name}: {what} ({p[0]}, {p[1]}) is inside an obstacle")
+        points[what] = [x, y]
+    data = {"format": "sins-world", "version": 1, "width": width, "height": height, "start": points["start"],
+            "goal": points["goal"], "obstacles": [[float(x), float(y), radius] for x, y in zip(xs, ys)],
+            "clutter": None, "achieved_clutter": float(grid.occupied.mean()), "seed": f"import:{Path(name).name}"}
+    try:
+        return world_from_dict(data)
+    except WorldFileError as exc:
+        raise MapError(f"{name}: {exc}") from None
+
+
+def import_map(path: Path, resolution: float | None = None, start=None, goal=None, scale: float = 1.0) -> World:
+    """One map file (``.yaml``/``.yml`` map_server, or ``.npy`` array) as a world."""
+    if path.suffix.lower() == ".npy":
+        grid = read_array(path, resolution)
+    elif path.suffix.lower() in (".yaml", ".yml"):
+        grid = read_map_server(path)
+    else:
+        raise MapError(f"{path}: not a map (expected a map_server .yaml or an occupancy .npy)")
+    return grid_to_world(grid, start, goal, _positive(scale, "--scale", str(path)), str(path))
+
+
+def maps_in(path: Path) -> list[Path]:
+    """The maps to import: the file itself, or every map of a directory in name order."""
+    if path.is_dir():
+        found = sorted(p for p in path.iterdir() if p.suffix.lower() in MAP_SUFFIXES and p.is_file()
+                       and not (p.suffix.lower() in (".yaml", ".yml") and p.with_suffix(".npy").is_file()))
+        if not found:
+            raise MapError(f"{path}: no maps (.yaml or .npy) in this directory")
+        return found
+    if not path.exists():
+        raise MapError(f"{path}: no such file or directory")
+    return [path]
+
+
+def import_maps(path: Path, out: Path | None, resolution: float | None = None, start=None, goal=None,
+                scale: float = 1.0) -> list[tuple[Path, World]]:
+    """Import a map or a directory of maps (a directory gives a directory of world files).
+    Every map is read and checked before the first file is written."""
+    from sins_cli.model.world import save_world
+
+    maps = maps_in(path)
+    start = None if start is None else _point(start, "--start", str(path))
+    goal = None if goal is None else _point(goal, "--goal", str(path))
+    worlds = [import_map(p, resolution, start, goal, scale) for p in maps]
+    if path.is_dir():
+        target_dir = out if out is not None else path.with_name(path.name + "_worlds")
+        if target_dir.exists() and not target_dir.is_dir():
+            raise MapError(f"--out: {target_dir} is a file, and a directory of maps needs a directory")
+        targets = [target_dir / f"{p.stem}.json" for p in maps]
+    else:
+        target = out if out is not None else path.with_suffix(".world.json")
+        if target.is_dir():
+            target = target / f"{path.stem}.json"
+        targets = [target]
+    for target, world in zip(targets, worlds):
+        target.parent.mkdir(parents=True, exist_ok=True)
+        save_world(world, target)
+    return list(zip(targets, worlds))
