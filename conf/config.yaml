@@ -1,5 +1,6 @@
 # The root config. Every key can be overridden from the shell:
 #   sins run experiment=set2 sins.max_cases=30 seed=7
+# Each key's type, range and meaning: sins_cli/config/schema.py (README, "Configuration reference").
 defaults:
   - _self_
   - world: default

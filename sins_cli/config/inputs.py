@@ -1,0 +1,74 @@
+"""The input files a config names, loaded and checked in the parent process before any task:
+the world file (``world.file``, section 3.1's worlds given by hand) and the initial case
+library (``sins.initial_cases``, section 2.4)."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+from sins_cli.config.errors import ConfigError
+
+_INPUT_CACHE: dict[tuple, object] = {}
+
+
+def file_digest(path: str, key: str) -> str:
+    """sha256 of a file's bytes; ConfigError('<key>: cannot read ...') when it cannot be read."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{key}: cannot read {path!r}: {exc.strerror or exc}") from None
+    return hashlib.sha256(data).hexdigest()
+
+
+def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
+    """Load and check ``world.file`` and ``sins.initial_cases`` (in this process, before any task).
+
+    A world file brings its own size: ``world.width`` / ``world.height`` are set from it
+    unless given explicitly, in which case they must agree.
+    """
+    wf = cfg.world.file
+    if wf is not None:
+        world = load_world_checked(wf)
+        for dim in ("width", "height"):
+            have, want = float(getattr(world, dim)), float(cfg.world[dim])
+            if have != want:
+                if f"world.{dim}" in explicit:
+                    raise ConfigError(f"world.{dim}: the world file {wf!r} has {dim} {have}, not {want}")
+                OmegaConf.update(cfg, f"world.{dim}", have, force_add=False)
+    ic = cfg.sins.initial_cases
+    if ic is not None:
+        load_library_checked(ic, int(cfg.sins.max_cases), int(cfg.sins.max_size))
+
+
+def load_world_checked(path: str):
+    """load_world for ``world.file``: ConfigError on any problem; cached by content."""
+    from sins_cli.model.world import WorldFileError, world_from_bytes
+
+    digest = file_digest(path, "world.file")
+    key = ("world", digest)
+    if key not in _INPUT_CACHE:
+        try:
+            _INPUT_CACHE[key] = world_from_bytes(Path(path).read_bytes(), path)
+        except WorldFileError as exc:
+            raise ConfigError(f"world.file: {exc}") from None
+        except OSError as exc:
+            raise ConfigError(f"world.file: cannot read {path!r}: {exc.strerror or exc}") from None
+    return _INPUT_CACHE[key]
+
+
+def load_library_checked(path: str, max_cases: int, max_size: int):
+    """load_library for ``sins.initial_cases``: ConfigError on any problem."""
+    from sins_cli.model.library import CaseFileError, load_library
+
+    key = ("cases", file_digest(path, "sins.initial_cases"), max_cases, max_size)
+    if key not in _INPUT_CACHE:
+        try:
+            _INPUT_CACHE[key] = load_library(path, max_cases, max_size)
+        except CaseFileError as exc:
+            raise ConfigError(f"sins.initial_cases: {exc}") from None
+    if len(_INPUT_CACHE) > 64:
+        _INPUT_CACHE.clear()
+    return _INPUT_CACHE.get(key)

@@ -1,0 +1,253 @@
+"""The configuration's structure: one typed, documented field per key (Hydra Structured Configs).
+
+``SinsConfig`` and its parts are the single source of each key's type, range and meaning;
+the values live in ``conf/*.yaml`` (a group option or an experiment sets them), so the
+fields carry no default of their own (``MISSING``) unless a key may be left out.
+``checks.py`` checks a composed config against these fields; the README's configuration
+reference is generated from them (``reference.py``). The root is registered in Hydra's
+ConfigStore as ``sins_schema``.
+
+Each field is written with ``key(doc, ...)``: a one-line doc (the paper's section where the
+key is from the paper), and its range (``lo``/``hi`` inclusive, ``gt`` exclusive), its
+``choices``, or what kind of string it is (``name``, ``path``, ``address``); a ``params``
+range is ``kind="range"`` with the ``floor`` its min may not go under.
+"""
+
+from __future__ import annotations
+
+from dataclasses import MISSING as _NO_DEFAULT
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional
+
+from omegaconf import MISSING
+
+# documented ranges (README "What is validated, and how to resume")
+CLUTTER_MAX = 0.9          # world.clutter and every sequence's clutter lie in [0, 0.9]
+MAX_WORLDS = 1_000_000     # worlds per segment
+MAX_REPLICATIONS = 10_000
+MAX_STEPS = 1_000_000      # max_steps (a trace buffer holds max_steps + 1 rows)
+MAX_CASES = 1_000          # sins.max_cases and sins.max_size
+MAX_CONTROL_INTERVAL = 1_000
+MAX_ATTEMPTS = 10_000_000  # world.max_attempts
+MAX_WORKERS = 1_024        # executor.workers
+MAX_OBSTACLES = 100_000    # obstacles a random world may need at the largest clutter
+MIN_DIRECTIONS = 0.05      # fraction of directions in which start and goal must fit
+PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
+GRID_KEYS = ("sins.max_cases", "sins.max_size", "sins.control_interval")
+GROUPS = ("world", "robot", "system", "experiment", "executor")
+
+
+def key(doc: str, default=MISSING, **check):
+    """A config field: its one-line doc and its checks (see the module docstring)."""
+    return field(default=default, metadata={"doc": doc, **check})
+
+
+def part(cls, doc: str):
+    """A field holding a section of the config (a dataclass of its own)."""
+    return field(default_factory=cls, metadata={"doc": doc})
+
+
+@dataclass
+class ParamsConfig:
+    """Allowed range [min, max] of each motor-schema parameter (section 2.2); SINS's outputs are
+    normalised by it."""
+
+    obstacle_gain: List[float] = key("range of AVOID-STATIC-OBSTACLE's gain (section 2.2); 0.2 since the "
+                                     "calibration: staticH's pressing robot (D19)", kind="range", floor=0)
+    goal_gain: List[float] = key("range of MOVE-TO-GOAL's gain (section 2.2)", kind="range", floor=0)
+    noise_gain: List[float] = key("range of NOISE's gain (section 2.2)", kind="range", floor=0)
+    noise_persistence: List[float] = key("range of NOISE's persistence [steps] (section 2.2)", kind="range",
+                                         floor=1)
+
+
+@dataclass
+class SystemSpec:
+    """One navigation system: ``static`` (fixed parameters), ``random`` or ``sins`` (section 3.1)."""
+
+    kind: str = key("static, random or sins", choices=("static", "random", "sins"))
+    obstacle_gain: Optional[float] = key("a static system's obstacle gain", None)
+    goal_gain: Optional[float] = key("a static system's goal gain", None)
+    noise_gain: Optional[float] = key("a static system's noise gain", None)
+    noise_persistence: Optional[float] = key("a static system's noise persistence [steps]", None)
+    sins: Optional[Dict[str, Any]] = key("a SINS variant's own sins.* settings, which win over the shared ones",
+                                         None)
+
+
+@dataclass
+class SinsSettings:
+    """SINS, section 2.4 (docs/decisions.md explains every choice)."""
+
+    max_cases: int = key("maximum number of cases (the paper's max-cases, section 2.4)", lo=1, hi=MAX_CASES)
+    max_size: int = key("maximum associations per case, l_C (max-size, section 2.4)", lo=1, hi=MAX_CASES)
+    control_interval: int = key("steps per control interval, T (control-interval, section 2.4); also used "
+                                "by the random system", lo=1, hi=MAX_CONTROL_INTERVAL)
+    alpha: float = key("explore_schemas: importance of avoiding collisions (alpha, section 2.4)", lo=0.0)
+    beta: float = key("explore_schemas: importance of moving (beta, section 2.4)", lo=0.0)
+    lam: float = key("reinforce_schemas' learning rate (lambda, section 2.4)", lo=0.0, hi=1.0)
+    rho_velocity: str = key("rho's velocity term: text = beta*(1 - v/v_max), literal = beta*v/v_max (D8)",
+                            choices=("text", "literal"))
+    reinforce_weights: str = key("reinforce weights: printed = lambda/(case position + 1), recency = "
+                                 "lambda/(age + 1) (D10)", choices=("printed", "recency"))
+    reinforce_align: str = key("reinforce alignment: printed = case position p_best with E(0) as printed; "
+                               "next = p_best+1 with E(0) (D11)", choices=("next", "printed"))
+    good_motion: float = key("a good outcome: no virtual collision and a net speed >= good_motion * max_step "
+                             "(D13; docs/ablation-defaults.md)", lo=0.0, hi=1.0)
+    learning: bool = key("false freezes the case library: retrieve and adapt, never learn")
+    explore: bool = key("false skips explore_schemas after a bad outcome (an ablation switch)")
+    extend: bool = key("false skips extend_case after a good outcome (an ablation switch)")
+    explore_range: str = key("explore_schemas' random value: full = uniform over the allowed range; case = "
+                             "between the case's own min and max of that output (D29)", choices=("case", "full"))
+    create_min_uses: int = key("uses of a case before a poor match can create a new case (D30)", lo=1,
+                               hi=MAX_STEPS)
+    replacement: str = key("once the library is full: none = never create again; least_used = a poor match "
+                           "replaces the least used case (D31)", choices=("none", "least_used"))
+    initial_cases: Optional[str] = key("start from a saved case library (Parquet), or null for an empty one",
+                                       kind="path")
+    initial_system: str = key("the static system whose parameters SINS starts each world with", kind="name")
+    retrieval: str = key("incremental (fast, identical results) or exhaustive similarity computation",
+                         choices=("incremental", "exhaustive"))
+    save_cases: bool = key("save the case library at the end of each replication")
+
+
+@dataclass
+class EstimatorsConfig:
+    """How the tables average the estimators (section 3.1)."""
+
+    ratio_over: str = key("actual/optimal distance averaged over all worlds like the distance, or over the "
+                          "solved ones (D32)", choices=("solved", "all"))
+
+
+@dataclass
+class TraceConfig:
+    """Per-step traces (position and parameters), stored as Parquet."""
+
+    worlds: List[int] = key("world indices whose per-step trace is stored (set1: [0, 199])",
+                            what="a list of world indices", item={"lo": 0})
+
+
+@dataclass
+class WorldConfig:
+    """Random worlds, section 3.1 (calibrated: docs/calibration.md)."""
+
+    clutter: float = key("clutter of single runs (0.15 and 0.5 in the paper, section 3.1)", lo=0.0,
+                         hi=CLUTTER_MAX)
+    clutter_definition: str = key("how clutter becomes covered area: occupied_over_free (c/(1+c)) or "
+                                  "occupied_over_total (D16)", choices=("occupied_over_free", "occupied_over_total"))
+    width: float = key("world width [u] (section 3.1)", gt=0.0)
+    height: float = key("world height [u] (section 3.1)", gt=0.0)
+    start_goal_distance: float = key("Euclidean start-goal distance [u] (the paper's numbers imply about 40)",
+                                     gt=0.0)
+    border: float = key("start and goal keep at least this distance from the world's edge [u]", lo=0.0)
+    start_goal_clearance: float = key("obstacle surfaces keep at least this distance from start and goal [u]",
+                                      lo=0.0)
+    radius_min: float = key("smallest obstacle radius [u] (section 3.1)", gt=0.0)
+    radius_max: float = key("largest obstacle radius [u] (section 3.1)", gt=0.0)
+    allow_overlap: bool = key("may obstacles overlap (MissionLab's builder allows it)")
+    max_attempts: int = key("failed placements before the generator gives up and records the clutter reached",
+                            lo=1, hi=MAX_ATTEMPTS)
+    shortest_path: bool = key("add the columns shortest_distance (the true shortest collision-free path, "
+                              "sins_cli/shortest.py) and actual_shortest_ratio; false leaves them NaN")
+    file: Optional[str] = key("a world file (sins-world JSON) to use instead of random worlds", kind="path")
+
+
+@dataclass
+class RobotConfig:
+    """The robot and its motor schemas, section 2.2 (calibrated: docs/calibration.md)."""
+
+    max_step: float = key("maximum step per time step [u] (section 2.2)", gt=0.0)
+    safety_margin: float = key("virtual collision and 'infinite' repulsion within radius + safety_margin [u] "
+                               "(section 2.2)", lo=0.0)
+    collision_distance: Optional[float] = key("a virtual collision is counted within radius + this [u]; null = "
+                                              "the safety margin (D28)", lo=0.0)
+    sphere_of_influence: float = key("AVOID-STATIC-OBSTACLE's sphere of influence beyond the margin [u] "
+                                     "(section 2.2)", gt=0.0)
+    goal_radius: float = key("the goal is reached within this distance [u]", gt=0.0)
+    sensor_range: float = key("obstacles whose surface is within this range are sensed (Obstacle-Density, "
+                              "section 2.4) [u]", lo=0.0)
+    density_norm: float = key("obstacles sensed at once that count as density 1 (section 2.4)", gt=0.0)
+
+
+@dataclass
+class SystemChoice:
+    """The ``system=`` choice of single runs; its parameters are under ``systems.<name>``."""
+
+    name: str = key("the system of single runs (static15, static50, staticH, random, sins, ...)", kind="name")
+
+
+@dataclass
+class Segment:
+    """A run of worlds of one clutter within a sequence."""
+
+    clutter: float = key("requested clutter of these worlds (section 3.1)", lo=0.0, hi=CLUTTER_MAX)
+    worlds: int = key("how many worlds", lo=1, hi=MAX_WORLDS)
+
+
+@dataclass
+class ExperimentConfig:
+    """An experiment (``conf/experiment/*.yaml``): sequences of worlds, systems and a SINS grid (section 3)."""
+
+    name: str = key("the experiment's name (its results directory)", kind="name")
+    sequences: Dict[str, List[Segment]] = key("world sequences: label -> list of segments {clutter, worlds}",
+                                              what="a mapping of sequence label -> segments",
+                                              item={"what": "a list of {clutter, worlds} segments",
+                                                    "nonempty": True})
+    systems: List[str] = key("systems run on every sequence; 'selected' is the system= choice",
+                             what="a list of system names", item={"kind": "name"})
+    sins_grid: Dict[str, List[Any]] = key("SINS grid: key -> list of values, crossed; empty runs the sins "
+                                          "settings as they are", what="a mapping of key -> list of values",
+                                          any_keys=True, item={"what": "a list of values", "nonempty": True,
+                                                               "item": {"scalar": True}})
+    world_stream: Optional[str] = key("label of the world seed stream (null: the experiment's name)", kind="path")
+    stages: List[str] = key("other experiments run in order (used by experiment=paper)",
+                            what="a list of experiment names", item={"kind": "name"})
+
+
+@dataclass
+class ExecutorConfig:
+    """Where tasks run: ``serial``, ``local`` (a process pool) or ``dask``."""
+
+    name: str = key("serial, local or dask", choices=("serial", "local", "dask"))
+    workers: int = key("worker processes; 0 means all cores", lo=0, hi=MAX_WORKERS)
+    address: Optional[str] = key("a running dask scheduler (tcp://host:8786), or null for a LocalCluster",
+                                 kind="address")
+
+
+@dataclass
+class SinsConfig:
+    """The whole configuration (``conf/config.yaml`` and its groups)."""
+
+    seed: int = key("root seed; every world, system stream and replication is spawned from it", lo=0)
+    worlds: int = key("worlds per clutter segment of a sequence (the paper: 200, section 3.1)", lo=1,
+                      hi=MAX_WORLDS)
+    replications: int = key("independent replications per grid point (single: 1; the paper ran one)", lo=1,
+                            hi=MAX_REPLICATIONS)
+    max_steps: int = key("a world ends at the goal or after this many steps (the paper: 1000)", lo=1,
+                         hi=MAX_STEPS)
+    results_dir: str = key("where the Parquet results go (relative to the current directory)", kind="path")
+    reports_dir: str = key("where reports go", kind="path")
+    overwrite: bool = key("recompute tasks even when the manifest says they are done")
+    quiet: bool = key("print plain log lines instead of progress bars")
+    params: ParamsConfig = part(ParamsConfig, "allowed range [min, max] of each schema parameter (section 2.2)")
+    systems: Dict[str, SystemSpec] = key("the systems by name: static15, static50, staticH (calibrated, "
+                                         "docs/calibration.md), random, sins", what="a mapping of system "
+                                         "name -> {kind, ...}", item={"system": True})
+    sins: SinsSettings = part(SinsSettings, "SINS, section 2.4")
+    estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
+    trace: TraceConfig = part(TraceConfig, "per-step traces")
+    world: WorldConfig = part(WorldConfig, "random worlds, section 3.1")
+    robot: RobotConfig = part(RobotConfig, "the robot, section 2.2")
+    system: SystemChoice = part(SystemChoice, "the system of single runs")
+    experiment: ExperimentConfig = part(ExperimentConfig, "the experiment")
+    executor: ExecutorConfig = part(ExecutorConfig, "the executor")
+
+
+def required(f) -> bool:
+    """Whether a field must be present (it has no default of its own)."""
+    return f.default is MISSING or f.default_factory is not _NO_DEFAULT
+
+
+def register() -> None:
+    """Register the schema in Hydra's ConfigStore as ``sins_schema`` (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="sins_schema", node=SinsConfig)
