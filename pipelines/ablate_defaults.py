@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -152,11 +151,13 @@ def main(quick: bool = False, out: str = "docs/ablation-defaults.md", workers: i
     worlds = 40 if quick else WORLDS
     chosen: dict = {}
     frames, decisions = [], []
-    with ProcessPoolExecutor(workers) as pool:
+    from sins_cli.run.executors import worker_map
+
+    with worker_map(workers) as pmap:
         for key, baseline, alts, why in FACTORS:
             fixed = SETTING + [_ov(k, v) for k, v in chosen.items()]
             labels = {f"{key}={v}": fixed + [_ov(key, v)] for v in [baseline] + alts}
-            df = pd.DataFrame(list(pool.map(_run, _jobs(labels, reps, worlds))))
+            df = pd.DataFrame(pmap(_run, _jobs(labels, reps, worlds)))
             df["factor"] = key
             frames.append(df)
             base_label = f"{key}={baseline}"
@@ -169,7 +170,7 @@ def main(quick: bool = False, out: str = "docs/ablation-defaults.md", workers: i
             chosen[key] = pick
             decisions.append((key, baseline, why, comps, pick))
         statics = {s: [] for s in ("static15", "static50", "staticH", "random")}
-        sdf = pd.DataFrame(list(pool.map(_run, [j for s in statics for j in _jobs({s: []}, reps, worlds, s)])))
+        sdf = pd.DataFrame(pmap(_run, [j for s in statics for j in _jobs({s: []}, reps, worlds, s)]))
     all_runs = pd.concat(frames, ignore_index=True)
     write_doc(Path(out), all_runs, decisions, sdf, chosen, reps, worlds, time.time() - t0)
     return chosen

@@ -35,7 +35,6 @@ import json
 import sys
 import time
 import zlib
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -44,11 +43,12 @@ from sins_cli.run import stages as stage
 from sins_cli.run.stages import StageSummary, run_stage
 from sins_cli.run import store
 from sins_cli.config import compose_config, config_hash, settings_of
+from sins_cli.model.names import PARAM_NAMES
+from sins_cli.run.executors import worker_map
 from sins_cli.run.tasks import plan_tasks
 
 TRAIN_STREAM = "beyond-training"
 TEST_STREAM = "beyond-test"
-PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
 
 # the stage's own settings; override with beyond.<key>=<value> (e.g. beyond.search.points=64)
 DEFAULTS = {
@@ -171,8 +171,8 @@ def _evaluate(settings, clutter, n, sequence, points, workers):
     if workers <= 1 or len(points) < 2:
         return _evaluate_chunk((settings, clutter, n, sequence, points))
     chunks = [points[k::workers] for k in range(workers)]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        parts = list(pool.map(_evaluate_chunk, [(settings, clutter, n, sequence, c) for c in chunks]))
+    with worker_map(workers) as pmap:
+        parts = pmap(_evaluate_chunk, [(settings, clutter, n, sequence, c) for c in chunks])
     res = np.zeros((len(points), 3))
     for k, part in enumerate(parts):
         res[k::workers] = part

@@ -63,12 +63,10 @@ Run: ``sins calibrate`` (``--quick`` for a small search of seconds).
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import json
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -233,7 +231,6 @@ def _worlds(settings, clutter, n, sequence):
 def evaluate(worlds, settings, points, labels=("static",)) -> np.ndarray:
     """Per parameter point, the five cells averaged over all worlds (and system seed labels):
     float[P, 5] = (percent solved, steps, distance, actual/optimal, virtual collisions)."""
-    from sins_cli.kernels import control as S
     from sins_cli.model.library import new_library
     from sins_cli.kernels.rng import seed_state
     from sins_cli.model.seeding import system_seed
@@ -245,13 +242,13 @@ def evaluate(worlds, settings, points, labels=("static",)) -> np.ndarray:
     res = np.zeros((len(points), 5))
     n = len(worlds) * len(labels)
     for gi, params in enumerate(points):
-        kernel.initial_params[:] = params
+        kernel[0].initial_params[:] = params
         acc = np.zeros(5)
         for seed_row in seeds:
             for (ws, world), ss in zip(worlds, seed_row):
                 out, _ = simulate_world(world, kernel, seed_state(ss), lib)
-                d = out[S.O_DISTANCE]
-                acc += (out[S.O_SOLVED], out[S.O_STEPS], d, d / world.optimal_distance, out[S.O_COLLISIONS])
+                d = out.distance
+                acc += (out.solved, out.steps, d, d / world.optimal_distance, out.collisions)
         res[gi] = acc / n
         res[gi, 0] *= 100.0
     return res
@@ -260,7 +257,6 @@ def evaluate(worlds, settings, points, labels=("static",)) -> np.ndarray:
 def _evaluate(worlds, settings, params_grid, label):
     """Per parameter point: (solved fraction, mean steps, mean collisions) over the worlds, one
     system seed label (the earlier calibration's cost; pipelines/beyond.py's static-best uses it)."""
-    from sins_cli.kernels import control as S
     from sins_cli.model.library import new_library
     from sins_cli.kernels.rng import seed_state
     from sins_cli.model.seeding import system_seed
@@ -270,13 +266,13 @@ def _evaluate(worlds, settings, params_grid, label):
     lib = new_library(1, 1)
     res = np.zeros((len(params_grid), 3))
     for gi, params in enumerate(params_grid):
-        kernel.initial_params[:] = params
+        kernel[0].initial_params[:] = params
         solved = steps = coll = 0.0
         for ws, world in worlds:
             out, _ = simulate_world(world, kernel, seed_state(system_seed(ws, label)), lib)
-            solved += out[S.O_SOLVED]
-            steps += out[S.O_STEPS]
-            coll += out[S.O_COLLISIONS]
+            solved += out.solved
+            steps += out.steps
+            coll += out.collisions
         res[gi] = (solved / len(worlds), steps / len(worlds), coll / len(worlds))
     return res
 
@@ -470,10 +466,10 @@ def main(quick: bool = False, workers: int = 2, out: str = "docs/calibration.md"
         points = np.vstack([grid_params(), points])
     geometries = sample_geometries(b["geometries"])
     keep = b["stage3_keep"]
-    with contextlib.ExitStack() as stack:
-        # one worker: everything in this process (no pool to start)
-        pool = stack.enter_context(ProcessPoolExecutor(max_workers=workers)) if workers > 1 else None
-        pmap = pool.map if pool is not None else map
+    from sins_cli.run.executors import worker_map
+
+    # one worker: everything in this process (no pool to start)
+    with worker_map(workers) as pmap:
         stage1 = list(pmap(search_geometry, [(g, b["worlds"], points, base, 1, "search", keep)
                                                  for g in geometries]))
         leaders = sorted(stage1, key=lambda r: r["score"])[: b["stage2_geometries"]]

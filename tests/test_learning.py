@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from sins_cli.kernels import learning as L
+from sins_cli.kernels import retrieval as R
 from sins_cli.kernels.perception import perceive
 
 from helpers import make_history, make_library, settings_for
@@ -27,7 +28,7 @@ def test_sm_by_hand_including_p_beyond_the_history():
     C[:, 0] = [0.5, 1.0, 0.0]
     hist, meta = make_history(E, capacity=5)
     lib = make_library([C])
-    sm = [L.similarity_metric(hist, meta, lib.cases, 0, p) for p in range(3)]
+    sm = [R.similarity_metric(hist, meta, lib.cases, 0, p) for p in range(3)]
     # p = 0: (E0 - C0)^2 / 1 = (1 - 0.5)^2
     assert sm[0] == pytest.approx(0.25)
     # p = 1: ((E0 - C1)^2 + (E1 - C0)^2) / 2 = (0 + 0) / 2
@@ -41,7 +42,7 @@ def test_sm_matches_the_independent_vectors(k):
     v = VECTORS["sm"][k]
     hist, meta = make_history(v["E"], capacity=max(len(v["E"]), len(v["C"])))
     lib = make_library([v["C"]])
-    got = [L.similarity_metric(hist, meta, lib.cases, 0, p) for p in range(len(v["C"]))]
+    got = [R.similarity_metric(hist, meta, lib.cases, 0, p) for p in range(len(v["C"]))]
     assert got == pytest.approx(v["sm_by_p"], rel=1e-9)
 
 
@@ -75,10 +76,10 @@ def test_empty_library_retrieves_nothing():
 
 def retrieve(hist, meta, lib, incremental=False, state=None, fresh=None):
     """One call of retrieve_best_case; returns (best SM, (n_best, p_best))."""
-    state = state or L.new_retrieval_state(lib.max_cases, lib.ct.shape[2])
+    state = state or R.new_retrieval_state(lib.max_cases, lib.ct.shape[2])
     fresh = fresh if fresh is not None else np.zeros(lib.max_cases, dtype=np.bool_)
     out = np.zeros(2, dtype=np.int64)
-    best = L.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, fresh, incremental, *state, out)
+    best = R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, fresh, incremental, *state, out)
     return best, (int(out[0]), int(out[1]))
 
 
@@ -88,7 +89,7 @@ def scan_oracle(hist, meta, lib):
     best, where = math.inf, (-1, -1)
     for n in range(lib.n_cases):
         for p in range(int(lib.lengths[n])):
-            sm = L.similarity_metric(hist, meta, lib.cases, n, p)
+            sm = R.similarity_metric(hist, meta, lib.cases, n, p)
             if sm < best:
                 best, where = sm, (n, p)
     return best, where
@@ -119,7 +120,7 @@ def test_incremental_retrieval_equals_the_scan_bit_for_bit(seed, n_cases, max_si
     lib = make_library([values((rng.integers(1, max_size + 1), 8)) for _ in range(n_cases)], max_size=max_size)
     hist = np.zeros((max_size, 8))
     meta = np.array([max_size - 1, 0], dtype=np.int64)
-    state = L.new_retrieval_state(lib.max_cases, lib.ct.shape[2])
+    state = R.new_retrieval_state(lib.max_cases, lib.ct.shape[2])
     fresh = np.ones(n_cases, dtype=np.bool_)
     params = np.zeros(4)
     lo, hi = np.zeros(4), np.ones(4)
@@ -144,7 +145,7 @@ def test_running_mean_and_variance_match_numpy():
     xs = np.random.default_rng(4).uniform(size=40)
     mean = var = 0.0
     for used, x in enumerate(xs):
-        mean, var = L.update_match_stats(mean, var, used, x)
+        mean, var = R.update_match_stats(mean, var, used, x)
         seen = xs[: used + 1]
         assert mean == pytest.approx(seen.mean(), rel=1e-12)
         assert var == pytest.approx(seen.var(ddof=1) if used else 0.0, rel=1e-9, abs=1e-15)
@@ -153,7 +154,7 @@ def test_running_mean_and_variance_match_numpy():
 def test_running_stats_match_the_independent_vectors():
     mean = var = 0.0
     for used, step in enumerate(VECTORS["stats"][0]["sequence"]):
-        mean, var = L.update_match_stats(mean, var, used, step["x"])
+        mean, var = R.update_match_stats(mean, var, used, step["x"])
         assert mean == pytest.approx(step["mean"], rel=1e-12)
         assert var == pytest.approx(step["var"], rel=1e-9, abs=1e-15)
 
@@ -289,7 +290,7 @@ def test_learning_kernels_agree_with_py_func(fn_name):
     rng = np.random.default_rng(2)
     hist, meta = make_history(rng.uniform(size=(4, 8)), capacity=6)
     lib = make_library([rng.uniform(size=(5, 8))], max_size=6)
-    fn = getattr(L, fn_name)
+    fn = getattr(R if fn_name == "similarity_sum" else L, fn_name)
     for p in range(5):
         if fn_name == "similarity_sum":
             assert fn(hist, meta, lib.cases, 0, p) == fn.py_func(hist, meta, lib.cases, 0, p)

@@ -8,9 +8,10 @@ from hypothesis import given, settings, strategies as st
 
 from sins_cli.kernels import navigation as nav
 from sins_cli.kernels import control as S
+from sins_cli.kernels.records import OUTCOME, new_record
 from sins_cli.model.library import new_library
 from sins_cli.kernels.rng import next_uniform, seed_state
-from sins_cli.model.simulate import build_kernel, run_sequence, simulate_world
+from sins_cli.model.simulate import build_kernel, run_sequence, scene_of, simulate_world
 from sins_cli.model.world import World, generate_world
 
 from helpers import settings_for
@@ -111,10 +112,10 @@ def test_known_world_straight_to_the_goal():
     settings = settings_for("static15", "systems.static15.noise_gain=0.0", "systems.static15.goal_gain=1.0")
     kernel = build_kernel(settings)
     out, _ = simulate_world(empty_world(), kernel, seed_state(np.random.SeedSequence(0)), new_library(1, 1))
-    assert out[S.O_SOLVED] == 1.0
-    assert out[S.O_STEPS] == 9
-    assert out[S.O_DISTANCE] == pytest.approx(9.0)
-    assert out[S.O_COLLISIONS] == 0
+    assert out.solved
+    assert out.steps == 9
+    assert out.distance == pytest.approx(9.0)
+    assert out.collisions == 0
 
 
 def test_enclosed_goal_is_unsolved_after_max_steps():
@@ -124,20 +125,20 @@ def test_enclosed_goal_is_unsolved_after_max_steps():
     world = World(40.0, 40.0, np.array([5.0, 5.0]), np.array([20.0, 20.0]), ox, oy, np.full(24, 1.5))
     settings = settings_for("static50", "max_steps=300")
     out, _ = simulate_world(world, build_kernel(settings), seed_state(np.random.SeedSequence(3)), new_library(1, 1))
-    assert out[S.O_SOLVED] == 0.0
-    assert out[S.O_STEPS] == 300
+    assert not out.solved
+    assert out.steps == 300
 
 
 def _trace_run(world, system, seed, max_steps=400, fn=None):
     settings = settings_for(system, f"max_steps={max_steps}")
     kernel = build_kernel(settings, trace=True)
     trace = np.zeros((max_steps + 1, 6))
-    out = np.zeros(S.N_OUT)
+    outcome = new_record(OUTCOME)
     lib = new_library(5, 5)
-    (fn or S.run_world)(world.obs_x, world.obs_y, world.obs_r, world.start, world.goal, kernel.geom, kernel.modes,
-                        kernel.knobs, kernel.initial_params, kernel.lo, kernel.hi, seed_state(np.random.SeedSequence(seed)),
-                        lib.cases, lib.ct, lib.lengths, lib.meta, lib.stats, lib.used, lib.hist, trace, out)
-    return out, trace[: int(out[S.O_STEPS]) + 1], lib
+    (fn or S.run_world)((world.obs_x, world.obs_y, world.obs_r), scene_of(world), kernel, lib.arrays(),
+                        seed_state(np.random.SeedSequence(seed)), trace, outcome)
+    out = outcome[0]
+    return out, trace[: int(out.steps) + 1], lib
 
 
 @settings(max_examples=25, deadline=None)
@@ -149,13 +150,13 @@ def test_robot_never_inside_an_obstacle_nor_outside_the_world(seed, clutter, sys
 
     world = generate_world(np.random.SeedSequence(seed), world_settings({"world": wcfg}, clutter))
     out, trace, _ = _trace_run(world, system, seed)
-    assert 1 <= out[S.O_STEPS] <= 400
+    assert 1 <= out.steps <= 400
     x, y = trace[:, 0], trace[:, 1]
     assert np.all((x >= 0) & (x <= world.width) & (y >= 0) & (y <= world.height))
     d2 = (x[:, None] - world.obs_x[None, :]) ** 2 + (y[:, None] - world.obs_y[None, :]) ** 2
     assert np.all(d2 >= world.obs_r[None, :] ** 2)
     # the distance is the path length of the trace
-    assert out[S.O_DISTANCE] == pytest.approx(np.hypot(np.diff(x), np.diff(y)).sum())
+    assert out.distance == pytest.approx(np.hypot(np.diff(x), np.diff(y)).sum())
 
 
 @pytest.mark.parametrize("system", ["static15", "random", "sins"])
@@ -165,7 +166,7 @@ def test_run_world_agrees_with_its_py_func(system):
     world = generate_world(np.random.SeedSequence(11), world_settings(settings_for(system), 0.5))
     out_jit, trace_jit, lib_jit = _trace_run(world, system, 5, max_steps=150)
     out_py, trace_py, lib_py = _trace_run(world, system, 5, max_steps=150, fn=S.run_world.py_func)
-    assert np.array_equal(out_jit, out_py)
+    assert out_jit.tolist() == out_py.tolist()
     assert np.array_equal(trace_jit, trace_py)
     # the library may differ in the last bit of a learned value (LLVM's and CPython's float
     # arithmetic: 4e-16 at the calibrated defaults), which the exact outputs and trace above show

@@ -6,11 +6,13 @@ control interval:
 
 - ``STATIC``: nothing; the schema parameters stay fixed (static15, static50, staticH);
 - ``RANDOM``: new parameters drawn uniformly from their allowed ranges;
-- ``SINS``: learn from the last interval, retrieve the best case, create one if
-  the match is poor, adapt the schema parameters (Table 1, section 2.4).
+- ``SINS``: ``sins_interval``, Table 1's end-of-interval block: perceive, learn
+  (reinforce or explore, maybe extend), retrieve the best case, maybe create one,
+  adapt the schema parameters (section 2.4).
 
-One case library (arrays, see ``sins_cli.kernels.learning``) lives across all the worlds
-of a sequence: that is how SINS improves from world to world.
+One case library (arrays, see ``sins_cli.kernels.retrieval``) lives across all the
+worlds of a sequence: that is how SINS improves from world to world. The named
+structures the loop takes are ``sins_cli.kernels.records``.
 """
 
 import math
@@ -20,98 +22,164 @@ from numba import njit
 
 from sins_cli.kernels.learning import (
     adapt_schemas,
-    create_case,
+    at_end_of_sequence,
     explore_schemas,
     extend_case,
-    is_good_prediction,
-    is_poor_match,
-    least_used_case,
-    new_retrieval_state,
-    prediction_similarity,
-    recommended_position,
+    is_good_outcome,
+    learn_new_case,
+    record_match,
+    record_prediction,
     reinforce_schemas,
     reject_value,
-    replace_case,
-    retrieve_best_case,
-    update_match_stats,
 )
 from sins_cli.kernels.navigation import avoid_and_sense, execute_step
-from sins_cli.kernels.perception import perceive
+from sins_cli.kernels.perception import N_OUTPUTS, perceive
+from sins_cli.kernels.records import LIBRARY_ARRAYS, OUTCOME, RANDOM, SCENE, SETTINGS, SINS, STATIC  # noqa: F401
+from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
 from sins_cli.kernels.rng import next_uniform
-
-STATIC = 0
-RANDOM = 1
-SINS = 2
-
-# geom: float64 array of world / robot geometry
-(G_WIDTH, G_HEIGHT, G_MAX_STEP, G_MARGIN, G_SPHERE, G_GOAL_RADIUS, G_SENSOR_RANGE, G_DENSITY_NORM,
- G_COLLISION) = range(9)
-N_GEOM = 9
-# knobs: float64 array of learning constants
-K_ALPHA, K_BETA, K_LAMBDA, K_GOOD_MOTION = range(4)
-N_KNOBS = 4
-# modes: int64 array of switches
-(M_KIND, M_CONTROL_INTERVAL, M_MAX_STEPS, M_LEARNING, M_RHO, M_WEIGHTS, M_ALIGN, M_INCREMENTAL, M_TRACE,
- M_EXPLORE, M_EXTEND, M_EXPLORE_CASE_RANGE, M_CREATE_MIN_USES, M_REPLACEMENT) = range(14)
-N_MODES = 14
-# out: float64 array of per-world results
-(O_SOLVED, O_STEPS, O_DISTANCE, O_COLLISIONS, O_RETRIEVALS, O_CREATED, O_REINFORCED,
- O_EXPLORED, O_EXTENDED) = range(9)
-N_OUT = 9
 
 
 @njit(cache=True, _nrt=False)
 def draw_random_params(lo, hi, rng_state, params):
-    """The random system: each parameter uniform in its allowed range."""
+    """The random system (section 3): each parameter uniform in its allowed range."""
     for k in range(4):
         params[k] = lo[k] + next_uniform(rng_state) * (hi[k] - lo[k])
 
 
-@njit(cache=True)
-def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_params, lo, hi,
-              rng_state, cases, ct, lengths, meta, stats, used, hist, trace, out):
-    """Simulate one world; write the per-world results into ``out`` (see O_*).
+@njit(cache=True, _nrt=False)
+def copy_params(values, params):
+    """The four schema parameters ``values`` (a record's field) into the array ``params``."""
+    for k in range(N_OUTPUTS):
+        params[k] = values[k]
 
-    ``trace`` (float64[max_steps + 1, 6]: x, y and the four parameters) is filled
-    when ``modes[M_TRACE]`` is set. ``hist`` is the environment history buffer
-    (float64[max_size, 8]), reset here: each world starts a fresh experience.
-    ``cases`` is a transposed view of ``ct``, the library's storage (float64
-    [max_cases, 8, W], see ``sins_cli.model.library.Library``): learning writes through
-    ``cases``, retrieval reads ``ct``.
+
+@njit(cache=True, _nrt=False)
+def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, interval, lo, hi, params, rng_state,
+                  out):
+    """Table 1's "if (end of control interval)" block, line for line (section 2.4).
+
+    ``library`` is the tuple ``records.LIBRARY_ARRAYS``; ``env`` = (hist, hist_meta),
+    the environment's history (section 2.4.1); ``retrieval`` = (sums, clock,
+    scratch, fresh, best), retrieval's state for this world (section 2.4.2);
+    ``interval`` = (density_sum, motion_sum, net displacement [u], goal progress
+    [u], steps, virtual collisions) over the interval just ended. Counts each
+    learning step in the ``OUTCOME`` record ``out`` and returns (best_case,
+    its position), the next interval's previous case.
     """
-    kind = modes[M_KIND]
-    interval = modes[M_CONTROL_INTERVAL]
-    max_steps = modes[M_MAX_STEPS]
-    learning = modes[M_LEARNING] != 0
-    max_step = geom[G_MAX_STEP]
-    margin = geom[G_MARGIN]
-    sensor_range = geom[G_SENSOR_RANGE]
-    density_norm = geom[G_DENSITY_NORM]
-    collision_distance = geom[G_COLLISION]
+    cases, ct, lengths, meta, stats, used, _ = library
+    hist, hist_meta = env
+    sums, clock, scratch, fresh, best = retrieval
+    density_sum, motion_sum, net, progress, steps, collisions = interval
+    max_step = cfg.max_step
+
+    # PERCEIVE: the association of the interval just ended becomes E(0) (section 2.4.1)
+    perceive(hist, hist_meta, density_sum, motion_sum, net, progress, steps, max_step, params, lo, hi)
+
+    n = previous_case
+    p = previous_p
+    if cfg.learning and n >= 0:
+        good_prediction = record_prediction(hist, hist_meta, cases, lengths, stats, used, n, p)
+        velocity = net / steps
+        # LEARN: decide whether to reinforce or explore (section 2.4.4)
+        if is_good_outcome(collisions, velocity, cfg.good_motion, max_step):
+            reinforce_schemas(cases, lengths, n, p, hist, hist_meta, cfg.lam, cfg.reinforce_weights,
+                              cfg.reinforce_align)
+            out.reinforced += 1
+            # LEARN: decide if the case should be extended
+            if cfg.extend and good_prediction and at_end_of_sequence(lengths, n, p) and lengths[n] < cases.shape[1]:
+                extend_case(cases, lengths, n)
+                out.extended += 1
+        elif cfg.explore:
+            rho = reject_value(collisions, velocity, max_step, cfg.alpha, cfg.beta, cfg.rho_velocity)
+            explore_schemas(cases, lengths, n, p, rho, rng_state, cfg.explore_case_range)
+            out.explored += 1
+        fresh[n] = False  # the case changed: retrieval recomputes its sums
+
+    # RETRIEVE: retrieve the best case (section 2.4.2)
+    sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch, best)
+    out.retrievals += 1
+    best_case = best[0]
+    best_p = best[1]
+    poor_match = record_match(stats, used, best_case, sm, cfg.create_min_uses)
+
+    # LEARN: decide if a new case should be created (section 2.4.4)
+    if cfg.learning and poor_match:
+        created = learn_new_case(cases, lengths, meta, stats, used, hist, hist_meta, best_case, cfg.replacement)
+        if created >= 0:
+            best_case = created
+            best_p = 0
+            fresh[created] = False
+            out.created += 1
+
+    # ADAPT: modify the current set of schema parameters (section 2.4.3)
+    if best_case >= 0:
+        adapt_schemas(cases, lengths, best_case, best_p, lo, hi, params)
+    return best_case, best_p
+
+
+@njit(cache=True)
+def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
+    """Simulate one world (Table 1's do ... while loop); write its results into
+    ``outcome`` (an ``OUTCOME`` record) and return the steps taken.
+
+    ``obstacles`` = (obs_x, obs_y, obs_r) [u]; ``scene`` a ``SCENE`` record and
+    ``settings`` a ``SETTINGS`` record (``sins_cli.kernels.records``); ``library``
+    the tuple ``LIBRARY_ARRAYS``: ``cases`` is a transposed view of ``ct``, the
+    library's storage (float64[max_cases, 8, W], see ``sins_cli.model.library``),
+    learning writes through ``cases`` and retrieval reads ``ct``; ``hist`` is the
+    environment's history buffer (float64[max_size, 8]), reset here: each world
+    starts a fresh experience. ``rng_state`` is int64[1] (``kernels.rng``).
+    ``trace`` (float64[max_steps + 1, 6]: x, y and the four parameters) is
+    filled when ``settings.tracing`` is set.
+    """
+    obs_x, obs_y, obs_r = obstacles
+    cases, ct, lengths, meta, stats, used, hist = library
+    world = scene[0]
+    cfg = settings[0]
+    out = outcome[0]
+    kind = cfg.kind
+    interval = cfg.control_interval
+    max_steps = cfg.max_steps
+    tracing = cfg.tracing
+    max_step = cfg.max_step
+    margin = cfg.safety_margin
+    sphere = cfg.sphere_of_influence
+    sensor_range = cfg.sensor_range
+    density_norm = cfg.density_norm
+    collision_distance = cfg.collision_distance
+    goal_radius = cfg.goal_radius
+    width = world.width
+    height = world.height
+    goal = np.empty(2)
+    goal[0] = world.goal[0]
+    goal[1] = world.goal[1]
+    lo = np.empty(N_OUTPUTS)
+    hi = np.empty(N_OUTPUTS)
+    params = np.empty(N_OUTPUTS)
+    copy_params(cfg.params_lo, lo)
+    copy_params(cfg.params_hi, hi)
+    copy_params(cfg.initial_params, params)
 
     pos = np.empty(2)
-    pos[0] = start[0]
-    pos[1] = start[1]
-    params = initial_params.copy()
+    pos[0] = world.start[0]
+    pos[1] = world.start[1]
     if kind == RANDOM:
         draw_random_params(lo, hi, rng_state, params)
     noise_state = np.zeros(3)
     work = np.zeros(2)
-    sphere = geom[G_SPHERE]
     avoid = np.zeros(2)
-    avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, collision_distance,
-                    avoid)
+    avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, collision_distance, avoid)
     hist_meta = np.zeros(2, dtype=np.int64)
     hist_meta[0] = hist.shape[0] - 1
-    max_cases = cases.shape[0]
-    max_size = cases.shape[1]
-    # retrieval's state (see learning.retrieve_best_case), fresh for each world
-    width = ct.shape[2]
-    sums, clock, scratch = new_retrieval_state(max_cases, width)
-    fresh = np.ones(max_cases, dtype=np.bool_)
-    best = np.zeros(2, dtype=np.int64)
-    for k in range(N_OUT):
-        out[k] = 0.0
+    env = (hist, hist_meta)
+    # retrieval's state (see retrieval.retrieve_best_case), fresh for each world
+    sums, clock, scratch = new_retrieval_state(cases.shape[0], ct.shape[2])
+    retrieval = (sums, clock, scratch, np.ones(cases.shape[0], dtype=np.bool_), np.zeros(2, dtype=np.int64))
+    out.retrievals = 0
+    out.created = 0
+    out.reinforced = 0
+    out.explored = 0
+    out.extended = 0
 
     previous_case = -1
     previous_p = -1
@@ -127,19 +195,19 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
     x0 = pos[0]
     y0 = pos[1]
     goal_dist0 = math.hypot(goal[0] - pos[0], goal[1] - pos[1])
-    if modes[M_TRACE] != 0:
+    if tracing:
         trace[0, 0] = pos[0]
         trace[0, 1] = pos[1]
         for k in range(4):
             trace[0, 2 + k] = params[k]
 
     while steps < max_steps:
-        # execute(): move the robot with the current schema parameters
-        moved = execute_step(pos, params, goal, obs_x, obs_y, obs_r, geom[G_WIDTH], geom[G_HEIGHT],
-                             max_step, avoid, noise_state, rng_state, work)
+        # execute(): move the robot with the current schema parameters (section 2.2)
+        moved = execute_step(pos, params, goal, obs_x, obs_y, obs_r, width, height, max_step, avoid, noise_state,
+                             rng_state, work)
         steps += 1
         distance += moved
-        # perceive at the new position; its repulsion drives the next step
+        # sense at the new position; its repulsion drives the next step
         hit, sensed = avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range,
                                       collision_distance, avoid)
         if hit:
@@ -148,13 +216,13 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
         density_sum += min(1.0, sensed / density_norm)
         motion_sum += moved / max_step
         interval_steps += 1
-        if modes[M_TRACE] != 0:
+        if tracing:
             trace[steps, 0] = pos[0]
             trace[steps, 1] = pos[1]
             for k in range(4):
                 trace[steps, 2 + k] = params[k]
         goal_dist = math.hypot(goal[0] - pos[0], goal[1] - pos[1])
-        if goal_dist <= geom[G_GOAL_RADIUS]:
+        if goal_dist <= goal_radius:
             solved = True
             break
         if interval_steps < interval:
@@ -164,68 +232,11 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
         if kind == RANDOM:
             draw_random_params(lo, hi, rng_state, params)
         elif kind == SINS:
-            # PERCEIVE: the association of the interval just ended becomes E(0)
             net = math.hypot(pos[0] - x0, pos[1] - y0)
-            perceive(hist, hist_meta, density_sum, motion_sum, net, goal_dist0 - goal_dist,
-                     interval_steps, max_step, params, lo, hi)
-            if learning and previous_case >= 0:
-                n = previous_case
-                pred = prediction_similarity(hist, hist_meta, cases, lengths, n, previous_p)
-                good_prediction = is_good_prediction(stats, used, n, pred)
-                m, v = update_match_stats(stats[n, 2], stats[n, 3], used[n, 1], pred)
-                stats[n, 2] = m
-                stats[n, 3] = v
-                used[n, 1] += 1
-                velocity = net / interval_steps
-                # LEARN: reinforce or explore
-                if interval_collisions == 0 and velocity >= knobs[K_GOOD_MOTION] * max_step:
-                    reinforce_schemas(cases, lengths, n, previous_p, hist, hist_meta,
-                                      knobs[K_LAMBDA], modes[M_WEIGHTS], modes[M_ALIGN])
-                    out[O_REINFORCED] += 1
-                    # LEARN: extend when the prediction was good at the end of the sequence
-                    at_end = recommended_position(lengths, n, previous_p) == lengths[n] - 1
-                    if modes[M_EXTEND] != 0 and good_prediction and at_end and lengths[n] < max_size:
-                        extend_case(cases, lengths, n)
-                        out[O_EXTENDED] += 1
-                elif modes[M_EXPLORE] != 0:
-                    rho = reject_value(interval_collisions, velocity, max_step,
-                                       knobs[K_ALPHA], knobs[K_BETA], modes[M_RHO])
-                    explore_schemas(cases, lengths, n, previous_p, rho, rng_state, modes[M_EXPLORE_CASE_RANGE] != 0)
-                    out[O_EXPLORED] += 1
-                fresh[n] = False
-            # RETRIEVE
-            sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, modes[M_INCREMENTAL] != 0,
-                                    sums, clock, scratch, best)
-            out[O_RETRIEVALS] += 1
-            n_best = best[0]
-            p_best = best[1]
-            if n_best >= 0:
-                poor = is_poor_match(stats, used, n_best, sm, modes[M_CREATE_MIN_USES])
-                m, v = update_match_stats(stats[n_best, 0], stats[n_best, 1], used[n_best, 0], sm)
-                stats[n_best, 0] = m
-                stats[n_best, 1] = v
-                used[n_best, 0] += 1
-            else:
-                poor = True
-            # LEARN: create a new case when the best one is not a good match
-            if learning and poor and meta[0] < max_cases:
-                n_best = create_case(cases, lengths, meta, stats, used, hist, hist_meta)
-                p_best = 0
-                fresh[n_best] = False
-                out[O_CREATED] += 1
-            elif learning and poor and n_best >= 0 and modes[M_REPLACEMENT] != 0:
-                # a full library: the poor match replaces the least used case (D31)
-                n_best = least_used_case(used, meta)
-                replace_case(cases, lengths, stats, used, hist, hist_meta, n_best)
-                p_best = 0
-                fresh[n_best] = False
-                out[O_CREATED] += 1
-            # ADAPT
-            if n_best >= 0:
-                adapt_schemas(cases, lengths, n_best, p_best, lo, hi, params)
-            previous_case = n_best
-            previous_p = p_best
-
+            sensed_interval = (density_sum, motion_sum, net, goal_dist0 - goal_dist, interval_steps,
+                               interval_collisions)
+            previous_case, previous_p = sins_interval(cfg, library, env, retrieval, previous_case, previous_p,
+                                                      sensed_interval, lo, hi, params, rng_state, out)
         density_sum = 0.0
         motion_sum = 0.0
         interval_collisions = 0
@@ -234,8 +245,8 @@ def run_world(obs_x, obs_y, obs_r, start, goal, geom, modes, knobs, initial_para
         y0 = pos[1]
         goal_dist0 = goal_dist
 
-    out[O_SOLVED] = 1.0 if solved else 0.0
-    out[O_STEPS] = steps
-    out[O_DISTANCE] = distance
-    out[O_COLLISIONS] = collisions
+    out.solved = solved
+    out.steps = steps
+    out.distance = distance
+    out.collisions = collisions
     return steps

@@ -18,13 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from sins_cli.kernels.learning import padded_width
 from sins_cli.kernels.perception import N_VALUES
+from sins_cli.kernels.records import LIBRARY_ARRAYS
+from sins_cli.kernels.retrieval import padded_width
+from sins_cli.model.names import VALUE_NAMES
 
 FORMAT = "sins-cases"
 VERSION = 1
-VALUE_NAMES = ("obstacle_density", "absolute_motion", "relative_motion", "motion_towards_goal",
-               "obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
+# the arrays that are a library's content (``hist`` is only a world's scratch history)
+CONTENT = ("cases", "lengths", "meta", "stats", "used")
 
 
 class CaseFileError(ValueError):
@@ -51,6 +53,10 @@ class Library:
             view[...] = self.cases
             self.cases = view
 
+    def arrays(self) -> tuple:
+        """The tuple ``run_world`` takes (``kernels.records.LIBRARY_ARRAYS``)."""
+        return tuple(getattr(self, name) for name in LIBRARY_ARRAYS)
+
     @property
     def n_cases(self) -> int:
         return int(self.meta[0])
@@ -74,6 +80,18 @@ def new_library(max_cases: int, max_size: int) -> Library:
     return Library(np.zeros((max_cases, max_size, N_VALUES)), np.zeros(max_cases, dtype=np.int64),
                    np.zeros(1, dtype=np.int64), np.zeros((max_cases, 4)), np.zeros((max_cases, 2), dtype=np.int64),
                    np.zeros((max_size, N_VALUES)))
+
+
+def library_arrays(lib: Library) -> dict:
+    """A library's content as a dict of arrays (``CONTENT``), to send between processes."""
+    return {name: getattr(lib, name) for name in CONTENT}
+
+
+def library_of_arrays(arrays: dict, copy: bool = False) -> Library:
+    """The library of a ``library_arrays`` dict (copies of its arrays with ``copy``), with a
+    fresh history buffer."""
+    content = [np.array(arrays[name], copy=True) if copy else arrays[name] for name in CONTENT]
+    return Library(*content, np.zeros((content[0].shape[1], N_VALUES)))
 
 
 def library_table(lib: Library):

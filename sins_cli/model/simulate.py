@@ -1,7 +1,8 @@
 """Simulate one system on a sequence of worlds: one result row per world.
 
 This is the layer between the numba kernels and the pipelines: it builds the
-kernel's plain arrays from a plain settings dict (see ``sins_cli.config``),
+kernel's named records (``sins_cli.kernels.records``) from a plain settings dict
+(see ``sins_cli.config``),
 generates each world from its seed, times each world, and keeps one case
 library alive across the whole sequence.
 """
@@ -9,123 +10,102 @@ library alive across the whole sequence.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
 from sins_cli.kernels import control as S
-from sins_cli.model.library import Library, new_library
+from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.rng import seed_state
-from sins_cli.model.seeding import system_seed, world_seed, world_seed_sequence
 from sins_cli.kernels.shortest import shortest_of_world
+from sins_cli.model.library import Library, new_library
+from sins_cli.model.names import (ALIGN_READINGS, PARAM_NAMES, RETRIEVAL_MODES, RHO_READINGS, SYSTEM_KINDS,
+                                  WEIGHT_READINGS, AttrDict)
+from sins_cli.model.seeding import system_seed, world_seed, world_seed_sequence
 from sins_cli.model.world import World, generate_world
-
-PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
-KINDS = {"static": S.STATIC, "random": S.RANDOM, "sins": S.SINS}
-RHO_MODES = {"text": 0, "literal": 1}
-WEIGHT_MODES = {"printed": 0, "recency": 1}
-ALIGN_MODES = {"next": 0, "printed": 1}
-RETRIEVAL_MODES = {"incremental": 1, "exhaustive": 0}
-
-
-class _Attr(dict):
-    """dict with attribute access, for world settings."""
-
-    __getattr__ = dict.__getitem__
-
-
-@dataclass
-class Kernel:
-    """The arrays ``run_world`` takes, built once per sequence."""
-
-    geom: np.ndarray
-    modes: np.ndarray
-    knobs: np.ndarray
-    initial_params: np.ndarray
-    lo: np.ndarray
-    hi: np.ndarray
 
 
 def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(lowest, highest) allowed value of each schema parameter, in ``PARAM_NAMES`` order."""
     ranges = settings["params"]
     lo = np.array([float(ranges[n][0]) for n in PARAM_NAMES])
     hi = np.array([float(ranges[n][1]) for n in PARAM_NAMES])
     return lo, hi
 
 
-def build_kernel(settings: dict, trace: bool = False) -> Kernel:
+def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
+    """The ``SETTINGS`` record (``sins_cli.kernels.records``) of a settings dict, built once per sequence."""
     robot = settings["robot"]
     system = settings["system"]
     sins = settings["sins"]
-    kind = KINDS[system["kind"]]
-    geom = np.zeros(S.N_GEOM)
-    geom[S.G_WIDTH] = settings["world"]["width"]
-    geom[S.G_HEIGHT] = settings["world"]["height"]
-    geom[S.G_MAX_STEP] = robot["max_step"]
-    geom[S.G_MARGIN] = robot["safety_margin"]
-    geom[S.G_SPHERE] = robot["sphere_of_influence"]
-    geom[S.G_GOAL_RADIUS] = robot["goal_radius"]
-    geom[S.G_SENSOR_RANGE] = robot["sensor_range"]
-    geom[S.G_DENSITY_NORM] = robot["density_norm"]
+    rec = new_record(SETTINGS)
+    cfg = rec[0]
+    cfg.max_step = robot["max_step"]
+    cfg.safety_margin = robot["safety_margin"]
+    cfg.sphere_of_influence = robot["sphere_of_influence"]
+    cfg.goal_radius = robot["goal_radius"]
+    cfg.sensor_range = robot["sensor_range"]
+    cfg.density_norm = robot["density_norm"]
     # a virtual collision within radius + collision_distance; null = the safety margin (D28)
     cd = robot.get("collision_distance")
-    geom[S.G_COLLISION] = robot["safety_margin"] if cd is None else cd
-    modes = np.zeros(S.N_MODES, dtype=np.int64)
-    modes[S.M_KIND] = kind
-    modes[S.M_CONTROL_INTERVAL] = sins["control_interval"]
-    modes[S.M_MAX_STEPS] = settings["max_steps"]
-    modes[S.M_LEARNING] = 1 if sins["learning"] else 0
-    modes[S.M_RHO] = RHO_MODES[sins["rho_velocity"]]
-    modes[S.M_WEIGHTS] = WEIGHT_MODES[sins["reinforce_weights"]]
-    modes[S.M_ALIGN] = ALIGN_MODES[sins["reinforce_align"]]
-    modes[S.M_INCREMENTAL] = RETRIEVAL_MODES[sins["retrieval"]]
-    modes[S.M_TRACE] = 1 if trace else 0
-    modes[S.M_EXPLORE] = 1 if sins.get("explore", True) else 0
-    modes[S.M_EXTEND] = 1 if sins.get("extend", True) else 0
-    modes[S.M_EXPLORE_CASE_RANGE] = 1 if sins.get("explore_range", "full") == "case" else 0
-    modes[S.M_CREATE_MIN_USES] = int(sins.get("create_min_uses", 1))
-    modes[S.M_REPLACEMENT] = 1 if sins.get("replacement", "none") == "least_used" else 0
-    knobs = np.zeros(S.N_KNOBS)
-    knobs[S.K_ALPHA] = sins["alpha"]
-    knobs[S.K_BETA] = sins["beta"]
-    knobs[S.K_LAMBDA] = sins["lam"]
-    knobs[S.K_GOOD_MOTION] = sins["good_motion"]
-    if kind == S.SINS:
-        start = settings["systems"][sins["initial_system"]]
-    else:
-        start = system
-    initial = np.array([float(start.get(n, 0.0) or 0.0) for n in PARAM_NAMES])
-    lo, hi = param_ranges(settings)
-    return Kernel(geom, modes, knobs, initial, lo, hi)
+    cfg.collision_distance = robot["safety_margin"] if cd is None else cd
+    cfg.kind = SYSTEM_KINDS[system["kind"]]
+    cfg.control_interval = sins["control_interval"]
+    cfg.max_steps = settings["max_steps"]
+    cfg.tracing = bool(trace)
+    start = settings["systems"][sins["initial_system"]] if cfg.kind == S.SINS else system
+    cfg.initial_params[:] = [float(start.get(n, 0.0) or 0.0) for n in PARAM_NAMES]
+    cfg.params_lo[:], cfg.params_hi[:] = param_ranges(settings)
+    cfg.learning = bool(sins["learning"])
+    cfg.alpha = sins["alpha"]
+    cfg.beta = sins["beta"]
+    cfg.lam = sins["lam"]
+    cfg.good_motion = sins["good_motion"]
+    cfg.rho_velocity = RHO_READINGS[sins["rho_velocity"]]
+    cfg.reinforce_weights = WEIGHT_READINGS[sins["reinforce_weights"]]
+    cfg.reinforce_align = ALIGN_READINGS[sins["reinforce_align"]]
+    cfg.incremental = RETRIEVAL_MODES[sins["retrieval"]]
+    cfg.explore = bool(sins.get("explore", True))
+    cfg.extend = bool(sins.get("extend", True))
+    cfg.explore_case_range = sins.get("explore_range", "full") == "case"
+    cfg.create_min_uses = int(sins.get("create_min_uses", 1))
+    cfg.replacement = sins.get("replacement", "none") == "least_used"
+    return rec
 
 
-def simulate_world(world: World, kernel: Kernel, rng_state: np.ndarray, library: Library,
-                   trace: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-    """Run one world; returns (the kernel's output array, wall time [ms])."""
-    out = np.zeros(S.N_OUT)
-    # the robot's rectangle is the world's own (a world file brings its size)
-    kernel.geom[S.G_WIDTH] = world.width
-    kernel.geom[S.G_HEIGHT] = world.height
-    if trace is None:
-        trace = np.zeros((1, 6))
+def scene_of(world: World) -> np.ndarray:
+    """The ``SCENE`` record of a world: its rectangle, start and goal [u]."""
+    rec = new_record(SCENE)
+    rec[0].width = world.width
+    rec[0].height = world.height
+    rec[0].start[:] = world.start
+    rec[0].goal[:] = world.goal
+    return rec
+
+
+def simulate_world(world: World, kernel: np.ndarray, rng_state: np.ndarray, library: Library,
+                   trace: np.ndarray | None = None):
+    """Run one world under the ``SETTINGS`` record ``kernel``; returns (its ``OUTCOME``
+    record, read as ``out.steps`` or ``out["steps"]``, and the kernel's wall time [ms])."""
+    outcome = new_record(OUTCOME)
+    obstacles = (world.obs_x, world.obs_y, world.obs_r)
+    scene = scene_of(world)
+    arrays = library.arrays()
+    trace = np.zeros((1, 6)) if trace is None else trace
     t0 = time.perf_counter_ns()
-    S.run_world(world.obs_x, world.obs_y, world.obs_r, world.start, world.goal, kernel.geom, kernel.modes,
-                kernel.knobs, kernel.initial_params, kernel.lo, kernel.hi, rng_state, library.cases,
-                library.ct, library.lengths, library.meta, library.stats, library.used, library.hist, trace, out)
-    return out, (time.perf_counter_ns() - t0) / 1e6
+    S.run_world(obstacles, scene, kernel, arrays, rng_state, trace, outcome)
+    return outcome[0], (time.perf_counter_ns() - t0) / 1e6
 
 
-def world_settings(settings: dict, clutter: float) -> _Attr:
-    w = _Attr(settings["world"])
-    w["clutter"] = clutter
+def world_settings(settings: dict, clutter: float) -> AttrDict:
+    """The ``world`` settings at ``clutter``, as ``generate_world`` reads them."""
+    w = AttrDict(settings["world"])
+    w["clutter"] = float(clutter)
     return w
 
 
 def world_of_seed(world: dict, ws: int, clutter: float) -> World:
     """The random world (section 3.1) a ``world_seed`` names, under the ``world`` settings, at ``clutter``."""
-    wcfg = _Attr(world)
-    wcfg["clutter"] = float(clutter)
-    return generate_world(world_seed_sequence(int(ws)), wcfg)
+    return generate_world(world_seed_sequence(int(ws)), world_settings({"world": world}, clutter))
 
 
 def world_at(settings: dict, stream: str, sequence: str, replication: int, index: int,
@@ -173,12 +153,12 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
         if index in trace_worlds:
             buf = np.zeros((int(settings["max_steps"]) + 1, 6))
             out, ms = simulate_world(world, kernel_trace, rng_state, library, buf)
-            traces[index] = buf[: int(out[S.O_STEPS]) + 1].copy()
+            traces[index] = buf[: int(out.steps) + 1].copy()
         else:
             out, ms = simulate_world(world, kernel, rng_state, library)
-        solved = bool(out[S.O_SOLVED])
+        solved = bool(out.solved)
         optimal = world.optimal_distance
-        # the true shortest collision-free distance (sins_cli/shortest.py), outside the timed call
+        # the true shortest collision-free distance (sins_cli/kernels/shortest.py), outside the timed call
         if not with_shortest:
             shortest = float("nan")
         elif world is not last_world:
@@ -191,20 +171,20 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
             "world_index": index,
             "world_seed": ws,
             "solved": solved,
-            "steps": int(out[S.O_STEPS]),
-            "distance": float(out[S.O_DISTANCE]),
+            "steps": int(out.steps),
+            "distance": float(out.distance),
             "optimal_distance": optimal,
-            "actual_optimal_ratio": float(out[S.O_DISTANCE]) / optimal,
+            "actual_optimal_ratio": float(out.distance) / optimal,
             "shortest_distance": shortest,
-            "actual_shortest_ratio": (float(out[S.O_DISTANCE]) / shortest if 0.0 < shortest < float("inf")
+            "actual_shortest_ratio": (float(out.distance) / shortest if 0.0 < shortest < float("inf")
                                       else float("nan")),
-            "virtual_collisions": int(out[S.O_COLLISIONS]),
+            "virtual_collisions": int(out.collisions),
             "time_ms": ms,
-            "retrievals": int(out[S.O_RETRIEVALS]),
-            "created": int(out[S.O_CREATED]),
-            "reinforced": int(out[S.O_REINFORCED]),
-            "explored": int(out[S.O_EXPLORED]),
-            "extended": int(out[S.O_EXTENDED]),
+            "retrievals": int(out.retrievals),
+            "created": int(out.created),
+            "reinforced": int(out.reinforced),
+            "explored": int(out.explored),
+            "extended": int(out.extended),
             "n_cases": int(library.meta[0]),
             "mean_case_length": float(library.lengths[: library.meta[0]].mean()) if library.meta[0] else 0.0,
         })

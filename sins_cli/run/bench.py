@@ -23,7 +23,7 @@ from pathlib import Path
 
 from numba import njit
 
-from sins_cli.kernels.learning import retrieve_best_case
+from sins_cli.kernels.retrieval import retrieve_best_case
 from sins_cli.kernels.rng import next_uniform
 
 
@@ -73,7 +73,7 @@ def _retrieval_us(library, calls: int, repeats: int = 5) -> float:
     the fastest of ``repeats`` runs of the same seeded workload."""
     import numpy as np
 
-    from sins_cli.kernels.learning import new_retrieval_state
+    from sins_cli.kernels.retrieval import new_retrieval_state
     from sins_cli.kernels.rng import seed_state
 
     best = None

@@ -6,15 +6,17 @@ bit for bit, whatever the executor and however many workers.
 
 - serial: in this process, one after the other;
 - local: a process pool on this machine (``executor.workers``, 0 = all cores);
+  ``worker_map`` gives pipelines the same pool for one function over many jobs;
 - dask: ``dask.distributed`` on the scheduler at ``executor.address``
   (``tcp://host:8786``), or on a LocalCluster when no address is given.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from sins_cli.run.tasks import Task, TaskResult, run_task, warm_up
 
@@ -32,15 +34,44 @@ def run_serial(tasks: list[Task]) -> Iterator[TaskResult]:
         yield run_task(task)
 
 
-def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
+def _pool(n: int):
+    """A pool of ``n`` fresh (spawned) worker processes, each with its kernels warmed up."""
     import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=warm_up)
+
+
+@contextlib.contextmanager
+def worker_map(workers: int) -> Iterator[Callable]:
+    """``pmap(fn, items) -> list``, in the items' order, for pipelines that map one
+    function over many jobs (a calibration's geometries, an ablation's variants):
+    in this process with ``workers`` <= 1, else on a local pool of spawned workers
+    kept for the whole ``with`` block. ``fn`` must be a module-level function; each
+    job is deterministic, so the results do not depend on the number of workers."""
+    if workers <= 1:
+        yield lambda fn, items: [fn(item) for item in items]
+        return
+    old_handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        pool = _pool(workers)
+        pool.submit(warm_up).result()  # spawn the workers now, with SIGINT ignored
+    finally:
+        signal.signal(signal.SIGINT, old_handler)
+    try:
+        yield lambda fn, items: list(pool.map(fn, items))
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
+    from concurrent.futures import FIRST_COMPLETED, wait
 
     n = min(_workers(workers), max(1, len(tasks)))
     if n == 1:
         yield from run_serial(tasks)
         return
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=warm_up)
+    pool = _pool(n)
     pending = set()
     queue = list(tasks)
     # workers are spawned by the first submissions: they inherit an ignored SIGINT (through

@@ -17,7 +17,7 @@ import pandas as pd
 import pyarrow as pa
 
 from sins_cli.run import store
-from sins_cli.model.library import Library, save_library
+from sins_cli.model.library import Library, library_of_arrays, save_library
 from sins_cli.config import compose_config, settings_of
 from sins_cli.run.executors import run_tasks
 from sins_cli.run.tasks import plan_tasks
@@ -75,8 +75,7 @@ class _Progress:
 
 
 def _library_from(arrays: dict, max_size: int) -> Library:
-    return Library(arrays["cases"], arrays["lengths"], arrays["meta"], arrays["stats"], arrays["used"],
-                   np.zeros((max_size, 8)))
+    return library_of_arrays(arrays)
 
 
 def _write_result(cfg, task, result, prov) -> None:

@@ -119,7 +119,7 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
 
 def _inputs(settings: dict, loaded: dict) -> dict:
     """The input files a task needs, read (and checked) once per path."""
-    from sins_cli.model.library import load_library
+    from sins_cli.model.library import library_arrays, load_library
     from sins_cli.model.world import load_world
 
     out = {}
@@ -134,8 +134,7 @@ def _inputs(settings: dict, loaded: dict) -> dict:
         key = ("cases", sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
         if key not in loaded:
             lib = load_library(sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
-            loaded[key] = {"cases": lib.cases, "lengths": lib.lengths, "meta": lib.meta, "stats": lib.stats,
-                           "used": lib.used}
+            loaded[key] = library_arrays(lib)
         out["initial_cases"] = loaded[key]
     return out
 
@@ -145,34 +144,48 @@ _WARM = False
 
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once in this process, so
-    that no world's time_ms includes JIT compilation."""
+    that no world's time_ms includes JIT compilation: each system kind, with
+    incremental and exhaustive retrieval, on a small world with one obstacle."""
     global _WARM
     if _WARM:
         return
-    from sins_cli.model import simulate
-    from sins_cli.kernels import control as S
-    from sins_cli.model.library import new_library
+    from sins_cli.kernels.records import RANDOM, SINS, STATIC
     from sins_cli.kernels.rng import seed_state
+    from sins_cli.model.library import new_library
+    from sins_cli.model.simulate import build_kernel, simulate_world
     from sins_cli.model.world import World
 
     world = World(10.0, 10.0, np.array([1.0, 1.0]), np.array([9.0, 9.0]), np.array([5.0]), np.array([5.0]),
                   np.array([1.0]))
-    for kind in (0, 1, 2):
-        for incremental in (0, 1):
-            geom = np.array([10.0, 10.0, 1.0, 0.3, 2.0, 1.0, 5.0, 5.0, 0.3])
-            modes = np.zeros(S.N_MODES, dtype=np.int64)
-            modes[[S.M_KIND, S.M_CONTROL_INTERVAL, S.M_MAX_STEPS, S.M_LEARNING, S.M_INCREMENTAL, S.M_EXPLORE,
-                   S.M_EXTEND, S.M_CREATE_MIN_USES, S.M_REPLACEMENT]] = [kind, 4, 20, 1, incremental, 1, 1, 1, 1]
-            kernel = simulate.Kernel(geom, modes,
-                                     np.array([0.5, 1.0, 0.9, 0.2]), np.array([1.0, 1.0, 0.3, 2.0]),
-                                     np.array([0.5, 0.1, 0.0, 1.0]), np.array([5.0, 2.0, 2.0, 15.0]))
-            simulate.simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3))
+    for kind in (STATIC, RANDOM, SINS):
+        for incremental in (False, True):
+            kernel = build_kernel(_WARM_UP_SETTINGS)
+            cfg = kernel[0]
+            cfg.kind = kind
+            cfg.incremental = incremental
+            simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3))
     _WARM = True
+
+
+# a small, self-contained settings dict for warm_up (every switch on, so every branch compiles)
+_WARM_UP_SETTINGS = {
+    "robot": {"max_step": 1.0, "safety_margin": 0.3, "sphere_of_influence": 2.0, "goal_radius": 1.0,
+              "sensor_range": 5.0, "density_norm": 5.0, "collision_distance": 0.3},
+    "system": {"kind": "static", "obstacle_gain": 1.0, "goal_gain": 1.0, "noise_gain": 0.3, "noise_persistence": 2.0},
+    "systems": {"static15": {"obstacle_gain": 1.0, "goal_gain": 1.0, "noise_gain": 0.3, "noise_persistence": 2.0}},
+    "params": {"obstacle_gain": (0.5, 5.0), "goal_gain": (0.1, 2.0), "noise_gain": (0.0, 2.0),
+               "noise_persistence": (1.0, 15.0)},
+    "max_steps": 20,
+    "sins": {"initial_system": "static15", "control_interval": 4, "learning": True, "alpha": 0.5, "beta": 1.0,
+             "lam": 0.9, "good_motion": 0.2, "rho_velocity": "text", "reinforce_weights": "printed",
+             "reinforce_align": "next", "retrieval": "incremental", "explore": True, "extend": True,
+             "explore_range": "full", "create_min_uses": 1, "replacement": "least_used"},
+}
 
 
 def run_task(task: Task) -> TaskResult:
     """Run one task: its system through its world sequence, one replication."""
-    from sins_cli.model.library import Library
+    from sins_cli.model.library import library_arrays, library_of_arrays
     from sins_cli.model.simulate import run_sequence
     from sins_cli.model.world import world_from_dict
 
@@ -183,9 +196,7 @@ def run_task(task: Task) -> TaskResult:
     inputs = task.inputs or _inputs(settings, {})
     library = None
     if "initial_cases" in inputs:
-        a = inputs["initial_cases"]
-        library = Library(a["cases"].copy(), a["lengths"].copy(), a["meta"].copy(), a["stats"].copy(),
-                          a["used"].copy(), np.zeros((a["cases"].shape[1], a["cases"].shape[2])))
+        library = library_of_arrays(inputs["initial_cases"], copy=True)
     world_override = world_from_dict(inputs["world"]) if "world" in inputs else None
     rows, lib, traces = run_sequence(settings, task.stream, task.sequence, task.segments, task.replication,
                                      task.point, library=library, trace_worlds=task.trace_worlds,
@@ -201,6 +212,5 @@ def run_task(task: Task) -> TaskResult:
     df["control_interval"] = int(sins["control_interval"]) if kind != "static" else 0
     lib_arrays = None
     if kind == "sins":
-        lib_arrays = {"cases": lib.cases, "lengths": lib.lengths, "meta": lib.meta, "stats": lib.stats,
-                      "used": lib.used}
+        lib_arrays = library_arrays(lib)
     return TaskResult(task.task_id, df, lib_arrays, traces, time.perf_counter() - t0)

@@ -1,0 +1,26 @@
+"""The domain's names, each defined once: the schema parameters (section 2.2), the
+association's values (section 2.4.1), and the config words for the kernels'
+switches (section 3, ``docs/decisions.md``)."""
+
+from sins_cli.kernels import learning as _L
+from sins_cli.kernels import records as _R
+
+# the four schema parameters, in the kernels' order (section 2.2)
+PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
+# the four inputs of an association (section 2.4.1, D7)
+INPUT_NAMES = ("obstacle_density", "absolute_motion", "relative_motion", "motion_towards_goal")
+# an association's eight values: the inputs, then the outputs (the parameters, normalised)
+VALUE_NAMES = INPUT_NAMES + PARAM_NAMES
+
+# config word -> kernel code
+SYSTEM_KINDS = {"static": _R.STATIC, "random": _R.RANDOM, "sins": _R.SINS}
+RHO_READINGS = {"text": _L.RHO_TEXT, "literal": _L.RHO_LITERAL}                       # sins.rho_velocity (D8)
+WEIGHT_READINGS = {"printed": _L.WEIGHTS_PRINTED, "recency": _L.WEIGHTS_RECENCY}      # sins.reinforce_weights (D10)
+ALIGN_READINGS = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}                 # sins.reinforce_align (D11)
+RETRIEVAL_MODES = {"incremental": True, "exhaustive": False}                          # sins.retrieval (D15)
+
+
+class AttrDict(dict):
+    """A dict whose keys read as attributes too (world settings for ``generate_world``)."""
+
+    __getattr__ = dict.__getitem__
