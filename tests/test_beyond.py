@@ -1,4 +1,4 @@
-"""Issue 8, the beyond stage: its own settings, the static-best search, the bootstrap verdicts,
+"""The beyond stage: its own settings, the static-best search, the bootstrap verdicts,
 the transfer runs and a small end-to-end run of every part with its report."""
 
 import json
@@ -9,7 +9,8 @@ import pandas as pd
 import pytest
 
 from pipelines import beyond
-from sins_cli.report import extensions as br
+from sins_cli.analysis import replications as R
+from sins_cli.analysis import verdicts as V
 from sins_cli.kernels.learning import explore_schemas, reject_value
 from sins_cli.model.seeding import world_seed
 from sins_cli.run.store import load_manifest, read_metrics
@@ -46,18 +47,18 @@ def test_training_and_test_worlds_come_from_different_streams():
 def test_paired_bootstrap_and_verdicts():
     a = pd.Series([10.0, 12.0, 11.0, 13.0], index=[0, 1, 2, 3])
     b = pd.Series([8.0, 9.0, 10.0, 9.0], index=[0, 1, 2, 3])
-    est, lo, hi, n = br.paired_difference(a, b, "k")
+    est, lo, hi, n = R.paired_difference(a, b, "k")
     assert est == pytest.approx(2.5) and n == 4
     # the differences are 2, 3, 1, 4: every resampled mean lies in [1, 4]
     assert 1.0 <= lo < est < hi <= 4.0
-    assert br.paired_difference(a, b, "k") == (est, lo, hi, n)  # seeded
-    assert br.verdict(lo, hi, +1) == br.BETTER and br.verdict(lo, hi, -1) == br.WORSE
-    assert br.verdict(-1.0, 2.0, +1) == br.UNCLEAR
-    assert br.verdict(-3.0, -1.0, -1) == br.BETTER
-    one = br.paired_difference(a.iloc[:1], b.iloc[:1], "k")
-    assert one[0] == 2.0 and math.isnan(one[1]) and br.verdict(one[1], one[2], 1) == br.NA
+    assert R.paired_difference(a, b, "k") == (est, lo, hi, n)  # seeded
+    assert V.direction_verdict(lo, hi, +1) == V.BETTER and V.direction_verdict(lo, hi, -1) == V.WORSE
+    assert V.direction_verdict(-1.0, 2.0, +1) == V.UNCLEAR
+    assert V.direction_verdict(-3.0, -1.0, -1) == V.BETTER
+    one = R.paired_difference(a.iloc[:1], b.iloc[:1], "k")
+    assert one[0] == 2.0 and math.isnan(one[1]) and V.direction_verdict(one[1], one[2], 1) == V.NA
     # only replications both have are paired
-    est2, *_ = br.paired_difference(a, b.iloc[:2], "k")
+    est2, *_ = R.paired_difference(a, b.iloc[:2], "k")
     assert est2 == pytest.approx(2.5)
 
 
@@ -71,7 +72,7 @@ def test_rep_stats_by_hand():
         "shortest_distance": [40.0, 41.0, 42.0, math.inf, 40.0, 45.0],
         "actual_shortest_ratio": [1.1, 1.3, 2.0, math.nan, 1.45, 1.8],
     })
-    s = br.rep_stats(rows)
+    s = R.rep_stats(rows)
     assert s.loc[0, "solved"] == 50.0 and s.loc[1, "solved"] == 50.0
     assert s.loc[0, "solvable_solved"] == pytest.approx(200.0 / 3)  # the unsolvable world is left out
     assert s.loc[0, "steps"] == 157.5 and s.loc[0, "collisions"] == 1.5

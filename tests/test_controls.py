@@ -12,6 +12,9 @@ import pandas as pd
 import pytest
 
 from sins_cli.analysis import claims as C
+from sins_cli.analysis import claims_set2 as L
+from sins_cli.analysis import worlds as W
+from sins_cli.analysis.comparisons import Comparison
 from sins_cli.analysis import controls as K
 
 from test_report import write_results
@@ -31,24 +34,24 @@ def _curve(kind: str, rng, n=N) -> np.ndarray:
 def test_learning_test_rejects_a_flat_noisy_curve_and_detects_a_decaying_one():
     rng = np.random.default_rng(11)
     flat, fast = _curve("flat", rng), _curve("fast", rng)
-    assert C.check_learns("flat", flat).verdict != "holds"
-    assert C.check_learns("fast", fast).verdict == "holds"
-    assert C.check_settled("fast", fast).verdict == "holds"
+    assert L.check_learns("flat", flat).verdict != "holds"
+    assert L.check_learns("fast", fast).verdict == "holds"
+    assert L.check_settled("fast", fast).verdict == "holds"
     # a curve still falling after world 40 is not "settled by world 40"
-    assert C.check_settled("late", _curve("late", rng)).verdict == "does not hold"
+    assert L.check_settled("late", _curve("late", rng)).verdict == "does not hold"
     # one replication: world order cannot be resampled
-    assert C.check_learns("one", fast[:1]).verdict == "inconclusive"
+    assert L.check_learns("one", fast[:1]).verdict == "inconclusive"
 
 
 def test_slower_and_no_later_gain():
     rng = np.random.default_rng(12)
     fast, slow = _curve("fast", rng), _curve("slow", rng)
-    assert C.check_slower("x", slow, fast).verdict == "holds"
-    assert C.check_slower("x", fast, fast).verdict == "does not hold"  # identical: ratio exactly 1
-    assert C.check_no_later_gain("x", slow, fast).verdict == "holds"
-    assert C.check_no_later_gain("x", 0.5 * fast, fast).verdict == "does not hold"
-    with pytest.raises(C.NotRun):
-        C.learning_gain(fast[:, :60])
+    assert L.check_slower("x", slow, fast).verdict == "holds"
+    assert L.check_slower("x", fast, fast).verdict == "does not hold"  # identical: ratio exactly 1
+    assert L.check_no_later_gain("x", slow, fast).verdict == "holds"
+    assert L.check_no_later_gain("x", 0.5 * fast, fast).verdict == "does not hold"
+    with pytest.raises(W.NotRun):
+        L.learning_gain(fast[:, :60])
 
 
 def _set1_frame(levels: dict, worlds=30, reps=3) -> pd.DataFrame:
@@ -109,8 +112,8 @@ def data(tmp_path_factory) -> dict:
 
 
 def test_frozen_point_is_not_a_grid_point(data):
-    assert "sins_frozen-mc20-ms15-ci4" not in C.sins_points(data["set2"])
-    assert C.frozen_points(data["set2"]) == ["sins_frozen-mc20-ms15-ci4"]
+    assert "sins_frozen-mc20-ms15-ci4" not in W.sins_points(data["set2"])
+    assert W.frozen_points(data["set2"]) == ["sins_frozen-mc20-ms15-ci4"]
 
 
 def test_every_claim_passes_its_controls_on_synthetic_results(data):
@@ -133,8 +136,8 @@ def test_every_claim_passes_its_controls_on_synthetic_results(data):
 
 def test_a_broken_test_fails_its_control(data, monkeypatch):
     """A learning test that always says 'learns' is caught by the non-learner controls."""
-    always = lambda label, m: C.Comparison(label + " learns", "ratio", 2.0, 2.0, 2.0, "", "holds", "", "ratio")  # noqa
-    monkeypatch.setattr(C, "check_learns", always)
+    always = lambda label, m: Comparison(label + " learns", "ratio", 2.0, 2.0, 2.0, "", "holds", "", "ratio")  # noqa
+    monkeypatch.setattr(L, "check_learns", always)
     c6 = K.run_controls(data, ["C6"])
     found = [c for c in c6 if "learning test" in c.control]
     assert found and all(c.passed == "no" for c in found)

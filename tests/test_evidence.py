@@ -3,6 +3,8 @@
 import pandas as pd
 
 from sins_cli.analysis import claims as C
+from sins_cli.analysis import verdicts as V
+from sins_cli.analysis.comparisons import Comparison
 from sins_cli.analysis import evidence as E
 from sins_cli.analysis.controls import Control
 
@@ -27,11 +29,11 @@ def test_library_fill_finds_the_first_full_world():
 
 
 def test_why_names_failed_parts_and_the_controls():
-    comp_ok = C.Comparison("a", "difference", 1.0, 0.5, 1.5, "CI lower bound > 0", C.HOLDS, "u")
-    comp_bad = C.Comparison("b", "difference", -1.0, -1.5, -0.5, "CI lower bound > 0", C.FAILS, "u")
-    claim = C.Claim("C1", "text", "set1", "q", "t", verdict=C.FAILS, comparisons=[comp_ok, comp_bad])
-    held = C.Claim("C2", "text", "set1", "q", "t", verdict=C.HOLDS, comparisons=[comp_ok])
-    controls = [Control("C1", "x", C.HOLDS, C.HOLDS), Control("C1", "y", C.FAILS, C.HOLDS)]
+    comp_ok = Comparison("a", "difference", 1.0, 0.5, 1.5, "CI lower bound > 0", V.HOLDS, "u")
+    comp_bad = Comparison("b", "difference", -1.0, -1.5, -0.5, "CI lower bound > 0", V.FAILS, "u")
+    claim = C.Claim("C1", "text", "set1", "q", "t", verdict=V.FAILS, comparisons=[comp_ok, comp_bad])
+    held = C.Claim("C2", "text", "set1", "q", "t", verdict=V.HOLDS, comparisons=[comp_ok])
+    controls = [Control("C1", "x", V.HOLDS, V.HOLDS), Control("C1", "y", V.FAILS, V.HOLDS)]
     items = E.why([claim, held], controls, {})
     assert [i[0] for i in items] == ["C1"]
     text = " ".join(items[0][2])

@@ -23,6 +23,9 @@ import pandas as pd
 import pytest
 
 from sins_cli.analysis import claims as C
+from sins_cli.analysis import claims_set2
+from sins_cli.analysis.bootstrap import paired_bootstrap
+from sins_cli.analysis.verdicts import all_of, any_of, verdict
 from sins_cli.run import store
 from sins_cli.report.paper import build_report, load_results
 from sins_cli.model.seeding import world_seed, world_seed_sequence
@@ -380,29 +383,33 @@ def test_bootstrap_is_seeded_and_paired():
     rng = np.random.default_rng(3)
     a = rng.normal(10, 1, size=(6, 40))
     b = a - 1.0  # paired: the difference is exactly 1 in every replication
-    est, lo, hi, unit = C.paired_bootstrap(a, b, "difference", "k")
+    est, lo, hi, unit = paired_bootstrap(a, b, "difference", "k")
     assert est == pytest.approx(1.0) and lo == pytest.approx(1.0) and hi == pytest.approx(1.0)
     assert unit == "replications (n=6)"
-    r1 = C.paired_bootstrap(a, a[::-1], "ratio", "k")
-    assert r1 == C.paired_bootstrap(a, a[::-1], "ratio", "k")
+    r1 = paired_bootstrap(a, a[::-1], "ratio", "k")
+    assert r1 == paired_bootstrap(a, a[::-1], "ratio", "k")
     assert r1[1] < 1.0 < r1[2]
 
 
 def test_margin_tests():
-    assert C.above(0.5, 2.0, 0.0) == "holds" and C.above(-1.0, 0.0, 0.0) == "does not hold"
-    assert C.above(-1.0, 1.0, 0.0) == "inconclusive" and C.above(float("nan"), 1.0, 0.0) == "inconclusive"
-    assert C.below(-2.0, -0.1, 0.0) == "holds" and C.below(0.0, 0.0, 0.0) == "does not hold"
-    assert C.all_of(["holds", "inconclusive"]) == "inconclusive" and C.all_of(["holds", "does not hold"]) == \
+    assert verdict(0.5, 2.0, 0.0, "above") == "holds" and verdict(-1.0, 0.0, 0.0, "above") == "does not hold"
+    assert verdict(-1.0, 1.0, 0.0, "above") == "inconclusive"
+    assert verdict(float("nan"), 1.0, 0.0, "above") == "inconclusive"
+    assert verdict(-2.0, -0.1, 0.0, "below") == "holds" and verdict(0.0, 0.0, 0.0, "below") == "does not hold"
+    assert all_of(["holds", "inconclusive"]) == "inconclusive" and all_of(["holds", "does not hold"]) == \
         "does not hold"
-    assert C.any_of(["does not hold", "holds"]) == "holds"
+    assert any_of(["does not hold", "holds"]) == "holds"
+    with pytest.raises(ValueError):
+        verdict(0.0, 1.0, 0.0, "beside")
 
 
 def test_learning_windows():
     steps = np.r_[np.full(20, 200.0), np.full(180, 100.0)][None, :].repeat(2, axis=0)
-    assert C.learning_gain(steps).tolist() == [2.0, 2.0]  # median of worlds 0-19 / of 40-199
-    assert C.later_gain(steps).tolist() == [1.0, 1.0]
-    assert C.start_excess(steps).tolist() == [1.5, 1.5]  # median of 20 x 200 and 20 x 100
-    assert C.learn_windows(200)["mid"] == (40, 120) and C.learn_windows(200)["late"] == (120, 200)
+    assert claims_set2.learning_gain(steps).tolist() == [2.0, 2.0]  # median of worlds 0-19 / of 40-199
+    assert claims_set2.later_gain(steps).tolist() == [1.0, 1.0]
+    assert claims_set2.start_excess(steps).tolist() == [1.5, 1.5]  # median of 20 x 200 and 20 x 100
+    windows = claims_set2.learn_windows(200)
+    assert windows["mid"] == (40, 120) and windows["late"] == (120, 200)
 
 
 # --- stability and rendering -----------------------------------------------------------------------------

@@ -5,7 +5,8 @@ give the known answer on controls. Every control is built from the real result r
 by substitution or relabelling (a system's rows replaced by a copy of another
 system's rows, or by the same rows with a known change), so the controls run on
 every report, on the very worlds and noise the claims are tested on. The tests are
-the functions of ``sins_cli.analysis.claims`` (the single home of the tests); this module only
+the claim tests themselves (``sins_cli.analysis.claims`` and its families, the single home of
+the tests); this module only
 builds the data and compares the verdict with the expected one.
 
 Expected values: ``holds``, ``does not hold``, or ``not holds`` (does not hold or
@@ -21,9 +22,13 @@ import numpy as np
 import pandas as pd
 
 from sins_cli.analysis import claims as C
+from sins_cli.analysis import worlds as W
+from sins_cli.analysis.claims_set2 import c6_groups
+from sins_cli.analysis.tolerances import LEARN_EARLY
+from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN, all_of
 
 NOT_HOLDS = "not holds"
-EXPECTED = (C.HOLDS, C.FAILS, NOT_HOLDS)
+EXPECTED = (HOLDS, FAILS, NOT_HOLDS)
 
 
 @dataclass
@@ -31,13 +36,13 @@ class Control:
     claim: str
     control: str
     expected: str
-    verdict: str = C.NOT_RUN
+    verdict: str = NOT_RUN
 
     @property
     def passed(self) -> str:
-        if self.verdict == C.NOT_RUN:
+        if self.verdict == NOT_RUN:
             return "not run"
-        ok = (self.verdict in (C.FAILS, C.INCONCLUSIVE)) if self.expected == NOT_HOLDS else \
+        ok = (self.verdict in (FAILS, INCONCLUSIVE)) if self.expected == NOT_HOLDS else \
             self.verdict == self.expected
         return "yes" if ok else "no"
 
@@ -47,7 +52,7 @@ class Control:
 def _rows(df: pd.DataFrame, point: str) -> pd.DataFrame:
     rows = df[df["point"] == point]
     if rows.empty:
-        raise C.NotRun(f"no rows for {point}")
+        raise W.NotRun(f"no rows for {point}")
     return rows
 
 
@@ -101,10 +106,6 @@ def _with(data: dict, role: str, df: pd.DataFrame) -> dict:
     return out
 
 
-def _set1(data: dict) -> tuple[pd.DataFrame, str]:
-    return C._set1(data)
-
-
 # --- verdicts --------------------------------------------------------------------------------------------
 
 def claim_verdict(cid: str):
@@ -115,10 +116,10 @@ def part_verdict(cid: str, *words):
     """The verdict of the claim's comparisons whose label contains every word (all of them must hold)."""
     def f(data):
         claim = C.evaluate_claim(cid, data)
-        if claim.verdict == C.NOT_RUN:
-            return C.NOT_RUN
+        if claim.verdict == NOT_RUN:
+            return NOT_RUN
         parts = [c.verdict for c in claim.comparisons if all(w in c.label for w in words)]
-        return C.all_of(parts) if parts else C.NOT_RUN
+        return all_of(parts) if parts else NOT_RUN
     return f
 
 
@@ -127,30 +128,30 @@ def part_verdict(cid: str, *words):
 def _sins1(fn):
     """set 1 with its SINS point := fn(set-1 rows)."""
     def build(data):
-        df, sins = _set1(data)
+        df, sins = W.set1(data)
         return _with(data, "set1", fn(df, sins))
     return build
 
 
 def _every_baseline(df: pd.DataFrame, fn) -> pd.DataFrame:
-    for b in C.BASELINES:
+    for b in W.BASELINES:
         df = copy_to(df, b, b, fn)
     return df
 
 
 def _every_system_static15(extra=None):
     def build(data):
-        df, sins = _set1(data)
-        df = copy_to(df, [p for p in C.BASELINES if p != "static15"], "static15")
+        df, sins = W.set1(data)
+        df = copy_to(df, [p for p in W.BASELINES if p != "static15"], "static15")
         return _with(data, "set1", copy_to(df, sins, "static15", extra))
     return build
 
 
 def _set1_time_twice_slowest(data):
     """SINS := static15's rows with time 2 x the slowest static system's on each world."""
-    df, sins = _set1(data)
+    df, sins = W.set1(data)
     keys = ["sequence", "replication", "world_index"]
-    slowest = pd.concat([_rows(df, s)[keys + ["time_ms"]] for s in C.STATICS]).groupby(keys)["time_ms"].max()
+    slowest = pd.concat([_rows(df, s)[keys + ["time_ms"]] for s in W.STATICS]).groupby(keys)["time_ms"].max()
     src = _rows(df, "static15").copy()
     src["time_ms"] = 2.0 * slowest.reindex(pd.MultiIndex.from_frame(src[keys])).to_numpy()
     return _with(data, "set1", replace(df, sins, src))
@@ -158,15 +159,15 @@ def _set1_time_twice_slowest(data):
 
 def _c6(fn):
     def build(data):
-        df = C._need(data, "set2")
-        fast, slow = C.c6_groups(df)
+        df = W.need(data, "set2")
+        fast, slow = c6_groups(df)
         return _with(data, "set2", fn(df, fast, slow))
     return build
 
 
 def _spliced(df, fast, slow):
     """A known learner: staticH's rows for worlds 0-19 (SINS's starting parameters), then static15's."""
-    early = C.LEARN_EARLY
+    early = LEARN_EARLY
     h, s15 = _rows(df, "staticH"), _rows(df, "static15")
     rows = pd.concat([h[h["world_index"] < early], s15[s15["world_index"] >= early]], ignore_index=True)
     for p in fast:
@@ -182,7 +183,7 @@ def _decaying(r):
 def _slow_from_fast(fn=None):
     """Each 30-40-cases point := the 10-20-cases point of the same max_size and rank (fn applied)."""
     def f(df, fast, slow):
-        grid = C.sins_grid(df)
+        grid = W.sins_grid(df)
         for s in slow:
             mc, ms, ci = grid[s]
             twin = next(p for p in fast if grid[p][1:] == (ms, ci) and (grid[p][0] == 10) == (mc == 30))
@@ -195,15 +196,15 @@ def _c7(target_factor=None):
     """Every max-size := the rows of the smallest max-size (same max_cases); optionally the target size
     (5 at 15%, 15 at 50%) then takes target_factor x the steps."""
     def build(data):
-        df = C._need(data, "set2")
-        grid = C.sins_grid(df)
+        df = W.need(data, "set2")
+        grid = W.sins_grid(df)
         smallest = min(g[1] for g in grid.values())
         for p, (mc, ms, ci) in grid.items():
             if ms != smallest:
                 df = replace(df, p, _rows(df, next(q for q, g in grid.items() if g == (mc, smallest, ci))))
         if target_factor is not None:
             for clutter, target in ((0.15, 5), (0.5, 15)):
-                seq = C.sequence_of(df, clutter)
+                seq = W.sequence_of(df, clutter)
                 sel = df["point"].isin([p for p, g in grid.items() if g[1] == target]) & (df["sequence"] == seq)
                 df = df.assign(steps=df["steps"].astype(float))
                 df.loc[sel, "steps"] = df.loc[sel, "steps"].astype(float) * target_factor
@@ -215,10 +216,10 @@ def _c8(separate: bool):
     """Every control interval := ci4's rows; separate: all solved, then ci2 and ci6 fail every 10th world
     and ci8 every 5th."""
     def build(data):
-        df = C._need(data, "set3")
-        by_ci = {g[2]: p for p, g in C.sins_grid(df).items()}
+        df = W.need(data, "set3")
+        by_ci = {g[2]: p for p, g in W.sins_grid(df).items()}
         if 4 not in by_ci:
-            raise C.NotRun("set3 lacks control_interval 4")
+            raise W.NotRun("set3 lacks control_interval 4")
         src = _rows(df, by_ci[4])
         for ci, p in by_ci.items():
             if not separate:
@@ -234,73 +235,73 @@ def _c8(separate: bool):
 
 def _c9(fn):
     def build(data):
-        df = C._need(data, "set4")
-        sw = C.switch_index(df[df["sequence"] == sorted(df["sequence"].unique())[0]])
-        return _with(data, "set4", copy_to(df, C.sins_points(df), "static50", fn(sw)))
+        df = W.need(data, "set4")
+        sw = W.switch_index(df[df["sequence"] == sorted(df["sequence"].unique())[0]])
+        return _with(data, "set4", copy_to(df, W.sins_points(df), "static50", fn(sw)))
     return build
 
 
 # claim, control, expected, build(data) -> data, verdict(data)
 CONTROLS = (
-    ("C1", "sins := static15 (a system against itself)", C.HOLDS,
+    ("C1", "sins := static15 (a system against itself)", HOLDS,
      _sins1(lambda df, s: copy_to(df, s, "static15")), claim_verdict("C1")),
-    ("C1", "sins := static15 with 1.2x steps", C.FAILS,
+    ("C1", "sins := static15 with 1.2x steps", FAILS,
      _sins1(lambda df, s: copy_to(df, s, "static15", scale("steps", 1.2))), claim_verdict("C1")),
-    ("C2", "sins := static50 (same collisions)", C.FAILS,
+    ("C2", "sins := static50 (same collisions)", FAILS,
      _sins1(lambda df, s: copy_to(df, s, "static50")), claim_verdict("C2")),
-    ("C2", "sins := static50; static50 := itself + 1 collision per world", C.HOLDS,
+    ("C2", "sins := static50; static50 := itself + 1 collision per world", HOLDS,
      _sins1(lambda df, s: copy_to(copy_to(df, s, "static50"), "static50", "static50",
                                   add("virtual_collisions", 1))), claim_verdict("C2")),
-    ("C3", "sins := static15 + 1 collision per world", C.FAILS,
+    ("C3", "sins := static15 + 1 collision per world", FAILS,
      _sins1(lambda df, s: copy_to(df, s, "static15", add("virtual_collisions", 1))), claim_verdict("C3")),
-    ("C3", "sins := staticH", C.FAILS, _sins1(lambda df, s: copy_to(df, s, "staticH")), claim_verdict("C3")),
-    ("C3", "sins := static15 with no collisions; every baseline + 1 collision per world", C.HOLDS,
+    ("C3", "sins := staticH", FAILS, _sins1(lambda df, s: copy_to(df, s, "staticH")), claim_verdict("C3")),
+    ("C3", "sins := static15 with no collisions; every baseline + 1 collision per world", HOLDS,
      _sins1(lambda df, s: copy_to(_every_baseline(df, add("virtual_collisions", 1)), s, "static15",
                                   setv("virtual_collisions", 0))), claim_verdict("C3")),
-    ("C4", "random := staticH", C.FAILS, _sins1(lambda df, s: copy_to(df, "random", "staticH")),
+    ("C4", "random := staticH", FAILS, _sins1(lambda df, s: copy_to(df, "random", "staticH")),
      claim_verdict("C4")),
-    ("C4", "sins := random", C.FAILS, _sins1(lambda df, s: copy_to(df, s, "random")), claim_verdict("C4")),
-    ("C5", "sins := staticH", C.FAILS, _sins1(lambda df, s: copy_to(df, s, "staticH")), claim_verdict("C5")),
-    ("C5", "sins := staticH with 0.5x steps", C.HOLDS,
+    ("C4", "sins := random", FAILS, _sins1(lambda df, s: copy_to(df, s, "random")), claim_verdict("C4")),
+    ("C5", "sins := staticH", FAILS, _sins1(lambda df, s: copy_to(df, s, "staticH")), claim_verdict("C5")),
+    ("C5", "sins := staticH with 0.5x steps", HOLDS,
      _sins1(lambda df, s: copy_to(df, s, "staticH", scale("steps", 0.5))), claim_verdict("C5")),
     ("C6", "learning test, 10-20 cases := static15", NOT_HOLDS,
      _c6(lambda df, f, s: copy_to(df, f, "static15")), part_verdict("C6", "10-20 cases learns")),
     ("C6", "learning test, 10-20 cases := static50", NOT_HOLDS,
      _c6(lambda df, f, s: copy_to(df, f, "static50")), part_verdict("C6", "10-20 cases learns")),
     ("C6", "learning test, 10-20 cases := sins_frozen (sins.learning=false)", NOT_HOLDS,
-     _c6(lambda df, f, s: copy_to(df, f, (C.frozen_points(df) or ["sins_frozen (missing)"])[0])),
+     _c6(lambda df, f, s: copy_to(df, f, (W.frozen_points(df) or ["sins_frozen (missing)"])[0])),
      part_verdict("C6", "10-20 cases learns")),
-    ("C6", "learns and settled by 40, 10-20 cases := staticH worlds 0-19 then static15", C.HOLDS,
+    ("C6", "learns and settled by 40, 10-20 cases := staticH worlds 0-19 then static15", HOLDS,
      _c6(_spliced), part_verdict("C6", "10-20 cases")),
-    ("C6", "learns and settled by 40, 10-20 cases := static15 x (1 + 2 exp(-world/10))", C.HOLDS,
+    ("C6", "learns and settled by 40, 10-20 cases := static15 x (1 + 2 exp(-world/10))", HOLDS,
      _c6(lambda df, f, s: copy_to(df, f, "static15", _decaying)), part_verdict("C6", "10-20 cases")),
-    ("C6", "learn slower, 30-40 cases := the 10-20 cases' rows", C.FAILS,
+    ("C6", "learn slower, 30-40 cases := the 10-20 cases' rows", FAILS,
      _c6(_slow_from_fast()), part_verdict("C6", "learn slower")),
-    ("C6", "no later gain, 30-40 cases := the 10-20 cases' rows", C.HOLDS,
+    ("C6", "no later gain, 30-40 cases := the 10-20 cases' rows", HOLDS,
      _c6(_slow_from_fast()), part_verdict("C6", "final median steps")),
-    ("C6", "no later gain, 30-40 cases := the 10-20 cases' rows with 0.8x steps", C.FAILS,
+    ("C6", "no later gain, 30-40 cases := the 10-20 cases' rows with 0.8x steps", FAILS,
      _c6(_slow_from_fast(scale("steps", 0.8))), part_verdict("C6", "final median steps")),
-    ("C7", "every max-size := the smallest max-size's rows", C.FAILS, _c7(), claim_verdict("C7")),
-    ("C7", "every max-size := the smallest's rows; the target size with 0.8x steps", C.HOLDS, _c7(0.8),
+    ("C7", "every max-size := the smallest max-size's rows", FAILS, _c7(), claim_verdict("C7")),
+    ("C7", "every max-size := the smallest's rows; the target size with 0.8x steps", HOLDS, _c7(0.8),
      claim_verdict("C7")),
-    ("C8", "every control interval := ci4's rows", C.FAILS, _c8(False), claim_verdict("C8")),
-    ("C8", "every ci := ci4's rows all solved; ci2, ci6 fail every 10th world, ci8 every 5th", C.HOLDS, _c8(True),
+    ("C8", "every control interval := ci4's rows", FAILS, _c8(False), claim_verdict("C8")),
+    ("C8", "every ci := ci4's rows all solved; ci2, ci6 fail every 10th world, ci8 every 5th", HOLDS, _c8(True),
      claim_verdict("C8")),
-    ("C9", "every sins config := static50, failing every 10th world after the switch", C.FAILS,
+    ("C9", "every sins config := static50, failing every 10th world after the switch", FAILS,
      _c9(lambda sw: fail_every(10, sw)), claim_verdict("C9")),
-    ("C9", "every sins config := static50 with every world solved", C.HOLDS,
+    ("C9", "every sins config := static50 with every world solved", HOLDS,
      _c9(lambda sw: setv("solved", True)), claim_verdict("C9")),
-    ("C10", "sins := static15", C.FAILS, _sins1(lambda df, s: copy_to(df, s, "static15")), claim_verdict("C10")),
-    ("C10", "sins := static15 with time 2x the slowest static's on each world", C.HOLDS, _set1_time_twice_slowest,
+    ("C10", "sins := static15", FAILS, _sins1(lambda df, s: copy_to(df, s, "static15")), claim_verdict("C10")),
+    ("C10", "sins := static15 with time 2x the slowest static's on each world", HOLDS, _set1_time_twice_slowest,
      claim_verdict("C10")),
-    ("C11", "sins := random", C.FAILS, _sins1(lambda df, s: copy_to(df, s, "random")), claim_verdict("C11")),
-    ("C11", "sins := random with 0.8x steps", C.HOLDS,
+    ("C11", "sins := random", FAILS, _sins1(lambda df, s: copy_to(df, s, "random")), claim_verdict("C11")),
+    ("C11", "sins := random with 0.8x steps", HOLDS,
      _sins1(lambda df, s: copy_to(df, s, "random", scale("steps", 0.8))), claim_verdict("C11")),
-    ("C12", "every system := static15 (all six estimators equal)", C.HOLDS, _every_system_static15(),
+    ("C12", "every system := static15 (all six estimators equal)", HOLDS, _every_system_static15(),
      claim_verdict("C12")),
-    ("C12", "every system := static15; sins with 1.5x time (five of six)", C.HOLDS,
+    ("C12", "every system := static15; sins with 1.5x time (five of six)", HOLDS,
      _every_system_static15(scale("time_ms", 1.5)), claim_verdict("C12")),
-    ("C12", "every system := static15; sins with 1.5x steps and distance (four of six)", C.FAILS,
+    ("C12", "every system := static15; sins with 1.5x steps and distance (four of six)", FAILS,
      _every_system_static15(chain(scale("steps", 1.5), scale("distance", 1.5))), claim_verdict("C12")),
 )
 
@@ -315,8 +316,8 @@ def run_controls(data: dict, claims=None) -> list[Control]:
         c = Control(cid, text, expected)
         try:
             c.verdict = verdict(build(data))
-        except C.NotRun:
-            c.verdict = C.NOT_RUN
+        except W.NotRun:
+            c.verdict = NOT_RUN
         out.append(c)
     return out
 

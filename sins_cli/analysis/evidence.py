@@ -13,7 +13,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from sins_cli.analysis import claims as C
+from sins_cli.analysis import worlds as W
+from sins_cli.analysis.claims_set1 import C12_ESTIMATORS, c12_estimator_verdicts
+from sins_cli.analysis.claims_set2 import c6_groups
+from sins_cli.analysis.comparisons import describe
+from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE
 
 ABLATION_DOC = "../../docs/ablation-defaults.md"
 
@@ -22,7 +26,7 @@ def library_fill(df: pd.DataFrame) -> pd.DataFrame:
     """Per max-cases of an experiment's SINS grid: the mean first world after which the library is
     full, the share of (point, replication) runs whose library fills, and the cases created after
     world 20 per run."""
-    grid = C.sins_grid(df)
+    grid = W.sins_grid(df)
     out = []
     for mc in sorted({g[0] for g in grid.values()}):
         pts = [p for p, g in grid.items() if g[0] == mc]
@@ -39,9 +43,21 @@ def library_fill(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def library_growth(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (sequence, max_cases, world): the library size after the world and the cumulative case
+    creations (replacements included), averaged over max_size and replications."""
+    grid = W.sins_grid(df)
+    rows = df[df["point"].isin(list(grid))].copy()
+    rows["max_cases"] = rows["point"].map(lambda p: grid[p][0])
+    rows = rows.sort_values(["sequence", "point", "replication", "world_index"])
+    rows["created_cum"] = rows.groupby(["sequence", "point", "replication"])["created"].cumsum()
+    return (rows.groupby(["sequence", "max_cases", "world_index"], sort=True)[["n_cases", "created_cum"]]
+            .mean().reset_index())
+
+
 def _c6(data: dict) -> list[str]:
     df = data.get("set2")
-    if df is None or not C.sins_grid(df):
+    if df is None or not W.sins_grid(df):
         return []
     fill = library_fill(df)
     parts = [f"max-cases {int(r.max_cases)}: full after world {r.full_at:.1f} on average "
@@ -53,15 +69,15 @@ def _c6(data: dict) -> list[str]:
              "nor slower learning with more cases can show. The ablation on calibration worlds "
              f"([docs/ablation-defaults.md]({ABLATION_DOC})) finds the same at every `sins.create_min_uses`, and "
              "a replacing library (`sins.replacement=least_used`) churns and does worse."]
-    frozen = C.frozen_points(df)
+    frozen = W.frozen_points(df)
     if frozen:
         for clutter in (0.15, 0.5):
             try:
-                seq = C.sequence_of(df, clutter)
-                fast, _ = C.c6_groups(df)
-                a = C.world_matrix(df, seq, fast, "steps").to_numpy().mean()
-                b = C.world_matrix(df, seq, frozen[0], "steps").to_numpy().mean()
-            except C.NotRun:
+                seq = W.sequence_of(df, clutter)
+                fast, _ = c6_groups(df)
+                a = W.world_matrix(df, seq, fast, "steps").to_numpy().mean()
+                b = W.world_matrix(df, seq, frozen[0], "steps").to_numpy().mean()
+            except W.NotRun:
                 continue
             lines.append(f"{seq}: the 10-20-case learners take {a:.1f} steps per world against {b:.1f} for the "
                          f"same robot with learning off ({frozen[0]}): learning matters, and it happens early.")
@@ -73,11 +89,11 @@ def _c9(data: dict) -> list[str]:
     if df is None:
         return []
     try:
-        seq = C.sequence_of(df, 0.5)
-        pts = C.sins_points(df)
-        mine = C.world_matrix(df, seq, pts[0], "solved").to_numpy().mean()
-        s50 = C.world_matrix(df, seq, "static50", "solved").to_numpy().mean()
-    except (C.NotRun, IndexError):
+        seq = W.sequence_of(df, 0.5)
+        pts = W.sins_points(df)
+        mine = W.world_matrix(df, seq, pts[0], "solved").to_numpy().mean()
+        s50 = W.world_matrix(df, seq, "static50", "solved").to_numpy().mean()
+    except (W.NotRun, IndexError):
         return []
     return [f"In set 1's worlds of 50% clutter alone, with no switch, SINS solves {mine:.1f}% "
             f"(static50 {s50:.1f}%): the shortfall after the switch is SINS's level at 50% clutter in this "
@@ -88,8 +104,8 @@ def _c12(claim) -> list[str]:
     comps = claim.comparisons
     if not comps:
         return []
-    names = [n for n, _ in C.C12_ESTIMATORS]
-    per = C.c12_estimator_verdicts([c.verdict for c in comps])
+    names = [n for n, _ in C12_ESTIMATORS]
+    per = c12_estimator_verdicts([c.verdict for c in comps])
     out = [f"{n}: {v}" for n, v in zip(names, per)]
     return ["Per estimator (it counts when every comparison holds): " + "; ".join(out) + "."]
 
@@ -102,7 +118,7 @@ def why(claims: list, controls: list, data: dict) -> list[tuple[str, str, list[s
     """(claim id, verdict, lines of evidence) for every claim that does not hold or is inconclusive."""
     out = []
     for claim in claims:
-        if claim.verdict not in (C.FAILS, C.INCONCLUSIVE):
+        if claim.verdict not in (FAILS, INCONCLUSIVE):
             continue
         lines = []
         mine = [k for k in controls if k.claim == claim.id]
@@ -111,9 +127,9 @@ def why(claims: list, controls: list, data: dict) -> list[tuple[str, str, list[s
             lines.append(f"Its test gave the known answer on {passed} of its {len(mine)} controls"
                          + (", so the verdict is about the data, not the test." if passed == len(mine) else
                             ": the verdict is not trustworthy until the test is redesigned."))
-        bad = [c for c in claim.comparisons if c.verdict != C.HOLDS]
+        bad = [c for c in claim.comparisons if c.verdict != HOLDS]
         if bad and claim.id != "C12":  # C12's per-estimator line below says it shorter
-            lines.append("Not holding: " + "; ".join(f"{C.describe(c)} ({c.criterion}: {c.verdict})" for c in bad)
+            lines.append("Not holding: " + "; ".join(f"{describe(c)} ({c.criterion}: {c.verdict})" for c in bad)
                          + ".")
         fn = SPECIFIC.get(claim.id)
         if fn:

@@ -1,0 +1,104 @@
+"""The report's claims section: every claim of the paper (sections 3.2-3.4) with its verdict,
+the controls of the claim tests, and why the claims that do not hold do not.
+
+The verdicts are computed by ``sins_cli.analysis.claims``; the controls by
+``sins_cli.analysis.controls``; the evidence by ``sins_cli.analysis.evidence``.
+This module only lays them out and writes ``claims.csv``, ``claim_comparisons.csv`` and
+``null_controls.csv``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from sins_cli.analysis import claims as C
+from sins_cli.analysis import controls as K
+from sins_cli.analysis import evidence as E
+from sins_cli.analysis import tolerances
+from sins_cli.analysis.bootstrap import BOOTSTRAP_RESAMPLES, CONFIDENCE, FEW_REPLICATIONS
+from sins_cli.analysis.comparisons import describe
+from sins_cli.analysis.verdicts import PLURAL, VERDICTS, verdict_counts
+from sins_cli.report.document import Document, prose
+from sins_cli.report.results import Results, write_csv
+
+COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
+                      "verdict"]
+
+
+def claims_section(doc: Document, res: Results, tables: Path) -> list:
+    """The claims table (one row per claim), its comparisons, the controls and the verdict summary."""
+    claims = C.evaluate(res.by_role())
+    doc.h(2, "Claims")
+    doc.p(prose("paper_claims", resamples=BOOTSTRAP_RESAMPLES, confidence=f"{CONFIDENCE:.0%}"))
+    doc.p(verdict_summary(claims, res))
+    rows = [[c.id, c.text, c.experiment, c.quantity, c.test, c.ours or c.note, f"**{c.verdict}**"]
+            for c in claims]
+    doc.table(["claim", "statement", "experiment", "quantity", "test", "ours: estimate [95% CI]", "verdict"], rows)
+    doc.h(3, "Claim comparisons")
+    detail = []
+    for c in claims:
+        if not c.comparisons:
+            detail.append([c.id, c.note, "", "", "", "", c.verdict])
+        for comp in c.comparisons:
+            detail.append([c.id, comp.label, comp.statistic, describe(comp).split(": ", 1)[1], comp.criterion,
+                           comp.unit, comp.verdict])
+    doc.table(["claim", "comparison", "statistic", "estimate [95% CI]", "criterion", "bootstrap over", "verdict"],
+              detail)
+    notes = [f"{c.id}: {c.note}" for c in claims if c.note and c.comparisons]
+    if notes:
+        doc.ul(notes)
+    found = controls_section(doc, res, tables)
+    why_section(doc, claims, found, res)
+    write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
+                             "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note} for c in claims]),
+              tables / "claims.csv")
+    write_csv(pd.DataFrame([{"claim": c.id, "comparison": comp.label, "statistic": comp.statistic,
+                             "estimate": comp.estimate, "ci_lo": comp.lo, "ci_hi": comp.hi,
+                             "criterion": comp.criterion, "unit": comp.unit, "verdict": comp.verdict}
+                            for c in claims for comp in c.comparisons], columns=COMPARISON_COLUMNS),
+              tables / "claim_comparisons.csv")
+    return claims
+
+
+def controls_section(doc: Document, res: Results, tables: Path) -> list:
+    """The claim tests on controls whose verdict is known by construction."""
+    found = K.run_controls(res.by_role())
+    doc.h(3, "Controls of the claim tests")
+    doc.p(prose("paper_controls", summary=K.summary(found)))
+    t = K.table(found)
+    doc.table(["claim", "control", "expected", "verdict", "passed"], t.to_numpy().tolist())
+    write_csv(t, tables / "null_controls.csv")
+    return found
+
+
+def why_section(doc: Document, claims: list, found: list, res: Results) -> None:
+    """For each claim that does not hold or is inconclusive: why, from the results."""
+    items = E.why(claims, found, res.by_role())
+    if not items:
+        return
+    doc.h(3, "Why the claims that do not hold do not")
+    doc.p(prose("paper_why"))
+    doc.ul([f"**{cid}** ({verdict}): " + " ".join(lines) for cid, verdict, lines in items])
+
+
+def verdict_summary(claims: list, res: Results) -> str:
+    """The verdict counts, from the claims table."""
+    counts = verdict_counts(c.verdict for c in claims)
+    ids = {v: [c.id for c in claims if c.verdict == v] for v in VERDICTS}
+    parts = [f"{counts[v]} {v if counts[v] == 1 else PLURAL[v]}"
+             + (f" ({', '.join(ids[v])})" if ids[v] else "") for v in VERDICTS]
+    text = (f"**Verdict summary.** Of the {len(claims)} claims, {parts[0]}, {parts[1]}, {parts[2]} and "
+            f"{parts[3]}.")
+    reps = [int(df["replication"].nunique()) for df in res.by_role().values()]
+    if reps and min(reps) < FEW_REPLICATIONS:
+        text += " " + prose("few_replications", replications=min(reps), few=FEW_REPLICATIONS)
+    return text
+
+
+def tolerances_section(doc: Document) -> None:
+    """Every tolerance of the claim tests, its value and its reason."""
+    doc.h(3, "Tolerances")
+    doc.table(["constant", "value", "reason"],
+              [[f"`{k}`", f"{tolerances.value(k):g}", v] for k, v in tolerances.REASONS.items()], right={1})

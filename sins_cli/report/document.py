@@ -1,0 +1,106 @@
+"""The document model of every report: headings, prose, tables and figures, written as Markdown and HTML.
+
+A report collects blocks in order and writes ``report.md`` and a self-contained
+``report.html`` (figures embedded as PNG data, nothing loaded from outside). The HTML is the
+Markdown rendered by markdown-it-py (CommonMark with its table extension); headings get
+ids from their text. Prose lives in ``templates/<name>.md`` (``string.Template``:
+``$name`` placeholders, ``$$`` for a dollar sign) and is read with :func:`prose`.
+Output is byte-stable: nothing depends on the time or the machine.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import re
+from importlib import resources
+from pathlib import Path
+from string import Template
+
+from markdown_it import MarkdownIt
+
+STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.4;color:#222}"
+         "table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0;display:block;overflow-x:auto}"
+         "th,td{border:1px solid #bbb;padding:0.2em 0.45em;vertical-align:top}th{background:#eee}"
+         "td[style*=right]{white-space:nowrap}img{max-width:100%}code{background:#f3f3f3}"
+         "p>em:only-child{font-size:0.9em}")
+
+
+def prose(name: str, **values) -> str:
+    """The template ``templates/<name>.md`` with its placeholders filled (every one must be given)."""
+    text = (resources.files("sins_cli.report") / "templates" / f"{name}.md").read_text(encoding="utf-8")
+    return Template(text).substitute({k: str(v) for k, v in values.items()}).strip()
+
+
+def slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+
+def _cell(value) -> str:
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+class Document:
+    """An ordered list of Markdown blocks with a title; ``markdown()``, ``html()`` and ``write()``."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self.blocks: list[str] = []
+
+    def h(self, level: int, text: str) -> None:
+        self.blocks.append("#" * level + " " + text)
+
+    def p(self, text: str) -> None:
+        """A paragraph, or several (a template's text)."""
+        self.blocks.append(text.strip())
+
+    def ul(self, items) -> None:
+        self.blocks.append("\n".join(f"- {i}" for i in items))
+
+    def table(self, header, rows, right=None) -> None:
+        """A table; right: the indices of right-aligned (numeric) columns. No rows: '(no results)'."""
+        rows = [list(r) for r in rows]
+        if not rows:
+            self.p("(no results)")
+            return
+        right = set(right or ())
+        lines = ["| " + " | ".join(_cell(h) for h in header) + " |",
+                 "|" + "|".join("---:" if i in right else "---" for i in range(len(header))) + "|"]
+        lines += ["| " + " | ".join(_cell(v) for v in r) + " |" for r in rows]
+        self.blocks.append("\n".join(lines))
+
+    def figure(self, src: str, caption: str, svg: str | None = None) -> None:
+        """An image (a PNG path relative to the report) and its caption (with a link to the SVG if given)."""
+        alt = Path(src).stem
+        link = f" ([SVG]({svg}))" if svg else ""
+        self.blocks.append(f"![{alt}]({src})")
+        self.blocks.append(f"*{caption}*{link}")
+
+    def markdown(self) -> str:
+        return "\n\n".join([f"# {self.title}"] + self.blocks).rstrip() + "\n"
+
+    def html(self, base: Path) -> str:
+        """The Markdown as one HTML page; images under base are embedded as PNG data."""
+        md = MarkdownIt("commonmark", {"html": False}).enable("table")
+        tokens = md.parse(self.markdown())
+        for i, tok in enumerate(tokens):
+            if tok.type == "heading_open":
+                tok.attrSet("id", slug(tokens[i + 1].content))
+            for child in tok.children or ():
+                if child.type == "image":
+                    path = Path(base) / str(child.attrGet("src"))
+                    if path.is_file():
+                        data = base64.b64encode(path.read_bytes()).decode("ascii")
+                        child.attrSet("src", f"data:image/png;base64,{data}")
+        body = md.renderer.render(tokens, md.options, {})
+        return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                f"<title>{html.escape(self.title)}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n"
+                + body + "</body>\n</html>\n")
+
+    def write(self, out: Path, stem: str = "report") -> Path:
+        """Write <out>/<stem>.md and <out>/<stem>.html; returns the Markdown's path."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"{stem}.md").write_text(self.markdown())
+        (out / f"{stem}.html").write_text(self.html(out))
+        return out / f"{stem}.md"

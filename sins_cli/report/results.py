@@ -1,0 +1,105 @@
+"""The results of one report: the Parquet rows and manifests of its experiments, and the paper's Tables 2-3.
+
+A report reads nothing else: ``load_results`` reads the rows and manifests through
+``sins_cli.run.store``; ``paper_tables`` reads the paper's published values
+(``sins_cli/data/paper_tables.csv``). An experiment named ``set1__<swept key>-<value>`` (a
+sweep point) plays set 1, and so on.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import pandas as pd
+
+from sins_cli.analysis.worlds import SINS_POINT, sins_points
+from sins_cli.run.store import load_manifest, read_metrics
+
+ROLES = ("set1", "set2", "set3", "set4")
+PAPER_SYSTEMS = ("static15", "static50", "staticH", "random", "sins")
+
+
+def role_of(experiment: str) -> str:
+    """set1-set4 for an experiment of that grid (also a sweep point: 'set2__max_cases-30'), else ''."""
+    base = re.split(r"__|\[", str(experiment), maxsplit=1)[0]
+    return base if base in ROLES else ""
+
+
+@dataclass
+class Results:
+    """The result rows and manifests of the experiments of one report."""
+
+    results_dir: Path
+    experiments: list
+    frames: dict = field(default_factory=dict)
+    manifests: dict = field(default_factory=dict)
+
+    def present(self) -> list:
+        return [e for e in self.experiments if len(self.frames.get(e, ())) > 0]
+
+    def by_role(self) -> dict:
+        """role -> rows of the first experiment of that role with results."""
+        out = {}
+        for e in self.present():
+            r = role_of(e)
+            if r and r not in out:
+                out[r] = self.frames[e]
+        return out
+
+    def experiment_of(self, role: str) -> str | None:
+        for e in self.present():
+            if role_of(e) == role:
+                return e
+        return None
+
+
+def load_results(results_dir, experiments) -> Results:
+    res = Results(Path(results_dir), [str(e) for e in experiments])
+    for e in res.experiments:
+        res.manifests[e] = load_manifest(results_dir, e)
+        res.frames[e] = read_metrics(results_dir, e)
+    return res
+
+
+def paper_tables() -> pd.DataFrame:
+    """The paper's Tables 2 and 3 (long form: table, clutter, estimator, one column per system)."""
+    text = (resources.files("sins_cli") / "data" / "paper_tables.csv").read_text()
+    return pd.read_csv(io.StringIO(text))
+
+
+def point_key(point: str):
+    """Baselines in the paper's order, then SINS points by (max_cases, max_size, control_interval)."""
+    point = str(point)
+    if point in PAPER_SYSTEMS[:4]:
+        return (0, PAPER_SYSTEMS.index(point), 0, 0, 0, point)
+    m = SINS_POINT.match(point)
+    if m:
+        return (1, 0, int(m["mc"]), int(m["ms"]), int(m["ci"]), point)
+    return (2, 0, 0, 0, 0, point)
+
+
+def sorted_points(df: pd.DataFrame) -> list:
+    return sorted(df["point"].unique(), key=point_key) if len(df) else []
+
+
+def safe_name(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or "x"
+
+
+def set1_systems(df: pd.DataFrame) -> dict:
+    """The paper's five system names (Tables 2-3) -> the set-1 point that plays each (sins: its one SINS point)."""
+    out = {s: s for s in PAPER_SYSTEMS[:4] if s in set(df["point"])}
+    pts = sins_points(df)
+    if pts:
+        out["sins"] = pts[0]
+    return out
+
+
+def write_csv(df: pd.DataFrame, path: Path) -> None:
+    """A table as CSV, byte-stable (10 significant digits, LF line ends)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
