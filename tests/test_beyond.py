@@ -129,6 +129,8 @@ def test_end_to_end_writes_every_section(small_run):
                 "unseen.png"):
         assert (path.parent / fig).is_file() and f"]({fig})" in text
     assert str(root) not in text  # no machine paths in the report
+    html = (path.parent / "report.html").read_text()  # the same document, figures embedded
+    assert html.count("data:image/png;base64,") == 6 and "<h2 id=\"5-unseen-worlds\">" in html
     summary = json.loads((path.parent / "summary.json").read_text())
     assert summary["replications"] == 2 and summary["worlds_per_sequence"] == 5
     # the report's numbers are the results' numbers
