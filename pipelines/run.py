@@ -16,6 +16,7 @@ from pipelines import report as report_stage
 from sins_cli.analysis.estimators import final_table, use_ratio_over
 from sins_cli.config import ConfigError, Name, compose_config, group_options
 from sins_cli.run import stages
+from sins_cli.run.lock import results_lock
 from sins_cli.run.plan import clutter_warnings, plan_run, report_experiments, sweep_runs
 from sins_cli.run.store import MANIFEST, check_writable, experiment_dir, read_metrics
 
@@ -45,6 +46,11 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
     for line in clutter_warnings(plans):
         log(line)
     q = quiet or cfg.quiet
+    with results_lock(cfg.results_dir, wait=bool(cfg.get("wait_for_lock", False))):
+        return _run_locked(cfg, plans, overrides, suffix, staged, single, q, log)
+
+
+def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOutcome:
     outcome = RunOutcome()
     for stage, sov, _tasks in plans:
         outcome.summaries.append(stages.run_stage(stage, sov, quiet=q))
@@ -80,4 +86,5 @@ def report(overrides: list[str], experiment: str = "paper") -> str:
         raise ConfigError(f"results_dir: no results of {', '.join(experiments)} under {str(cfg.results_dir)!r} "
                           f"(run `sins run` first, or set results_dir)")
     check_writable(cfg.reports_dir, "reports_dir")
-    return report_stage.run(overrides, experiments=experiments, name=experiment)
+    with results_lock(cfg.results_dir, wait=bool(cfg.get("wait_for_lock", False))):
+        return report_stage.run(overrides, experiments=experiments, name=experiment)

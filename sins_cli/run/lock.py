@@ -1,0 +1,62 @@
+"""One run per results directory: an advisory lock, ``results_dir/.lock``.
+
+A run takes the lock (``flock``, exclusive, not blocking) before its first write and holds
+it to the end; the operating system releases it when the process ends, however it ends
+(kill -9 included), so a stale lock file never blocks anyone. A second run on the same
+directory stops at once with one line naming the first run's pid, or waits for it with
+``wait_for_lock=true``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+from sins_cli.run.store import StoreError
+
+LOCK_NAME = ".lock"
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: no locking, as before
+    fcntl = None
+
+
+def _holder(path: Path) -> str:
+    try:
+        pid = path.read_text().strip()
+    except OSError:
+        pid = ""
+    return f"pid {pid}" if pid.isdigit() else "another process"
+
+
+@contextlib.contextmanager
+def results_lock(results_dir: str | Path, wait: bool = False, key: str = "results_dir") -> Iterator[Path]:
+    """Hold ``results_dir/.lock`` for the ``with`` block; raise StoreError (one line) when another
+    run holds it and ``wait`` is false. Creates ``results_dir`` (a run writes there anyway)."""
+    root = Path(results_dir)
+    path = root / LOCK_NAME
+    if fcntl is None:
+        yield path
+        return
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as exc:
+        raise StoreError(f"{key}: cannot create the lock {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except OSError as exc:
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise StoreError(f"{key}: {str(root)!r} is in use by another run ({_holder(path)}); wait for it "
+                                 f"to finish, set wait_for_lock=true, or use another results_dir") from None
+            raise StoreError(f"{key}: cannot lock {str(path)!r}: {exc.strerror or exc}") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield path
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
