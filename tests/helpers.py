@@ -1,10 +1,25 @@
-"""Helpers the tests share: configs composed the way the CLI composes them, small histories and libraries."""
+"""Helpers the tests share: configs composed the way the CLI composes them, small histories and
+libraries, good world files and case libraries to corrupt, the CLI in-process and in a subprocess.
+Each helper imports the project itself: conftest's hooks import this module in every run."""
+
+from __future__ import annotations
+
+import re
+import sys
+from collections import Counter
+from pathlib import Path
 
 import numpy as np
 
-from sins_cli.config import compose_config, settings_of
+# a user's mistake costs one line: "error: <key or file>: <what is wrong>"
+LINE = re.compile(r"^error: \S.*?: .+$")
+# the installed entry point, for runs in a subprocess (signals reach it as they reach a shell's)
+SINS = Path(sys.executable).parent / "sins"
+
 
 def settings_for(system: str, *extra: str) -> dict:
+    from sins_cli.config import compose_config, settings_of
+
     return settings_of(compose_config(["experiment=single", f"system={system}", *extra]))
 
 
@@ -31,3 +46,178 @@ def make_library(cases_list, max_cases=None, max_size=None):
         lib.lengths[n] = len(c)
     lib.meta[0] = len(cases_list)
     return lib
+
+
+# --- the CLI, in-process ---------------------------------------------------------------------------
+
+def invoke(*args):
+    from typer.testing import CliRunner
+
+    from sins_cli.cli import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def assert_one_line_error(result, contains: str | None = None) -> str:
+    """Exit 2, no traceback, and exactly one line 'error: <key>: ...' on stderr (returned)."""
+    assert result.exit_code == 2, (result.exit_code, result.output[-2000:], result.exception)
+    assert "Traceback" not in result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and LINE.match(lines[0]), lines
+    if contains is not None:
+        assert contains in lines[0], lines[0]
+    return lines[0]
+
+
+class Ran(Exception):
+    """Raised instead of running a stage (the ``no_run`` fixture): the inputs were accepted."""
+
+
+def check(kind: str, result, results_dir: Path | None = None) -> None:
+    """The outcome of one random input: accepted, or exactly one line 'error: <key>: ...' and exit 2
+    (and then nothing written to results_dir); tallied by kind for the terminal summary."""
+    if isinstance(result.exception, Ran) or (result.exit_code == 0 and result.exception is None):
+        TRIED.record(kind, "accepted")
+        return
+    if result.exit_code == 2 and not result.stderr.strip() and "Usage" in result.stdout:
+        TRIED.record(kind, "help shown")  # a command group given no command prints its help
+        return
+    assert "Traceback" not in result.output, result.output[-3000:]
+    assert result.exit_code == 2, (kind, result.exit_code, repr(result.exception), result.output[-3000:])
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and LINE.match(lines[0]), (kind, lines)
+    if results_dir is not None:
+        assert not results_dir.exists()
+    TRIED.record(kind, "rejected")
+
+
+def run_config(cfg):
+    """Run (or resume) the stage of a composed experiment=single config, as ``sins run`` would."""
+    from sins_cli.run.stages import run_planned
+    from sins_cli.run.tasks import plan_tasks
+
+    return run_planned(cfg, plan_tasks(cfg, []), quiet=True)
+
+
+# --- good inputs, to corrupt ------------------------------------------------------------------------
+
+def good_world() -> dict:
+    """A valid world file: three obstacles, one of them reaching past the world's corner."""
+    return {"format": "sins-world", "version": 1, "width": 50.0, "height": 50.0, "start": [5.0, 5.0],
+            "goal": [45.0, 45.0], "obstacles": [[25.0, 25.0, 5.0], [10.0, 30.0, 3.0], [49.0, 1.0, 4.0]],
+            "clutter": 0.15, "achieved_clutter": 0.149, "seed": "s"}
+
+
+DROP = object()
+
+
+def world_with(**changes) -> dict:
+    """good_world() with some keys changed (or removed: key=DROP)."""
+    d = good_world()
+    for k, v in changes.items():
+        if v is DROP:
+            del d[k]
+        else:
+            d[k] = v
+    return d
+
+
+def good_library(n_cases=3, max_cases=5, max_size=4, seed=0):
+    """A valid case library of random cases, statistics and use counts."""
+    from sins_cli.model.library import new_library
+
+    rng = np.random.default_rng(seed)
+    lib = new_library(max_cases, max_size)
+    for n in range(n_cases):
+        length = int(rng.integers(1, max_size + 1))
+        lib.cases[n, :length] = rng.uniform(0, 1, (length, 8))
+        lib.lengths[n] = length
+        lib.stats[n] = rng.uniform(0, 1, 4)
+        lib.used[n] = rng.integers(0, 9, 2)
+    lib.meta[0] = n_cases
+    return lib
+
+
+# --- what the reliability tests tried, for pytest's terminal summary (tests/conftest.py) ---------------
+
+class Tally:
+    """Inputs tried by kind, their outcomes, and one line per interruption trial."""
+
+    def __init__(self):
+        self.counts: Counter = Counter()
+        self.outcomes: Counter = Counter()
+        self.log: list[str] = []
+
+    def record(self, kind: str, outcome: str) -> None:
+        self.counts[kind] += 1
+        self.outcomes[(kind, outcome)] += 1
+
+    def to_data(self) -> dict:
+        """Plain lists, to travel from an xdist worker to the controller."""
+        return {"counts": [[k, n] for k, n in self.counts.items()],
+                "outcomes": [[k, o, n] for (k, o), n in self.outcomes.items()], "log": list(self.log)}
+
+    def merge(self, data: dict) -> None:
+        for k, n in data["counts"]:
+            self.counts[k] += n
+        for k, o, n in data["outcomes"]:
+            self.outcomes[(k, o)] += n
+        self.log.extend(data["log"])
+
+    def summary_lines(self) -> list[str]:
+        out = []
+        for kind, n in sorted(self.counts.items()):
+            rejected, accepted = self.outcomes[(kind, "rejected")], self.outcomes[(kind, "accepted")]
+            helped = self.outcomes[(kind, "help shown")]
+            out.append(f"{kind:<56} {n:>5}  (one-line error {rejected}, accepted {accepted}"
+                       + (f", help shown {helped})" if helped else ")"))
+        if self.counts:
+            out.append(f"{'total':<56} {sum(self.counts.values()):>5}")
+        return out + self.log
+
+
+TRIED = Tally()
+
+
+# --- crash safety: a small set1 run, started in a subprocess and interrupted ---------------------------
+
+# set1's 20 tasks (2 sequences x 5 systems x 2 replications) of 40 worlds: long enough to be interrupted
+CRASH_GRID = ["experiment=set1", "worlds=40", "replications=2", "quiet=true"]
+METRIC_SORT = ["system", "point", "sequence", "replication", "world_index"]
+
+
+def set1_metrics(results):
+    """Every metric column of a set1 results directory except the wall time, in a fixed row order."""
+    from sins_cli.run import store
+
+    df = store.read_metrics(results, "set1")
+    return df.drop(columns=["time_ms"]).sort_values(METRIC_SORT).reset_index(drop=True)
+
+
+def start_sins_run(args, results):
+    """``sins run ARGS`` in a subprocess, in its own process group (as a shell job is)."""
+    import subprocess
+
+    return subprocess.Popen([str(SINS), "run", *args, f"results_dir={results}",
+                             f"reports_dir={results.parent / 'reports'}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def tasks_done(results) -> int:
+    """How many set1 tasks the manifest lists as finished."""
+    import json
+
+    from sins_cli.run import store
+
+    man = store.experiment_dir(results, "set1") / store.MANIFEST
+    try:
+        return len(json.loads(man.read_text())["tasks"])
+    except FileNotFoundError:
+        return 0
+
+
+def resume_set1(results):
+    """Resume the crash grid in this process (serial): the stage ``sins run`` would run next."""
+    from sins_cli.run.stages import run_stage
+
+    return run_stage("set1", CRASH_GRID + ["executor=serial", f"results_dir={results}"], quiet=True)

@@ -1,0 +1,73 @@
+"""Ctrl-C: ``sins run experiment=set1 ...`` given SIGINT (at its whole process group, as a terminal
+sends it, or at the sins process alone, as ``kill -INT`` does) once a task is saved stops with exit
+130 and one line, keeps the finished tasks, and resumes to the results of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import time
+
+import pandas as pd
+import pytest
+
+from helpers import CRASH_GRID, TRIED, resume_set1, set1_metrics, start_sins_run, tasks_done
+from sins_cli.run import store
+
+MESSAGE = "interrupted: finished tasks are saved; run the same command again to resume"
+
+
+def _interrupt(tmp_path, executor, group: bool, seed: int):
+    """Ctrl-C a run (SIGINT to its whole process group, as a terminal does, or to the sins
+    process alone, as kill -INT does) once its first task is saved; returns (exit code,
+    stderr lines, tasks kept)."""
+    rng = random.Random(seed)
+    results = tmp_path / "results"
+    proc = start_sins_run(CRASH_GRID + [f"executor={executor}"], results)
+    t0 = time.perf_counter()
+    while tasks_done(results) < 1 and proc.poll() is None and time.perf_counter() - t0 < 60:
+        time.sleep(0.005)
+    time.sleep(rng.uniform(0.0, 0.3))
+    if group:
+        os.killpg(proc.pid, signal.SIGINT)
+    else:
+        proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the run had finished before the signal")
+    assert "Traceback" not in out
+    return proc.returncode, err.strip().splitlines(), tasks_done(results), results
+
+
+def _resume_identical(results, reference, done):
+    store.read_metrics(results, "set1")  # what was kept is whole
+    summary = resume_set1(results)
+    assert summary.skipped == done and summary.ran == 20 - done
+    pd.testing.assert_frame_equal(set1_metrics(results), set1_metrics(reference))
+
+
+@pytest.mark.parametrize("executor,group", [("serial", True), ("serial", False), ("local", False)])
+def test_sigint_prints_one_line_and_keeps_finished_tasks(tmp_path, reference, executor, group):
+    code, lines, done, results = _interrupt(tmp_path, executor, group, seed=7)
+    assert code == 130 and lines == [MESSAGE], lines
+    _resume_identical(results, reference, done)
+    TRIED.log.append(f"SIGINT to the {'process group' if group else 'sins process'}, {executor}: exit 130, "
+                     f"one line, {done} of 20 tasks kept, resumed -> identical")
+
+
+def test_ctrl_c_with_local_workers_keeps_finished_tasks(tmp_path, reference):
+    """Ctrl-C at a terminal also reaches the pool's worker processes. The run stops with exit
+    130 and the message, the finished tasks are kept and resume identically. (The workers may
+    print their own interruption, before or, when they are slow to stop, after the message.)"""
+    code, lines, done, results = _interrupt(tmp_path, "local", True, seed=8)
+    assert code == 130 and MESSAGE in lines, lines[-5:]
+    _resume_identical(results, reference, done)
+    TRIED.log.append(f"SIGINT to the process group, local: exit 130, {done} of 20 tasks kept, resumed -> "
+                     f"identical; {len(lines) - 1} lines from the workers besides the message")
+
+
+def test_ctrl_c_with_local_workers_prints_one_line(tmp_path):
+    code, lines, _done, _results = _interrupt(tmp_path, "local", True, seed=9)
+    assert code == 130 and lines == [MESSAGE], lines
