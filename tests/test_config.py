@@ -11,7 +11,7 @@ from sins_cli.config import ConfigError, Name, check_name, compose_config, group
 from sins_cli.config import reference
 from sins_cli.config.checks import check_section, float_keys
 from sins_cli.config.compose import _compose_raw
-from sins_cli.config.schema import SinsConfig, SinsSettings
+from sins_cli.config.schema import SinsConfig, SinsSettings, SystemSpec
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -141,3 +141,18 @@ def test_messages_name_the_key_and_the_rule(override, message):
 
 def test_every_sins_setting_is_a_field():
     assert set(compose_config([]).sins) == {f.name for f in dataclasses.fields(SinsSettings)}
+
+
+def test_schema_words_are_the_kernels():
+    """The config words the schema allows are the ones model.names maps to kernel codes."""
+    from sins_cli.config.schema import PARAM_NAMES
+    from sins_cli.model import names
+
+    choices = {f.name: f.metadata.get("choices") for f in dataclasses.fields(SinsSettings)}
+    assert PARAM_NAMES == names.PARAM_NAMES
+    assert set(choices["rho_velocity"]) == set(names.RHO_READINGS)
+    assert set(choices["reinforce_weights"]) == set(names.WEIGHT_READINGS)
+    assert set(choices["reinforce_align"]) == set(names.ALIGN_READINGS)
+    assert set(choices["retrieval"]) == set(names.RETRIEVAL_MODES)
+    kinds = {f.name: f.metadata.get("choices") for f in dataclasses.fields(SystemSpec)}["kind"]
+    assert set(kinds) == set(names.SYSTEM_KINDS)

@@ -16,7 +16,7 @@ range is ``kind="range"`` with the ``floor`` its min may not go under.
 from __future__ import annotations
 
 from dataclasses import MISSING as _NO_DEFAULT
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING
@@ -32,7 +32,6 @@ MAX_ATTEMPTS = 10_000_000  # world.max_attempts
 MAX_WORKERS = 1_024        # executor.workers
 MAX_OBSTACLES = 100_000    # obstacles a random world may need at the largest clutter
 MIN_DIRECTIONS = 0.05      # fraction of directions in which start and goal must fit
-PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
 GRID_KEYS = ("sins.max_cases", "sins.max_size", "sins.control_interval")
 GROUPS = ("world", "robot", "system", "experiment", "executor")
 
@@ -58,6 +57,10 @@ class ParamsConfig:
     noise_gain: List[float] = key("range of NOISE's gain (section 2.2)", kind="range", floor=0)
     noise_persistence: List[float] = key("range of NOISE's persistence [steps] (section 2.2)", kind="range",
                                          floor=1)
+
+
+# the four schema parameters, as the fields above (tests/test_config.py: the kernels' order, model.names)
+PARAM_NAMES = tuple(f.name for f in fields(ParamsConfig))
 
 
 @dataclass
