@@ -15,7 +15,7 @@ from pathlib import Path
 
 import typer
 
-from sins_cli.cli.errors import OneLineGroup, guard, overrides_of
+from sins_cli.cli.errors import OneLineGroup, guard, overrides_of, stop_on_signals
 
 EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 
@@ -185,4 +185,5 @@ def bench(ctx: typer.Context, quick: bool = typer.Option(False, help="A short wo
 
 
 def main() -> None:
+    stop_on_signals()
     app()

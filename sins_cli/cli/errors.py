@@ -10,12 +10,39 @@ import errno
 import functools
 import os
 import re
+import signal
 import sys
 
 import typer
 from typer.core import TyperGroup
 
 INTERRUPTED = "interrupted: finished tasks are saved; run the same command again to resume"
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, handled like Ctrl-C: the executors stop their workers, finished
+    tasks stay saved; the exit code is 128 + the signal's number (143 for SIGTERM)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _terminate(signum, _frame):
+    for sig in STOP_SIGNALS:  # a second signal must not cut the clean-up short
+        signal.signal(sig, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
+def stop_on_signals() -> None:
+    """SIGTERM and SIGHUP stop a command the way Ctrl-C does (the ``sins`` entry point only)."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _terminate)
+
+
+def exit_code_of(interrupt: KeyboardInterrupt) -> int:
+    return 128 + interrupt.signum if isinstance(interrupt, Terminated) else 130
 
 
 def user_errors() -> tuple[type, ...]:
@@ -109,6 +136,9 @@ class OneLineGroup(TyperGroup):
         except typer.Abort:
             typer.echo(INTERRUPTED, err=True)
             rv = 130
+        except KeyboardInterrupt as exc:  # a signal outside any command (while parsing, say)
+            typer.echo(INTERRUPTED, err=True)
+            rv = exit_code_of(exc)
         except BrokenPipeError:
             rv = quiet_broken_pipe()
         except Exception as exc:
@@ -137,9 +167,9 @@ def guard(fn):
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             typer.echo(INTERRUPTED, err=True)
-            raise typer.Exit(130)
+            raise typer.Exit(exit_code_of(exc))
         except Exception as exc:
             if isinstance(exc, user_errors()):
                 fail(str(exc))
