@@ -25,6 +25,8 @@ reports_dir: reports
 overwrite: false
 # print plain log lines instead of progress bars
 quiet: false
+# a run on a results_dir another run holds waits for it (else it stops with one line)
+wait_for_lock: false
 
 # allowed range [min, max] of each schema parameter; outputs are normalised by it
 params:

@@ -1,4 +1,4 @@
-"""Issue 8, beyond the paper: the questions a modern reader asks (docs/beyond.md).
+"""Beyond the paper: the questions a modern reader asks (docs/beyond.md).
 
 1. shortest: the true shortest collision-free path (``sins_cli/shortest.py``) beside the
    paper's Euclidean optimum; the columns ``shortest_distance`` and

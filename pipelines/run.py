@@ -46,7 +46,7 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
     for line in clutter_warnings(plans):
         log(line)
     q = quiet or cfg.quiet
-    with results_lock(cfg.results_dir, wait=bool(cfg.get("wait_for_lock", False))):
+    with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
         return _run_locked(cfg, plans, overrides, suffix, staged, single, q, log)
 
 
@@ -86,5 +86,5 @@ def report(overrides: list[str], experiment: str = "paper") -> str:
         raise ConfigError(f"results_dir: no results of {', '.join(experiments)} under {str(cfg.results_dir)!r} "
                           f"(run `sins run` first, or set results_dir)")
     check_writable(cfg.reports_dir, "reports_dir")
-    with results_lock(cfg.results_dir, wait=bool(cfg.get("wait_for_lock", False))):
+    with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
         return report_stage.run(overrides, experiments=experiments, name=experiment)

@@ -1,4 +1,4 @@
-"""Regenerate tests/data/reference_metrics.csv, the regression reference of issue 6.
+"""Regenerate tests/data/reference_metrics.csv, the regression reference.
 
 A REGRESSION REFERENCE, not an independent truth: the metric columns of a small seeded
 grid as produced by the kernels before they were optimised. test_reference.py checks that

@@ -143,7 +143,8 @@ def test_nothing_is_loaded_with_pickle(tmp_path, monkeypatch):
     (tmp_path / "p.json").write_bytes(pickle.dumps({"a": 1}))
     with pytest.raises(WorldFileError):
         load_world(tmp_path / "p.json")
-    for f in ("model/world.py", "model/library.py", "model/files.py", "run/store.py", "config/compose.py"):
+    for f in ("model/world.py", "model/library.py", "model/files.py", "model/importers.py", "run/store.py",
+              "config/compose.py", "config/inputs.py"):
         text = (Path(__file__).resolve().parent.parent / "sins_cli" / f).read_text()
         assert "import pickle" not in text and "allow_pickle=True" not in text and "read_pickle" not in text
 

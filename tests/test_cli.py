@@ -341,8 +341,8 @@ def test_cached_composition_equals_hydra_compose():
         assert got[0] == got[1], ov
 
 
-def test_bench_quick_writes_every_key_of_issue_6(tmp_path):
-    """`sins bench --quick` runs and writes bench.json with the keys issue 6 lists (its
+def test_bench_quick_writes_every_key(tmp_path):
+    """`sins bench --quick` runs and writes bench.json with the keys the performance section lists (its
     numbers are measurements, so only their presence and sign are checked here)."""
     import json
 

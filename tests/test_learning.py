@@ -108,7 +108,7 @@ def test_ties_go_to_the_lowest_case_then_the_lowest_position():
 @given(seed=st.integers(0, 10**6), n_cases=st.integers(1, 6), max_size=st.integers(1, 17),
        intervals=st.integers(1, 25), coarse=st.booleans())
 def test_incremental_retrieval_equals_the_scan_bit_for_bit(seed, n_cases, max_size, intervals, coarse):
-    """The incremental search (issue 6) gives exactly the SM and the (n, p) of the scan over
+    """The incremental search gives exactly the SM and the (n, p) of the scan over
     similarity_metric, interval after interval, while cases change (marked not fresh) between
     intervals; coarse values (multiples of 1/4) make ties common."""
     rng = np.random.default_rng(seed)

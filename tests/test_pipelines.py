@@ -1,4 +1,4 @@
-"""Pipeline stages (issue 4): the paper's grids, resuming, executors, recomputation, readers.
+"""Pipeline stages: the paper's grids, resuming, executors, recomputation, readers.
 
 - each stage plans the paper's grid: set1 2 sequences x 5 systems x R, set2 2 x (4 + 16) x R,
   set3 1 x (4 + 4) x R, set4 1 x (4 + 4) x R;

@@ -1,4 +1,4 @@
-"""Optimisations keep results identical (issue 6): the metric columns of a small seeded grid
+"""Optimisations keep results identical: the metric columns of a small seeded grid
 equal the stored regression reference (tests/data/reference_metrics.csv, produced by
 tests/make_reference.py before the kernels were optimised)."""
 

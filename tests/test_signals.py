@@ -50,7 +50,8 @@ def clean(tmp_path_factory):
     return _metrics(results)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP], ids=["SIGTERM", "SIGHUP"])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, pytest.param(signal.SIGHUP, marks=pytest.mark.slow)],
+                         ids=["SIGTERM", "SIGHUP"])
 def test_stop_signal_is_one_line_no_orphans_and_resumes(tmp_path, clean, sig):
     results, reports = tmp_path / "results", tmp_path / "reports"
     args = [str(SINS), "run", *GRID, "executor=local", "executor.workers=2", f"results_dir={results}",

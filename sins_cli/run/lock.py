@@ -4,7 +4,8 @@ A run takes the lock (``flock``, exclusive, not blocking) before its first write
 it to the end; the operating system releases it when the process ends, however it ends
 (kill -9 included), so a stale lock file never blocks anyone. A second run on the same
 directory stops at once with one line naming the first run's pid, or waits for it with
-``wait_for_lock=true``.
+``wait_for_lock=true``. A run that created ``results_dir`` and wrote nothing into it
+(it failed before its first task) removes it again.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def results_lock(results_dir: str | Path, wait: bool = False, key: str = "result
     if fcntl is None:
         yield path
         return
+    created = [d for d in (root, *root.parents) if not d.exists()]  # innermost first
     try:
         root.mkdir(parents=True, exist_ok=True)
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
@@ -59,4 +61,9 @@ def results_lock(results_dir: str | Path, wait: bool = False, key: str = "result
         os.write(fd, f"{os.getpid()}\n".encode())
         yield path
     finally:
+        if created and [p.name for p in root.iterdir()] == [LOCK_NAME]:
+            path.unlink()  # a run that wrote nothing leaves nothing behind
+            for d in created:
+                with contextlib.suppress(OSError):
+                    d.rmdir()
         os.close(fd)  # closing the descriptor releases the lock

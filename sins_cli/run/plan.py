@@ -11,7 +11,7 @@ import itertools
 import re
 import socket
 
-from sins_cli.config import ConfigError, compose_config, parse_override
+from sins_cli.config import ConfigError, compose_config, parse_address, parse_override
 from sins_cli.model.simulate import world_at
 from sins_cli.run.executors import ExecutorError
 from sins_cli.run.tasks import Task, plan_tasks
@@ -126,11 +126,9 @@ def check_executor(cfg) -> None:
         raise ExecutorError("executor: dask.distributed is not installed") from None
     if not exe.address:
         return
-    m = re.match(r"^(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[^\]]+\]|[^:/]+)(?::(?P<port>\d+))?$", str(exe.address))
-    if m is None or (m.group("scheme") or "tcp") not in ("tcp", "tls", "ws", "wss"):
+    scheme, host, port = parse_address(str(exe.address))
+    if scheme not in ("tcp", "tls", "ws", "wss"):  # no socket to try (ucx, inproc)
         return
-    host = m.group("host").strip("[]")
-    port = int(m.group("port") or 8786)
     try:
         socket.create_connection((host, port), timeout=5).close()
     except OSError as exc:
