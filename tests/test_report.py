@@ -28,8 +28,8 @@ from sins_cli.analysis.bootstrap import paired_bootstrap
 from sins_cli.analysis.verdicts import all_of, any_of, verdict
 from sins_cli.run import store
 from sins_cli.report.paper import build_report, load_results
-from sins_cli.model.seeding import world_seed, world_seed_sequence
-from sins_cli.model.world import generate_world
+from sins_cli.model.seeding import world_seed
+from sins_cli.model.simulate import world_of_seed
 
 EXPERIMENTS = ["set1", "set2", "set3", "set4"]
 REPS = 3
@@ -109,14 +109,10 @@ def zlib_key(text: str) -> int:
     return zlib.crc32(text.encode())
 
 
-class _Attr(dict):
-    __getattr__ = dict.__getitem__
-
-
 def _trace(rows: pd.DataFrame, world_index: int, point: str, rep: int) -> pd.DataFrame:
     """A straight path from the regenerated world's start to its goal, with drifting parameters."""
     r = rows[rows["world_index"] == world_index].iloc[0]
-    w = generate_world(world_seed_sequence(int(r["world_seed"])), _Attr({**WORLD, "clutter": float(r["clutter"])}))
+    w = world_of_seed(WORLD, int(r["world_seed"]), float(r["clutter"]))
     n = 30
     t = np.linspace(0, 1, n + 1)
     return pd.DataFrame({"point": point, "replication": rep, "world_index": world_index, "step": np.arange(n + 1),

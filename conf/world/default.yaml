@@ -20,7 +20,7 @@ allow_overlap: true
 # failed placements before the generator gives up and records the clutter reached
 max_attempts: 10000
 # add the columns shortest_distance (the true shortest collision-free start-goal path around the
-# obstacles, inf when the goal is enclosed; sins_cli/shortest.py) and actual_shortest_ratio
+# obstacles, inf when the goal is enclosed; sins_cli/kernels/shortest.py) and actual_shortest_ratio
 # (distance / shortest_distance); false leaves them NaN. Costs ~0.01-0.05 ms per default world.
 shortest_path: true
 # a world file to use instead of random worlds (JSON, see sins_cli/world.py)

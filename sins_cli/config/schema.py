@@ -149,7 +149,7 @@ class WorldConfig:
     max_attempts: int = key("failed placements before the generator gives up and records the clutter reached",
                             lo=1, hi=MAX_ATTEMPTS)
     shortest_path: bool = key("add the columns shortest_distance (the true shortest collision-free path, "
-                              "sins_cli/shortest.py) and actual_shortest_ratio; false leaves them NaN")
+                              "sins_cli/kernels/shortest.py) and actual_shortest_ratio; false leaves them NaN")
     file: Optional[str] = key("a world file (sins-world JSON) to use instead of random worlds", kind="path")
 
 
