@@ -47,6 +47,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from sins_cli.model.files import write_text
+
 # (config key, baseline, alternatives, why the baseline is the baseline)
 FACTORS = (
     ("sins.reinforce_align", "printed", ["next"], "the paper's print (D11)"),
@@ -249,7 +251,7 @@ def write_doc(path: Path, runs: pd.DataFrame, decisions, statics: pd.DataFrame, 
     lines += ["", "Only averaging over all worlds keeps the quotient at the mean optimal distance wherever worlds go "
               "unsolved, as the paper's columns do: `estimators.ratio_over=all` is the default."]
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -71,6 +71,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sins_cli.model.files import write_text
+
 SYSTEMS = ("static15", "static50", "staticH")
 CLUTTERS = (0.15, 0.5)
 CELLS = ("solved", "steps", "distance", "ratio", "collisions")
@@ -452,7 +454,7 @@ def write_report(path: Path, best: dict, stats: dict, stage1: list, stage2: list
     for r in sorted(stage1, key=lambda r: r["score"]):
         lines.append(f"| {_geom_text(r['geometry'])} | {r['score']:.2f} | {len(r['failures'])} |")
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
 
 
 def main(quick: bool = False, workers: int = 2, out: str = "docs/calibration.md", overrides: list[str] | None = None,
@@ -499,7 +501,7 @@ def finish(best, stage1, stage2, stage3, b, base, out, t0):
     stats = verify(best["geometry"], best["params"], b["verify_worlds"], b["verify_seeds"], base)
     wall = time.time() - t0
     write_report(Path(out), best, stats, stage1, stage2, stage3, b, wall)
-    Path(out).with_suffix(".json").write_text(json.dumps(
+    write_text(Path(out).with_suffix(".json"), json.dumps(
         {"best": best, "verification": {f"{c}|{n}": v for (c, n), v in stats.items()},
          "orderings": [{"ordering": d, "pass": ok, "ours": det} for d, ok, det in orderings(stats)],
          "verification_score": total_score(stats), "budget": b, "wall_seconds": wall,

@@ -29,16 +29,31 @@ def atomic_write_bytes(path: Path, write) -> None:
     """Write via a hidden temporary file, fsync it, rename it into place and fsync
     the directory: a reader never sees a partial file, and a finished file survives
     a crash of the process or of the machine (about 0.5 ms per file here)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
+    path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         write(tmp)
         fsync_path(tmp)
         os.replace(tmp, path)
         fsync_path(path.parent, directory=True)
+    except OSError as exc:  # a full disk, say: the message names the file we could not write
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+def write_text(path: Path, text: str) -> None:
+    """A text file (UTF-8), written atomically."""
+    atomic_write_bytes(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def save_figure_file(fig, path: Path, **kwargs) -> None:
+    """A matplotlib figure, written atomically (the format from the final name's suffix)."""
+    path = Path(path)
+    fmt = path.suffix.lower().lstrip(".") or "png"
+    atomic_write_bytes(path, lambda tmp: fig.savefig(tmp, format=fmt, **kwargs))
 
 
 def write_table(table: pa.Table, path: Path) -> None:

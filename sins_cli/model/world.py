@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sins_cli.model.files import write_text
+
 FORMAT = "sins-world"
 VERSION = 1
 
@@ -140,7 +142,7 @@ def generate_world(seed_sequence: np.random.SeedSequence, wcfg) -> World:
 
 
 def save_world(world: World, path: str | Path) -> None:
-    Path(path).write_text(json.dumps(world.to_dict(), indent=1) + "\n")
+    write_text(Path(path), json.dumps(world.to_dict(), indent=1) + "\n")
 
 
 def _number(value, what: str) -> float:

@@ -19,6 +19,8 @@ from string import Template
 
 from markdown_it import MarkdownIt
 
+from sins_cli.model.files import write_text
+
 STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.4;color:#222}"
          "table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0;display:block;overflow-x:auto}"
          "th,td{border:1px solid #bbb;padding:0.2em 0.45em;vertical-align:top}th{background:#eee}"
@@ -101,6 +103,6 @@ class Document:
         """Write <out>/<stem>.md and <out>/<stem>.html; returns the Markdown's path."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / f"{stem}.md").write_text(self.markdown())
-        (out / f"{stem}.html").write_text(self.html(out))
+        write_text(out / f"{stem}.md", self.markdown())
+        write_text(out / f"{stem}.html", self.html(out))
         return out / f"{stem}.md"

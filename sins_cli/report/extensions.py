@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from sins_cli.model.files import write_text
 from sins_cli.analysis.bootstrap import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, FEW_REPLICATIONS
 from sins_cli.report.document import Document, prose
 from sins_cli.report.extensions_sections import (section_ablations, section_shortest, section_static_best,
@@ -50,5 +51,5 @@ def build_report(results_dir, reports_dir, meta: dict | None = None) -> Path:
     section_ablations(doc, data, meta, boot, outdir, summary)
     section_unseen(doc, data, meta, boot, outdir, summary)
     path = doc.write(outdir)
-    (outdir / "summary.json").write_text(json.dumps(summary, indent=1, sort_keys=True, default=float) + "\n")
+    write_text(outdir / "summary.json", json.dumps(summary, indent=1, sort_keys=True, default=float) + "\n")
     return path

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from sins_cli.model.files import save_figure_file  # noqa: E402
 from sins_cli.model.library import VALUE_NAMES  # noqa: E402
 
 # byte-stable output: no dates or random ids in the files
@@ -23,7 +24,7 @@ def save_figure(fig, path: str | Path) -> None:
     kwargs = {"metadata": SAVE_META.get(ext, {})}
     if ext == "svg":
         plt.rcParams["svg.hashsalt"] = "sins"
-    fig.savefig(path, dpi=110, bbox_inches="tight", **kwargs)
+    save_figure_file(fig, path, dpi=110, bbox_inches="tight", **kwargs)
     plt.close(fig)
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.analysis.worlds import SINS_POINT, sins_points
+from sins_cli.model.files import write_text
 from sins_cli.run.store import load_manifest, read_metrics
 
 ROLES = ("set1", "set2", "set3", "set4")
@@ -102,4 +103,4 @@ def set1_systems(df: pd.DataFrame) -> dict:
 def write_csv(df: pd.DataFrame, path: Path) -> None:
     """A table as CSV, byte-stable (10 significant digits, LF line ends)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))
+    write_text(path, df.to_csv(index=False, float_format="%.10g", lineterminator="\n"))

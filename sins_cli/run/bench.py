@@ -25,6 +25,7 @@ from numba import njit
 
 from sins_cli.kernels.retrieval import retrieve_best_case
 from sins_cli.kernels.rng import next_uniform
+from sins_cli.model.files import write_text
 
 
 def _kernel_rate(system: str, clutter: float, worlds: int, extra: list[str], repeats: int = 5) -> dict:
@@ -191,5 +192,5 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
         table.add_row(key, _fmt(value),
                       "" if tgt is None else f"{tgt[0]} {tgt[1]:,.0f}" if tgt[1] >= 100 else f"{tgt[0]} {tgt[1]}", met)
     Console(width=120).print(table)
-    Path(out).write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    write_text(Path(out), json.dumps(result, indent=1, sort_keys=True) + "\n")
     return result
