@@ -2,3 +2,5 @@
 name: local
 workers: 0
 address: null
+# seconds a dask scheduler at address has to complete dask's handshake
+timeout: 10.0

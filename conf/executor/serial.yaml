@@ -2,3 +2,5 @@
 name: serial
 workers: 1
 address: null
+# seconds a dask scheduler at address has to complete dask's handshake
+timeout: 10.0

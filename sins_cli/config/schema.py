@@ -213,6 +213,8 @@ class ExecutorConfig:
     workers: int = key("worker processes; 0 means all cores", lo=0, hi=MAX_WORKERS)
     address: Optional[str] = key("a running dask scheduler (tcp://host:8786), or null for a LocalCluster",
                                  kind="address")
+    timeout: float = key("seconds a dask scheduler at executor.address has to complete dask's handshake",
+                         gt=0.0, hi=3600.0)
 
 
 @dataclass

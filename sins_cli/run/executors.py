@@ -94,7 +94,7 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def run_dask(tasks: list[Task], workers: int, address: str | None) -> Iterator[TaskResult]:
+def run_dask(tasks: list[Task], workers: int, address: str | None, timeout: float = 10.0) -> Iterator[TaskResult]:
     try:
         from dask.distributed import Client, LocalCluster, as_completed
     except ImportError as exc:  # pragma: no cover - dask is a dependency
@@ -102,7 +102,7 @@ def run_dask(tasks: list[Task], workers: int, address: str | None) -> Iterator[T
     cluster = None
     try:
         if address:
-            client = Client(address, timeout="10s")
+            client = Client(address, timeout=f"{timeout}s")
         else:
             cluster = LocalCluster(n_workers=_workers(workers), threads_per_worker=1, processes=True,
                                    dashboard_address=None)
@@ -130,5 +130,6 @@ def run_tasks(tasks: list[Task], executor: dict) -> Iterator[TaskResult]:
     if name == "local":
         return run_local(tasks, int(executor.get("workers") or 0))
     if name == "dask":
-        return run_dask(tasks, int(executor.get("workers") or 0), executor.get("address"))
+        return run_dask(tasks, int(executor.get("workers") or 0), executor.get("address"),
+                        float(executor.get("timeout") or 10.0))
     raise ExecutorError(f"executor.name: unknown executor {name!r}")

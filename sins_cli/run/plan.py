@@ -10,6 +10,8 @@ from __future__ import annotations
 import itertools
 import re
 import socket
+import subprocess
+import sys
 
 from sins_cli.config import ConfigError, compose_config, parse_address, parse_override
 from sins_cli.model.simulate import world_at
@@ -129,11 +131,36 @@ def check_executor(cfg) -> None:
     scheme, host, port = parse_address(str(exe.address))
     if scheme not in ("tcp", "tls", "ws", "wss"):  # no socket to try (ucx, inproc)
         return
+    timeout = float(exe.timeout)
     try:
-        socket.create_connection((host, port), timeout=5).close()
+        socket.create_connection((host, port), timeout=min(5.0, timeout)).close()
     except OSError as exc:
         raise ExecutorError(f"executor.address: cannot reach the dask scheduler at {str(exe.address)!r}: "
                             f"{exc.strerror or exc or type(exc).__name__}") from None
+    check_dask_handshake(str(exe.address), timeout)
+
+
+HANDSHAKE = """
+import sys
+from distributed import Client
+Client(sys.argv[1], timeout=sys.argv[2] + "s").close()
+"""
+
+
+def check_dask_handshake(address: str, timeout: float) -> None:
+    """The listener at ``address`` must complete dask's handshake within ``timeout`` seconds: a
+    port that answers but is no dask scheduler (an HTTP server, say) would hang a Client for good.
+    The handshake runs in a child process, killed when the time is up."""
+    try:
+        res = subprocess.run([sys.executable, "-c", HANDSHAKE, address, repr(timeout)], capture_output=True,
+                             text=True, timeout=timeout + 5.0)
+    except subprocess.TimeoutExpired:
+        raise ExecutorError(f"executor.address: {address!r} did not complete dask's handshake within "
+                            f"{timeout:g} s (executor.timeout); is it a dask scheduler?") from None
+    if res.returncode != 0:
+        last = (res.stderr.strip().splitlines() or ["no answer"])[-1]
+        raise ExecutorError(f"executor.address: {address!r} did not complete dask's handshake within "
+                            f"{timeout:g} s (executor.timeout): {last}")
 
 
 def clutter_warnings(plans: list[Plan]) -> list[str]:
