@@ -25,6 +25,8 @@ reports_dir: reports
 overwrite: false
 # print plain log lines instead of progress bars
 quiet: false
+# run even when the results would not fit the free space of results_dir's disk
+force: false
 # a run on a results_dir another run holds waits for it (else it stops with one line)
 wait_for_lock: false
 

@@ -17,7 +17,8 @@ from sins_cli.analysis.estimators import final_table, use_ratio_over
 from sins_cli.config import ConfigError, Name, compose_config, group_options
 from sins_cli.run import stages
 from sins_cli.run.lock import results_lock
-from sins_cli.run.plan import clutter_warnings, plan_run, report_experiments, sweep_runs
+from sins_cli.run.plan import (check_room, clutter_warnings, estimate, plan_run, report_experiments,
+                               sweep_runs)
 from sins_cli.run.store import MANIFEST, check_writable, experiment_dir, read_metrics
 
 
@@ -40,12 +41,16 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
     cfg, plans = plan_run(overrides, suffix)
     staged = len(cfg.experiment.stages) > 0
     single = not staged and (cfg.experiment.name == "single" or plans[0][0] == "single")
+    q = quiet or cfg.quiet
+    est = estimate(cfg, plans)
+    if not q:
+        log(est.line())
     check_writable(cfg.results_dir)
+    check_room(cfg, est)
     if not single:
         check_writable(cfg.reports_dir, "reports_dir")
     for line in clutter_warnings(plans):
         log(line)
-    q = quiet or cfg.quiet
     with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
         return _run_locked(cfg, plans, overrides, suffix, staged, single, q, log)
 

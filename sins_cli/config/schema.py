@@ -232,6 +232,7 @@ class SinsConfig:
     reports_dir: str = key("where reports go", kind="path")
     overwrite: bool = key("recompute tasks even when the manifest says they are done")
     quiet: bool = key("print plain log lines instead of progress bars")
+    force: bool = key("run even when the results would not fit the free space of results_dir's disk")
     wait_for_lock: bool = key("a run on a results_dir another run holds waits for it (else it stops with one line)")
     params: ParamsConfig = part(ParamsConfig, "allowed range [min, max] of each schema parameter (section 2.2)")
     systems: Dict[str, SystemSpec] = key("the systems by name: static15, static50, staticH (calibrated, "

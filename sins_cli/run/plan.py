@@ -8,14 +8,20 @@ executor. Sweeps (``key=a,b``) expand Hydra-style into one experiment per point.
 from __future__ import annotations
 
 import itertools
+import json
+import os
 import re
+import shutil
 import socket
 import subprocess
 import sys
+from dataclasses import dataclass
+from pathlib import Path
 
 from sins_cli.config import ConfigError, compose_config, parse_address, parse_override
 from sins_cli.model.simulate import world_at
 from sins_cli.run.executors import ExecutorError
+from sins_cli.run.store import MANIFEST, StoreError, experiment_dir
 from sins_cli.run.tasks import Task, plan_tasks
 
 DEFAULT_EXPERIMENT = "paper"
@@ -194,3 +200,88 @@ def report_experiments(cfg, experiment: str, groups: set[str]) -> list[str]:
     if len(cfg.experiment.stages) and experiment in groups:
         return [str(s) for s in cfg.experiment.stages]
     return [experiment]
+
+
+# --- a look before the run: its size and time -----------------------------------------------------
+
+ROW_BYTES = 64             # a metrics row in Parquet (about 58 B in a million-row file)
+FILE_BYTES = 48 * 1024     # a task's file overhead (schema, metadata, footer), and its case library
+TRACE_ROW_BYTES = 48       # one step of a trace
+WORLDS_PER_S = 3_000       # a conservative pipeline rate per worker on a 2 GHz core
+ROOM_SHARE = 0.95          # of the free space a run may fill
+
+
+@dataclass
+class Estimate:
+    """What the tasks still to run would write and take."""
+
+    tasks: int
+    worlds: int
+    bytes: int
+    seconds: float
+
+    def line(self) -> str:
+        return (f"plan: {self.tasks:,} tasks to run, {self.worlds:,} worlds, about {human_bytes(self.bytes)} of "
+                f"results, about {human_seconds(self.seconds)}")
+
+
+def human_bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:,.0f} {unit}" if unit == "B" else f"{n:,.1f} {unit}"
+        n /= 1000
+    return f"{n:,.1f} TB"
+
+
+def human_seconds(s: float) -> str:
+    if s < 1:
+        return "under a second"
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    if s < 2 * 86400:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:,.0f} days"
+
+
+def _done_hashes(results_dir, experiment: str) -> dict:
+    """The manifest's task -> config hash, read without touching anything (the stage checks it again)."""
+    path = experiment_dir(results_dir, experiment) / MANIFEST
+    try:
+        tasks = json.loads(path.read_text()).get("tasks", {})
+        return {k: v.get("config_hash") for k, v in tasks.items() if isinstance(v, dict)}
+    except (OSError, ValueError, AttributeError):
+        return {}
+
+
+def estimate(cfg, plans: list[Plan]) -> Estimate:
+    """The tasks not already done (same config hash in the manifest), their worlds, the bytes they
+    would write (rows, files, case libraries, traces) and a rough wall time on the executor."""
+    tasks = worlds = size = 0
+    for _stage, _sov, planned in plans:
+        done = {} if cfg.overwrite else _done_hashes(cfg.results_dir, planned[0].experiment) if planned else {}
+        for t in planned:
+            if done.get(t.task_id) == t.config_hash:
+                continue
+            tasks += 1
+            worlds += t.n_worlds
+            size += FILE_BYTES + ROW_BYTES * t.n_worlds
+            if t.settings["system"]["kind"] == "sins":
+                size += FILE_BYTES
+            size += TRACE_ROW_BYTES * (int(t.settings["max_steps"]) + 1) * len(t.trace_worlds)
+    workers = 1 if cfg.executor.name == "serial" else (int(cfg.executor.workers) or os.cpu_count() or 1)
+    return Estimate(tasks, worlds, size, worlds / (WORLDS_PER_S * workers))
+
+
+def check_room(cfg, est: Estimate) -> None:
+    """Refuse (one line) a run whose results would not fit the free space of results_dir's disk,
+    unless ``force=true``."""
+    where = Path(cfg.results_dir).absolute()
+    while not where.exists() and where.parent != where:
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    if est.bytes > ROOM_SHARE * free and not cfg.force:
+        raise StoreError(f"results_dir: the run would write about {human_bytes(est.bytes)} but {str(where)!r} has "
+                         f"{human_bytes(free)} free ({est.tasks:,} tasks, {est.worlds:,} worlds); reduce worlds or "
+                         f"replications, or set force=true")

@@ -19,7 +19,7 @@ import pandas as pd
 from sins_cli.config import compose_config, config_hash, settings_of
 
 # settings that do not change a task's results
-_NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "wait_for_lock", "executor", "replications", "experiment", "trace",
+_NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "replications", "experiment", "trace",
                 "estimators")
 
 
