@@ -103,6 +103,27 @@ def world_show(ctx: typer.Context,
         typer.echo(line)
 
 
+@world_app.command("replay", context_settings=EXTRA)
+@guard
+def world_replay(ctx: typer.Context,
+                 out: Path = typer.Option(..., help="The animation: .gif, .html (offline player) or .mp4 (ffmpeg)."),
+                 experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, single)."),
+                 sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
+                 replication: int = typer.Option(0, min=0, help="Replication."),
+                 index: int = typer.Option(0, min=0, help="World index in the sequence."),
+                 seed: int = typer.Option(None, min=0, help="A world_seed from a results row (overrides the above)."),
+                 file: Path = typer.Option(None, help="Replay on this world file instead."),
+                 system: str = typer.Option("sins", help="The system to run on the world."),
+                 frames: int = typer.Option(120, help="Frames, spread evenly over the steps (at least 2).")):
+    """Animate one system's run on any world of any run: its path (coloured by SINS's case in use), the
+    obstacles it senses, its four schema parameters and, for SINS, the case's match position."""
+    from sins_cli.inspection.animate import replay_world
+
+    for line in replay_world(overrides_of(ctx), out, experiment, sequence, replication, index, seed, file,
+                             system, frames):
+        typer.echo(line)
+
+
 @world_app.command("import")
 @guard
 def world_import(path: Path = typer.Argument(..., help="A ROS map_server .yaml (with its PGM/PNG image), an "

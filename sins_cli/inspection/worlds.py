@@ -47,6 +47,31 @@ def world_of_run(cfg, experiment: str, sequence: str | None, replication: int, i
     return seed, world_of_seed(dict(cfg.world), seed, clutter)
 
 
+def chosen_world(overrides: list[str], experiment: str, sequence: str | None, replication: int, index: int,
+                 seed: int | None, file: Path | None):
+    """The world the ``sins world`` options name: (the composed config, its world_seed or None
+    for a file, the world). ``overrides`` carry no ``experiment=``."""
+    cfg = compose_config(overrides + [f"experiment={experiment}"])
+    if file is not None:
+        try:
+            return cfg, None, load_world(file)
+        except WorldFileError as exc:
+            raise ConfigError(f"--file: {exc}") from None
+    ws, world = world_of_run(cfg, experiment, sequence, replication, index, seed)
+    return cfg, ws, world
+
+
+def check_experiment(experiment: str) -> None:
+    known = group_options("experiment")
+    if experiment not in known:
+        raise ConfigError(f"--experiment: unknown experiment {experiment!r} (known: {', '.join(known)})")
+
+
+def check_system(cfg, system: str) -> None:
+    if system not in cfg.systems:
+        raise ConfigError(f"--system: unknown system {system!r} (known: {', '.join(cfg.systems)})")
+
+
 def describe(ws: int | None, world: World) -> str:
     return (f"world_seed={ws} size={world.width}x{world.height} obstacles={len(world.obs_x)} "
             f"clutter={world.clutter} achieved_clutter={world.achieved_clutter:.3f} "
@@ -69,23 +94,13 @@ def show_world(overrides: list[str], experiment: str = "set1", sequence: str | N
     """``sins world show``: regenerate (or load), describe, replay, save and draw one world.
     Returns the lines to print."""
     overrides = [o for o in overrides if not o.startswith("experiment=")]
-    known = group_options("experiment")
-    if experiment not in known:
-        raise ConfigError(f"--experiment: unknown experiment {experiment!r} (known: {', '.join(known)})")
+    check_experiment(experiment)
     check_image_path(out, "--out")
-    cfg = compose_config(overrides + [f"experiment={experiment}"])
-    if file is not None:
-        try:
-            ws, world = None, load_world(file)
-        except WorldFileError as exc:
-            raise ConfigError(f"--file: {exc}") from None
-    else:
-        ws, world = world_of_run(cfg, experiment, sequence, replication, index, seed)
+    cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)
     lines = [describe(ws, world)]
     path = None
     if system is not None:
-        if system not in cfg.systems:
-            raise ConfigError(f"--system: unknown system {system!r} (known: {', '.join(cfg.systems)})")
+        check_system(cfg, system)
         r, path = replay(overrides, system, world)
         lines.append(f"{system}: solved={r['solved']} steps={r['steps']} distance={r['distance']:.1f} "
                      f"virtual_collisions={r['virtual_collisions']} (its own noise stream, not that of the run)")

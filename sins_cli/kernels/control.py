@@ -129,8 +129,9 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
     learning writes through ``cases`` and retrieval reads ``ct``; ``hist`` is the
     environment's history buffer (float64[max_size, 8]), reset here: each world
     starts a fresh experience. ``rng_state`` is int64[1] (``kernels.rng``).
-    ``trace`` (float64[max_steps + 1, 6]: x, y and the four parameters) is
-    filled when ``settings.tracing`` is set.
+    ``trace`` (float64[max_steps + 1, 6 or 8]: ``model.simulate.TRACE_COLUMNS``: x, y, the
+    four parameters and, given 8 columns, SINS's case in use and its match position,
+    -1 before the first retrieval) is filled when ``settings.tracing`` is set.
     """
     obs_x, obs_y, obs_r = obstacles
     cases, ct, lengths, meta, stats, used, hist = library
@@ -195,11 +196,16 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
     x0 = pos[0]
     y0 = pos[1]
     goal_dist0 = math.hypot(goal[0] - pos[0], goal[1] - pos[1])
+    # the case columns only when the buffer has them (a 6-column trace stays valid)
+    trace_cases = tracing and trace.shape[1] >= 8
     if tracing:
         trace[0, 0] = pos[0]
         trace[0, 1] = pos[1]
         for k in range(4):
             trace[0, 2 + k] = params[k]
+        if trace_cases:
+            trace[0, 6] = -1.0
+            trace[0, 7] = -1.0
 
     while steps < max_steps:
         # execute(): move the robot with the current schema parameters (section 2.2)
@@ -221,6 +227,10 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
             trace[steps, 1] = pos[1]
             for k in range(4):
                 trace[steps, 2 + k] = params[k]
+            if trace_cases:
+                # the case (and position) whose recommendation set the parameters of this step
+                trace[steps, 6] = previous_case
+                trace[steps, 7] = previous_p
         goal_dist = math.hypot(goal[0] - pos[0], goal[1] - pos[1])
         if goal_dist <= goal_radius:
             solved = True

@@ -21,7 +21,12 @@ from sins_cli.model.library import Library, new_library
 from sins_cli.model.names import (ALIGN_READINGS, PARAM_NAMES, RETRIEVAL_MODES, RHO_READINGS, SYSTEM_KINDS,
                                   WEIGHT_READINGS, AttrDict)
 from sins_cli.model.seeding import system_seed, world_seed, world_seed_sequence
+from sins_cli.model.suites import suite_order, suite_worlds
 from sins_cli.model.world import World, generate_world
+
+# the columns of a world's trace (``run_world``'s ``trace``): the robot's position [u], the four
+# schema parameters, and SINS's case in use and its match position (-1: none yet, or not SINS)
+TRACE_COLUMNS = ("x", "y", *PARAM_NAMES, "case", "position")
 
 
 def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -127,11 +132,11 @@ def iter_worlds(settings: dict, experiment: str, sequence_label: str, segments: 
 
 def run_sequence(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
                  system_label: str, library: Library | None = None, trace_worlds=(),
-                 world_override: World | None = None):
+                 world_override: World | None = None, suite: list[dict] | None = None):
     """Run one system through one world sequence.
 
     Returns (rows, library, traces): rows is a list of dicts, one per world;
-    traces maps world index -> float64[steps + 1, 6] (x, y, four parameters).
+    traces maps world index -> float64[steps + 1, 8], the ``TRACE_COLUMNS``.
     """
     trace_worlds = set(int(i) for i in trace_worlds)
     kernel = build_kernel(settings)
@@ -141,7 +146,14 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
         library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
     rows = []
     traces = {}
-    if world_override is not None:
+    n_worlds = int(sum(int(s["worlds"]) for s in segments))
+    if suite:  # a world suite (sins_cli/model/suites.py): its files in order, SINS's library kept across them
+        files = suite_order(len(suite), n_worlds, settings["world"].get("suite_order", "name"), settings["seed"],
+                            experiment, sequence_label, replication)
+        suite_world = suite_worlds(suite)
+        worlds = ((i, world_seed(settings["seed"], experiment, sequence_label, replication, i),
+                   suite_world[files[i]]) for i in range(n_worlds))
+    elif world_override is not None:
         worlds = ((i, world_seed(settings["seed"], experiment, sequence_label, replication, i), world_override)
                   for i in range(int(sum(int(s["worlds"]) for s in segments))))
     else:
@@ -151,7 +163,7 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
     for index, ws, world in worlds:
         rng_state = seed_state(system_seed(ws, system_label))
         if index in trace_worlds:
-            buf = np.zeros((int(settings["max_steps"]) + 1, 6))
+            buf = np.zeros((int(settings["max_steps"]) + 1, len(TRACE_COLUMNS)))
             out, ms = simulate_world(world, kernel_trace, rng_state, library, buf)
             traces[index] = buf[: int(out.steps) + 1].copy()
         else:
@@ -188,4 +200,8 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
             "n_cases": int(library.meta[0]),
             "mean_case_length": float(library.lengths[: library.meta[0]].mean()) if library.meta[0] else 0.0,
         })
+        if suite:
+            entry = suite[files[index]]
+            rows[-1]["world_file"] = entry["name"]
+            rows[-1]["world_sha256"] = entry["sha256"]
     return rows, library, traces
