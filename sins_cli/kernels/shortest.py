@@ -28,9 +28,14 @@ Every edge is a collision-free piece, so every graph path is feasible, and the
 optimum is a graph path; Dijkstra (binary heap) gives its length. A goal the
 graph cannot reach (enclosed by overlapping obstacles or by obstacles and walls)
 has distance ``inf``. Cost: O(n^2) candidate segments, each checked against n
-disks, so O(n^3) for n obstacles; a straight start-goal segment that is free
-returns at once. Tolerances: a segment may touch a disk within ``DIST_TOL`` [u]
-and angles are compared within ``ANGLE_TOL`` [rad].
+disks, so O(n^3) time for n obstacles; a straight start-goal segment that is free
+returns at once. Memory: each candidate is checked as it is made and only the
+free ones are kept, the blocked arcs are packed (one value per wall or overlap
+met), so memory grows with the graph's size, not with n^2 dense arrays; the
+graph's worst case (every candidate free) is ``shortest_memory_bound(n)``, which
+``world.shortest_max_obstacles`` keeps in bounds (D42). Tolerances: a segment may
+touch a disk within ``DIST_TOL`` [u] and angles are compared within ``ANGLE_TOL``
+[rad].
 
 The free-space geometry (blocked arcs, free segments) is
 ``sins_cli.kernels.visibility``; this module builds the graph and searches it.
@@ -51,14 +56,38 @@ from sins_cli.kernels.visibility import (  # noqa: F401 - the geometry, re-expor
     TWO_PI,
     arc_free,
     blocked_intervals,
+    blocked_intervals_sparse,
+    grown,
     in_rectangle,
     point_blocked,
+    row_arc_free,
+    row_point_blocked,
     segment_free,
     wrap_angle,
 )
 
 START = -1  # node "circle" index of the start
 GOAL = -2   # and of the goal
+
+# bytes per kept candidate segment in the worst case: two nodes (x, y, angle, circle: 32 each)
+# and three edges (itself and up to two arcs: u, v, kind, length: 32 each), both doubled for the
+# arrays' growth; each edge twice in the adjacency (24 each) and in the heap (16 each); each
+# node's Dijkstra and sorting arrays (41)
+BYTES_PER_SEGMENT = 2 * (2 * 32) + 2 * (3 * 32) + 3 * (2 * 24 + 2 * 16) + 2 * 41
+BYTES_PER_INTERVAL = 16  # a blocked arc: its start and its span
+
+
+def candidate_segments(n: int) -> int:
+    """The candidate segments of n obstacles: 2 tangents from each of the start and the goal
+    to each circle, 4 bitangents per pair of circles."""
+    return 4 * n + 2 * n * max(n - 1, 0)
+
+
+def shortest_memory_bound(n: int) -> int:
+    """The most memory ``shortest_path`` can use for n obstacles [bytes]: every candidate
+    segment free and every pair of circles overlapping (far more than a real world needs:
+    1,000 scattered small disks use about 20 MB of the bound's 1.3 GB)."""
+    return BYTES_PER_SEGMENT * candidate_segments(n) + BYTES_PER_INTERVAL * (4 * n + n * max(n - 1, 0)) + 64 * n
 
 
 @njit(cache=True)
@@ -101,6 +130,57 @@ def _heap_pop(keys, items, size):
 
 
 @njit(cache=True)
+def _grown_rows(a, capacity):
+    """A copy of the 2-D array ``a`` with room for ``capacity`` rows (the first len(a) kept)."""
+    out = np.zeros((capacity, a.shape[1]), dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@njit(cache=True, inline="always")  # inlined: a call per candidate segment would cost 30%
+def _keep_segment(ax, ay, ta, ca, bx, by, tb, cb, obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
+                  node_f, node_c, nn, edge_i, edge_w, ne):
+    """Add the candidate segment from (ax, ay) (angle ``ta`` on circle ``ca``; -1 the start)
+    to (bx, by) (``tb`` on ``cb``; -2 the goal) to the graph when it is free: its ends in the
+    rectangle and on free parts of their circles, no disk's interior met. Each end on a
+    circle becomes a node. Returns the graph's arrays (grown when full) and counts."""
+    for end in range(2):
+        c = ca if end == 0 else cb
+        if c >= 0:
+            x = ax if end == 0 else bx
+            y = ay if end == 0 else by
+            t = ta if end == 0 else tb
+            lo, hi = offsets[c], offsets[c + 1]
+            if not in_rectangle(x, y, width, height) or row_point_blocked(t, starts[lo:hi], widths[lo:hi], hi - lo,
+                                                                          full[c]):
+                return node_f, node_c, nn, edge_i, edge_w, ne
+    if not segment_free(ax, ay, bx, by, ca, cb, obs_x, obs_y, obs_r):
+        return node_f, node_c, nn, edge_i, edge_w, ne
+    if nn + 2 > node_c.shape[0]:
+        node_f = _grown_rows(node_f, 2 * (nn + 2))
+        node_c = grown(node_c, 2 * (nn + 2))
+    if ne == edge_w.shape[0]:
+        edge_i = _grown_rows(edge_i, 2 * ne)
+        edge_w = grown(edge_w, 2 * ne)
+    for end in range(2):
+        c = ca if end == 0 else cb
+        if c == START:
+            edge_i[ne, end] = 0
+        elif c == GOAL:
+            edge_i[ne, end] = 1
+        else:
+            node_f[nn, 0] = ax if end == 0 else bx
+            node_f[nn, 1] = ay if end == 0 else by
+            node_f[nn, 2] = ta if end == 0 else tb
+            node_c[nn] = c
+            edge_i[ne, end] = nn
+            nn += 1
+    edge_i[ne, 2] = 0
+    edge_w[ne] = math.hypot(bx - ax, by - ay)
+    return node_f, node_c, nn, edge_i, edge_w, ne + 1
+
+
+@njit(cache=True)
 def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
     """The shortest collision-free path from (sx, sy) to (gx, gy) [u].
 
@@ -131,17 +211,26 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
         path[1, 2] = GOAL
         return direct, path
 
-    starts = np.zeros((n, n + 4))
-    widths = np.zeros((n, n + 4))
-    counts = np.zeros(n, dtype=np.int64)
-    full = np.zeros(n, dtype=np.bool_)
-    blocked_intervals(obs_x, obs_y, obs_r, width, height, starts, widths, counts, full)
+    offsets, starts, widths, full = blocked_intervals_sparse(obs_x, obs_y, obs_r, width, height)
+    counts = offsets[1:] - offsets[:-1]
 
-    # candidate segments: (ax, ay, ta, bx, by, tb), circles (ca, cb); -1 start, -2 goal
-    max_seg = 4 * n + 2 * n * max(n - 1, 0)
-    seg = np.zeros((max_seg, 6))
-    segc = np.zeros((max_seg, 2), dtype=np.int64)
-    ns = 0
+    # the graph, grown as free segments are found: nodes (x, y, angle) on circle node_c
+    # (0 = start, 1 = goal), edges (u, v, kind: 0 segment, 1 CCW arc from u to v) of length edge_w
+    cap = 64 + 8 * n
+    node_f = np.zeros((cap, 3))
+    node_c = np.zeros(cap, dtype=np.int64)
+    node_f[0, 0] = sx
+    node_f[0, 1] = sy
+    node_c[0] = START
+    node_f[1, 0] = gx
+    node_f[1, 1] = gy
+    node_c[1] = GOAL
+    nn = 2
+    edge_i = np.zeros((cap, 3), dtype=np.int64)
+    edge_w = np.zeros(cap)
+    ne = 0
+    # candidate segments, each checked as it is made (in the order of the dense version,
+    # so nodes and edges are numbered as before): tangents from the start and the goal ...
     for i in range(n):
         if full[i]:
             continue
@@ -158,15 +247,11 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
             a = math.acos(r / d)
             for sgn in (-1.0, 1.0):
                 t = wrap_angle(base + sgn * a)
-                seg[ns, 0] = px
-                seg[ns, 1] = py
-                seg[ns, 2] = 0.0
-                seg[ns, 3] = cx + r * math.cos(t)
-                seg[ns, 4] = cy + r * math.sin(t)
-                seg[ns, 5] = t
-                segc[ns, 0] = START if e == 0 else GOAL
-                segc[ns, 1] = i
-                ns += 1
+                node_f, node_c, nn, edge_i, edge_w, ne = _keep_segment(
+                    px, py, 0.0, START if e == 0 else GOAL, cx + r * math.cos(t), cy + r * math.sin(t), t, i,
+                    obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
+                    node_f, node_c, nn, edge_i, edge_w, ne)
+    # ... and the bitangents of every pair of circles
     for i in range(n):
         if full[i]:
             continue
@@ -193,70 +278,14 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
                 for sgn in (-1.0, 1.0):
                     ti = wrap_angle(base + sgn * a)
                     tj = wrap_angle(base + sgn * a + shift)
-                    seg[ns, 0] = obs_x[i] + ri * math.cos(ti)
-                    seg[ns, 1] = obs_y[i] + ri * math.sin(ti)
-                    seg[ns, 2] = ti
-                    seg[ns, 3] = obs_x[j] + rj * math.cos(tj)
-                    seg[ns, 4] = obs_y[j] + rj * math.sin(tj)
-                    seg[ns, 5] = tj
-                    segc[ns, 0] = i
-                    segc[ns, 1] = j
-                    ns += 1
-
-    # keep the free segments; each end on a circle becomes a node (0 = start, 1 = goal)
-    max_nodes = 2 + 2 * ns
-    node_x = np.zeros(max_nodes)
-    node_y = np.zeros(max_nodes)
-    node_t = np.zeros(max_nodes)
-    node_c = np.zeros(max_nodes, dtype=np.int64)
-    node_x[0] = sx
-    node_y[0] = sy
-    node_c[0] = START
-    node_x[1] = gx
-    node_y[1] = gy
-    node_c[1] = GOAL
-    nn = 2
-    max_edges = ns + 2 * ns
-    eu = np.zeros(max_edges, dtype=np.int64)
-    ev = np.zeros(max_edges, dtype=np.int64)
-    ew = np.zeros(max_edges)
-    ek = np.zeros(max_edges, dtype=np.int64)  # 0 segment, 1 CCW arc from eu to ev
-    ne = 0
-    ends = np.zeros(2, dtype=np.int64)
-    for s in range(ns):
-        ok = True
-        for end in range(2):
-            c = segc[s, end]
-            x = seg[s, 3 * end]
-            y = seg[s, 3 * end + 1]
-            if c >= 0:
-                if not in_rectangle(x, y, width, height) or point_blocked(c, seg[s, 3 * end + 2], starts, widths,
-                                                                          counts, full):
-                    ok = False
-                    break
-        if not ok:
-            continue
-        if not segment_free(seg[s, 0], seg[s, 1], seg[s, 3], seg[s, 4], segc[s, 0], segc[s, 1], obs_x, obs_y,
-                            obs_r):
-            continue
-        for end in range(2):
-            c = segc[s, end]
-            if c == START:
-                ends[end] = 0
-            elif c == GOAL:
-                ends[end] = 1
-            else:
-                node_x[nn] = seg[s, 3 * end]
-                node_y[nn] = seg[s, 3 * end + 1]
-                node_t[nn] = seg[s, 3 * end + 2]
-                node_c[nn] = c
-                ends[end] = nn
-                nn += 1
-        eu[ne] = ends[0]
-        ev[ne] = ends[1]
-        ew[ne] = math.hypot(seg[s, 3] - seg[s, 0], seg[s, 4] - seg[s, 1])
-        ek[ne] = 0
-        ne += 1
+                    node_f, node_c, nn, edge_i, edge_w, ne = _keep_segment(
+                        obs_x[i] + ri * math.cos(ti), obs_y[i] + ri * math.sin(ti), ti, i,
+                        obs_x[j] + rj * math.cos(tj), obs_y[j] + rj * math.sin(tj), tj, j,
+                        obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
+                        node_f, node_c, nn, edge_i, edge_w, ne)
+    node_x = node_f[:nn, 0]
+    node_y = node_f[:nn, 1]
+    node_t = node_f[:nn, 2]
 
     # arcs between angularly consecutive nodes of each circle (sorted by circle, then angle)
     key = np.zeros(nn)
@@ -271,17 +300,25 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
             g1 += 1
         m = g1 - g0
         if c >= 0 and m >= 2:
+            lo, hi = offsets[c], offsets[c + 1]
             for q in range(m):
                 a = order[g0 + q]
                 b = order[g0 + (q + 1) % m]
                 span = wrap_angle(node_t[b] - node_t[a])
-                if arc_free(c, node_t[a], span, starts, widths, counts, full):
-                    eu[ne] = a
-                    ev[ne] = b
-                    ew[ne] = obs_r[c] * span
-                    ek[ne] = 1
+                if row_arc_free(node_t[a], span, starts[lo:hi], widths[lo:hi], counts[c], full[c]):
+                    if ne == edge_w.shape[0]:
+                        edge_i = _grown_rows(edge_i, 2 * ne)
+                        edge_w = grown(edge_w, 2 * ne)
+                    edge_i[ne, 0] = a
+                    edge_i[ne, 1] = b
+                    edge_i[ne, 2] = 1
+                    edge_w[ne] = obs_r[c] * span
                     ne += 1
         g0 = g1
+    eu = edge_i[:ne, 0]
+    ev = edge_i[:ne, 1]
+    ek = edge_i[:ne, 2]
+    ew = edge_w[:ne]
 
     # adjacency (both directions), then Dijkstra from the start
     deg = np.zeros(nn + 1, dtype=np.int64)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
@@ -29,92 +30,149 @@ def wrap_angle(a):
 
 
 @njit(cache=True)
-def blocked_intervals(obs_x, obs_y, obs_r, width, height, starts, widths, counts, full):
-    """The blocked part of each obstacle's circle, as CCW angular intervals.
+def circle_blocked(i, obs_x, obs_y, obs_r, width, height, starts, widths):
+    """The blocked part of obstacle i's circle, as CCW angular intervals.
 
-    Interval k of circle i starts at ``starts[i, k]`` and spans ``widths[i, k]``
-    [rad]; ``counts[i]`` intervals; ``full[i]`` when the whole circle is blocked
-    (inside another disk or outside the rectangle). Arrays are sized [n, n + 4].
+    Writes interval k's start to ``starts[k]`` and its span to ``widths[k]`` [rad] (both
+    sized at least n + 4: one interval per wall and per other disk at most); returns (the
+    number of intervals, whether the whole circle is blocked: inside another disk or
+    outside the rectangle).
     """
     n = obs_x.shape[0]
-    for i in range(n):
-        cx = obs_x[i]
-        cy = obs_y[i]
-        r = obs_r[i]
-        k = 0
-        full[i] = False
-        for w in range(4):
-            if w == 0:
-                u = cx / r
-                c = math.pi
-            elif w == 1:
-                u = (width - cx) / r
-                c = 0.0
-            elif w == 2:
-                u = cy / r
-                c = 1.5 * math.pi
-            else:
-                u = (height - cy) / r
-                c = 0.5 * math.pi
-            if u <= -1.0:
-                full[i] = True
-            elif u < 1.0:
-                h = math.acos(u)
-                starts[i, k] = wrap_angle(c - h)
-                widths[i, k] = 2.0 * h
-                k += 1
-        for j in range(n):
-            if j == i:
-                continue
-            dx = obs_x[j] - cx
-            dy = obs_y[j] - cy
-            d = math.sqrt(dx * dx + dy * dy)
-            rj = obs_r[j]
-            if d >= r + rj:
-                continue
-            if d + rj <= r + DIST_TOL:
-                continue  # disk j inside disk i (or the same disk): circle i is untouched
-            if d + r <= rj + DIST_TOL:
-                full[i] = True  # circle i inside disk j
-                continue
-            cosv = (d * d + r * r - rj * rj) / (2.0 * d * r)
-            cosv = min(1.0, max(-1.0, cosv))
-            h = math.acos(cosv)
-            starts[i, k] = wrap_angle(math.atan2(dy, dx) - h)
-            widths[i, k] = 2.0 * h
+    cx = obs_x[i]
+    cy = obs_y[i]
+    r = obs_r[i]
+    k = 0
+    full = False
+    for w in range(4):
+        if w == 0:
+            u = cx / r
+            c = math.pi
+        elif w == 1:
+            u = (width - cx) / r
+            c = 0.0
+        elif w == 2:
+            u = cy / r
+            c = 1.5 * math.pi
+        else:
+            u = (height - cy) / r
+            c = 0.5 * math.pi
+        if u <= -1.0:
+            full = True
+        elif u < 1.0:
+            h = math.acos(u)
+            starts[k] = wrap_angle(c - h)
+            widths[k] = 2.0 * h
             k += 1
-        counts[i] = k
+    for j in range(n):
+        if j == i:
+            continue
+        dx = obs_x[j] - cx
+        dy = obs_y[j] - cy
+        d = math.sqrt(dx * dx + dy * dy)
+        rj = obs_r[j]
+        if d >= r + rj:
+            continue
+        if d + rj <= r + DIST_TOL:
+            continue  # disk j inside disk i (or the same disk): circle i is untouched
+        if d + r <= rj + DIST_TOL:
+            full = True  # circle i inside disk j
+            continue
+        cosv = (d * d + r * r - rj * rj) / (2.0 * d * r)
+        cosv = min(1.0, max(-1.0, cosv))
+        h = math.acos(cosv)
+        starts[k] = wrap_angle(math.atan2(dy, dx) - h)
+        widths[k] = 2.0 * h
+        k += 1
+    return k, full
 
 
 @njit(cache=True)
-def point_blocked(i, t, starts, widths, counts, full):
-    """Is the point at angle ``t`` on circle i strictly inside a blocked interval?"""
-    if full[i]:
+def blocked_intervals(obs_x, obs_y, obs_r, width, height, starts, widths, counts, full):
+    """``circle_blocked`` of every obstacle, into dense arrays: interval k of circle i starts
+    at ``starts[i, k]`` and spans ``widths[i, k]`` [rad]; ``counts[i]`` intervals; ``full[i]``
+    when the whole circle is blocked. Arrays are sized [n, n + 4] (n^2 memory: for small
+    worlds and tests; ``shortest_path`` uses ``blocked_intervals_sparse``)."""
+    for i in range(obs_x.shape[0]):
+        counts[i], full[i] = circle_blocked(i, obs_x, obs_y, obs_r, width, height, starts[i], widths[i])
+
+
+@njit(cache=True)
+def blocked_intervals_sparse(obs_x, obs_y, obs_r, width, height):
+    """``circle_blocked`` of every obstacle, packed: circle i's intervals are
+    ``starts[offsets[i]:offsets[i + 1]]`` and ``widths[...]``; returns (offsets, starts,
+    widths, full). Memory: n + 4 scratch values and one value per wall or overlap met."""
+    n = obs_x.shape[0]
+    s_buf = np.zeros(n + 4)
+    w_buf = np.zeros(n + 4)
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    full = np.zeros(n, dtype=np.bool_)
+    starts = np.zeros(4 * n + 4)
+    widths = np.zeros(4 * n + 4)
+    total = 0
+    for i in range(n):
+        k, full[i] = circle_blocked(i, obs_x, obs_y, obs_r, width, height, s_buf, w_buf)
+        if total + k > starts.shape[0]:
+            starts = grown(starts, 2 * (total + k))
+            widths = grown(widths, 2 * (total + k))
+        starts[total:total + k] = s_buf[:k]
+        widths[total:total + k] = w_buf[:k]
+        total += k
+        offsets[i + 1] = total
+    return offsets, starts, widths, full
+
+
+@njit(cache=True)
+def grown(a, capacity):
+    """A copy of the 1-D array ``a`` with room for ``capacity`` entries (the first len(a) kept)."""
+    out = np.zeros(capacity, dtype=a.dtype)
+    out[: a.shape[0]] = a
+    return out
+
+
+@njit(cache=True)
+def row_point_blocked(t, starts, widths, count, full):
+    """Is the point at angle ``t`` strictly inside one of a circle's ``count`` blocked intervals
+    (``starts``, ``widths``; ``full``: the whole circle is blocked)?"""
+    if full:
         return True
-    for k in range(counts[i]):
-        o = wrap_angle(t - starts[i, k])
-        if ANGLE_TOL < o < widths[i, k] - ANGLE_TOL:
+    for k in range(count):
+        o = wrap_angle(t - starts[k])
+        if ANGLE_TOL < o < widths[k] - ANGLE_TOL:
             return True
     return False
 
 
 @njit(cache=True)
-def arc_free(i, a, span, starts, widths, counts, full):
-    """Is the CCW arc of circle i from angle ``a`` over ``span`` [rad] free?"""
-    if full[i]:
+def row_arc_free(a, span, starts, widths, count, full):
+    """Is the CCW arc from angle ``a`` over ``span`` [rad] free of a circle's ``count`` blocked
+    intervals (``starts``, ``widths``; ``full``: the whole circle is blocked)?"""
+    if full:
         return False
     if span <= ANGLE_TOL:
         return True
-    for k in range(counts[i]):
-        w = widths[i, k]
+    for k in range(count):
+        w = widths[k]
         if w <= ANGLE_TOL:
             continue
-        o = wrap_angle(starts[i, k] - a)
+        o = wrap_angle(starts[k] - a)
         if o < span - ANGLE_TOL:
             return False  # the interval starts inside the arc
         if o + w > TWO_PI + ANGLE_TOL:
             return False  # it starts after the arc's end and wraps round into it
     return True
+
+
+@njit(cache=True)
+def point_blocked(i, t, starts, widths, counts, full):
+    """Is the point at angle ``t`` on circle i strictly inside a blocked interval (dense arrays)?"""
+    return row_point_blocked(t, starts[i], widths[i], counts[i], full[i])
+
+
+@njit(cache=True)
+def arc_free(i, a, span, starts, widths, counts, full):
+    """Is the CCW arc of circle i from angle ``a`` over ``span`` [rad] free (dense arrays)?"""
+    return row_arc_free(a, span, starts[i], widths[i], counts[i], full[i])
 
 
 @njit(cache=True)
