@@ -23,5 +23,10 @@ max_attempts: 10000
 # obstacles, inf when the goal is enclosed; sins_cli/kernels/shortest.py) and actual_shortest_ratio
 # (distance / shortest_distance); false leaves them NaN. Costs ~0.01-0.05 ms per default world.
 shortest_path: true
-# a world file to use instead of random worlds (JSON, see sins_cli/world.py)
+# a world file to use instead of random worlds (JSON, see sins_cli/model/world.py)
 file: null
+# a world suite run as one sequence (a directory of world files, a glob, or a text file listing
+# them; sins_cli/model/suites.py); `worlds` defaults to the suite's size
+suite: null
+# name: the suite's files in name order; shuffle: a new seeded order per replication
+suite_order: name

@@ -33,7 +33,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from sins_cli.config.checks import _is_int, check_section, cross_checks, float_keys
 from sins_cli.config.errors import ConfigError, first_line, label, show, suggest
-from sins_cli.config.inputs import check_inputs, file_digest
+from sins_cli.config.inputs import check_inputs, file_digest, load_suite_checked
 from sins_cli.config.schema import GROUPS, SinsConfig, register
 
 
@@ -360,6 +360,10 @@ def settings_of(cfg) -> dict:
     data["sins"].update(data["system"].get("sins") or {})
     if data["world"].get("file"):
         data["world"]["file_sha256"] = file_digest(data["world"]["file"], "world.file")
+    if data["world"].get("suite"):
+        from sins_cli.model.suites import suite_digest
+
+        data["world"]["suite_sha256"] = suite_digest(load_suite_checked(data["world"]["suite"]))
     if data["sins"].get("initial_cases"):
         data["sins"]["initial_cases_sha256"] = file_digest(data["sins"]["initial_cases"], "sins.initial_cases")
     return data

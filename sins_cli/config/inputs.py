@@ -38,6 +38,11 @@ def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
                 if f"world.{dim}" in explicit:
                     raise ConfigError(f"world.{dim}: the world file {wf!r} has {dim} {have}, not {want}")
                 OmegaConf.update(cfg, f"world.{dim}", have, force_add=False)
+    suite = cfg.world.get("suite")
+    if suite is not None:
+        if wf is not None:
+            raise ConfigError("world.suite: cannot be used together with world.file (put the file in the suite)")
+        load_suite_checked(suite)
     ic = cfg.sins.initial_cases
     if ic is not None:
         load_library_checked(ic, int(cfg.sins.max_cases), int(cfg.sins.max_size))
@@ -56,6 +61,20 @@ def load_world_checked(path: str):
             raise ConfigError(f"world.file: {exc}") from None
         except OSError as exc:
             raise ConfigError(f"world.file: cannot read {path!r}: {exc.strerror or exc}") from None
+    return _INPUT_CACHE[key]
+
+
+def load_suite_checked(spec: str) -> list[dict]:
+    """load_suite for ``world.suite``: ConfigError naming the suite or its bad file; cached by content."""
+    from sins_cli.model.suites import SuiteError, load_suite, suite_files
+
+    try:
+        files = suite_files(spec)
+        key = ("suite", spec, tuple((str(p), file_digest(str(p), "world.suite")) for p in files))
+        if key not in _INPUT_CACHE:
+            _INPUT_CACHE[key] = load_suite(spec)
+    except SuiteError as exc:
+        raise ConfigError(f"world.suite: {exc}") from None
     return _INPUT_CACHE[key]
 
 

@@ -151,6 +151,10 @@ class WorldConfig:
     shortest_path: bool = key("add the columns shortest_distance (the true shortest collision-free path, "
                               "sins_cli/kernels/shortest.py) and actual_shortest_ratio; false leaves them NaN")
     file: Optional[str] = key("a world file (sins-world JSON) to use instead of random worlds", kind="path")
+    suite: Optional[str] = key("a world suite run as one sequence instead of random worlds: a directory of world "
+                               "files, a glob, or a text file listing them", kind="path")
+    suite_order: str = key("name: a suite's files in name order; shuffle: a new seeded order per replication",
+                           choices=("name", "shuffle"))
 
 
 @dataclass

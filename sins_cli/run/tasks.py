@@ -71,6 +71,8 @@ def _point_name(settings: dict) -> str:
 
 def _hashed_settings(settings: dict) -> dict:
     data = {k: v for k, v in settings.items() if k not in _NOT_RESULTS}
+    if not settings["world"].get("suite"):  # no suite: its settings change nothing (and old hashes hold)
+        data["world"] = {k: v for k, v in data["world"].items() if k not in ("suite", "suite_order")}
     kind = settings["system"]["kind"]
     if kind == "static":
         data.pop("sins")
@@ -104,8 +106,9 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
     points = grid_points(cfg, overrides)
     tasks = []
     loaded: dict = {}
+    suite_size = _suite_size(cfg, overrides, loaded)
     for seq_label, segments in exp.sequences.items():
-        segs = [{"clutter": float(s["clutter"]), "worlds": int(s["worlds"])} for s in segments]
+        segs = [{"clutter": float(s["clutter"]), "worlds": suite_size or int(s["worlds"])} for s in segments]
         for settings in points:
             point = _point_name(settings)
             for rep in range(int(cfg.replications)):
@@ -115,6 +118,22 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
                 tasks.append(Task(exp.name, stream, str(seq_label), segs, point, settings["system"]["name"], rep,
                                   settings, h, list(cfg.trace.worlds), _inputs(settings, loaded)))
     return tasks
+
+
+def _suite_size(cfg, overrides: list[str], loaded: dict) -> int:
+    """With a world suite and no explicit ``worlds``, a sequence has one world per suite file."""
+    if not cfg.world.get("suite") or any(o.split("=", 1)[0].lstrip("+~") == "worlds" for o in overrides):
+        return 0
+    return len(_load_suite(cfg.world.suite, loaded))
+
+
+def _load_suite(spec: str, loaded: dict) -> list[dict]:
+    from sins_cli.config.inputs import load_suite_checked
+
+    key = ("suite", spec)
+    if key not in loaded:
+        loaded[key] = load_suite_checked(spec)
+    return loaded[key]
 
 
 def _inputs(settings: dict, loaded: dict) -> dict:
@@ -129,6 +148,8 @@ def _inputs(settings: dict, loaded: dict) -> dict:
         if key not in loaded:
             loaded[key] = load_world(wfile).to_dict()
         out["world"] = loaded[key]
+    if settings["world"].get("suite"):
+        out["suite"] = _load_suite(settings["world"]["suite"], loaded)
     sins = settings["sins"]
     if settings["system"]["kind"] == "sins" and sins.get("initial_cases"):
         key = ("cases", sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
@@ -200,7 +221,7 @@ def run_task(task: Task) -> TaskResult:
     world_override = world_from_dict(inputs["world"]) if "world" in inputs else None
     rows, lib, traces = run_sequence(settings, task.stream, task.sequence, task.segments, task.replication,
                                      task.point, library=library, trace_worlds=task.trace_worlds,
-                                     world_override=world_override)
+                                     world_override=world_override, suite=inputs.get("suite"))
     df = pd.DataFrame(rows)
     kind = settings["system"]["kind"]
     df.insert(0, "point", task.point)

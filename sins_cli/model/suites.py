@@ -1,0 +1,94 @@
+"""World suites: a user's own maps run as one sequence, SINS keeping its library across them.
+
+``world.suite`` names a directory of world files (``*.json``, name order), a glob
+(``maps/*.json``), or a text file listing world files one per line (relative to the list;
+blank lines and ``#`` comments skipped). Every file is read and checked once, in the
+parent process, and travels with the tasks, so workers need no shared disk. A sequence
+of N worlds takes the suite's files in order (``world.suite_order=name``) or in a new
+seeded order per replication (``shuffle``), cycling when N is larger than the suite.
+"""
+
+from __future__ import annotations
+
+import glob
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from sins_cli.model.seeding import label_key
+from sins_cli.model.world import World, WorldFileError, world_from_bytes, world_from_dict
+
+MAX_SUITE = 100_000  # files in a suite
+
+
+class SuiteError(WorldFileError):
+    """A suite that cannot be used; the message names the suite or the file."""
+
+
+def suite_files(spec: str) -> list[Path]:
+    """The world files a suite names, in name order (a list file keeps its own order)."""
+    path = Path(spec)
+    if any(ch in spec for ch in "*?["):
+        files = sorted(Path(p) for p in glob.glob(spec) if Path(p).is_file())
+        if not files:
+            raise SuiteError(f"suite {spec!r}: the glob matches no file")
+    elif path.is_dir():
+        files = sorted(p for p in path.iterdir() if p.suffix.lower() == ".json" and p.is_file())
+        if not files:
+            raise SuiteError(f"suite {spec!r}: no world files (*.json) in this directory")
+    elif path.is_file():
+        try:
+            lines = path.read_text().splitlines()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise SuiteError(f"suite {spec!r}: cannot read the list ({exc})") from None
+        files = [path.parent / ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
+        if not files:
+            raise SuiteError(f"suite {spec!r}: the list names no world file")
+    else:
+        raise SuiteError(f"suite {spec!r}: no such directory, file or glob")
+    if len(files) > MAX_SUITE:
+        raise SuiteError(f"suite {spec!r}: {len(files):,} files is more than {MAX_SUITE:,}")
+    return files
+
+
+def load_suite(spec: str) -> list[dict]:
+    """Every world of the suite, checked: [{name, sha256, world (its JSON form)}]. A bad file
+    among good ones raises SuiteError naming it."""
+    out = []
+    for p in suite_files(spec):
+        try:
+            raw = p.read_bytes()
+        except OSError as exc:
+            raise SuiteError(f"suite {spec!r}: world file {str(p)!r}: cannot read it ({exc.strerror or exc})") \
+                from None
+        try:
+            world = world_from_bytes(raw, str(p))
+        except WorldFileError as exc:
+            raise SuiteError(f"suite {spec!r}: {exc}") from None
+        out.append({"name": p.name, "sha256": hashlib.sha256(raw).hexdigest(), "world": world.to_dict()})
+    return out
+
+
+def suite_digest(suite: list[dict]) -> str:
+    """One digest of the suite's names and contents (a task's config hash changes with either)."""
+    h = hashlib.sha256()
+    for entry in suite:
+        h.update(f"{entry['name']}\0{entry['sha256']}\n".encode())
+    return h.hexdigest()
+
+
+def suite_order(n_files: int, n_worlds: int, order: str, seed: int, stream: str, sequence: str,
+                replication: int) -> np.ndarray:
+    """The file index of each world of a sequence: name order, or a seeded permutation per replication."""
+    if order == "shuffle":
+        ss = np.random.SeedSequence(int(seed), spawn_key=(label_key(stream), label_key(sequence), int(replication),
+                                                           label_key("suite-order")))
+        perm = np.random.default_rng(ss).permutation(n_files)
+    else:
+        perm = np.arange(n_files)
+    return perm[np.arange(n_worlds) % n_files]
+
+
+def suite_worlds(suite: list[dict]) -> list[World]:
+    return [world_from_dict(entry["world"]) for entry in suite]
