@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -119,13 +120,43 @@ def _subprocess_json(code: str, args: list[str], env_extra: dict) -> str:
     return res.stdout.strip().splitlines()[-1]
 
 
-def _wall(args: list[str]) -> float:
+def _wall(args: list[str], command: str = "run", env_extra: dict | None = None) -> tuple[float, str]:
+    """Wall time of a ``sins`` command in a fresh process (imports included), and its stderr."""
+    env = dict(os.environ, **(env_extra or {}))
     t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "sins_cli.cli", "run", *args], capture_output=True, text=True,
-                         timeout=3600)
+    res = subprocess.run([sys.executable, "-m", "sins_cli.cli", command, *args], capture_output=True, text=True,
+                         timeout=3600, env=env)
     if res.returncode != 0:
         raise RuntimeError(res.stderr.strip()[-500:])
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, res.stderr
+
+
+_STAGE_LINE = re.compile(r"^\[(?P<stage>[\w.-]+)\] \d+ tasks .*?, (?P<worlds>\d+) worlds run, (?P<s>[\d.]+) s ->", re.M)
+
+
+def _pipeline(extra: list[str]) -> dict:
+    """The whole paper as a user runs it (10 replications), each command in a fresh process: a
+    first run with an empty kernel cache (cold), the same from scratch with a warm cache, a rerun
+    with nothing to do, and ``sins report`` alone."""
+    grid = ["replications=10"]
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as cache:
+        where = [f"results_dir={tmp}/cold", f"reports_dir={tmp}/cold_rep"]
+        cold, _ = _wall(grid + where + extra, env_extra={"NUMBA_CACHE_DIR": cache})
+        where = [f"results_dir={tmp}/r", f"reports_dir={tmp}/rep"]
+        warm, log = _wall(grid + where + extra)
+        stages = [m for m in _STAGE_LINE.finditer(log)]
+        sets_s = sum(float(m["s"]) for m in stages)
+        worlds = sum(int(m["worlds"]) for m in stages)
+        noop, _ = _wall(grid + where + extra)
+        report, _ = _wall(where + extra, command="report")
+    out["paper_wall_s"] = warm
+    out["paper_sets_s"] = sets_s
+    out["paper_report_s"] = report
+    out["rerun_noop_s"] = noop
+    out["cold_extra_s"] = cold - warm
+    out["worlds_per_s_pipeline"] = worlds / sets_s if sets_s > 0 else 0.0
+    return out
 
 
 def _fmt(value) -> str:
@@ -171,16 +202,13 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     result["pure_python_steps_per_s"] = pure["steps_per_s"]
     result["jit_steps_per_s_small"] = jit["steps_per_s"]
     result["jit_speedup"] = jit["steps_per_s"] / pure["steps_per_s"]
-    if not quick:
-        with tempfile.TemporaryDirectory() as tmp:
-            result["set1_wall_s"] = _wall(["experiment=set1", "replications=10", f"results_dir={tmp}/r",
-                                           f"reports_dir={tmp}/rep", "quiet=true"] + extra)
-        with tempfile.TemporaryDirectory() as tmp:
-            result["paper_wall_s"] = _wall(["replications=10", f"results_dir={tmp}/r", f"reports_dir={tmp}/rep",
-                                            "quiet=true"] + extra)
-    targets = {"static_steps_per_s_15": (">=", 5e6), "static_steps_per_s_50": (">=", 2e6),
-               "sins_static_time_ratio_15": ("<=", 2.0), "sins_static_time_ratio_50": ("<=", 2.0),
-               "paper_wall_s": ("<=", 180.0)}
+    if not quick:  # the pipeline: minutes (four runs of the paper's commands)
+        result.update(_pipeline(extra))
+    targets = {"static_steps_per_s_15": (">=", 10e6), "static_steps_per_s_50": (">=", 2e6),
+               "sins_static_time_ratio_15": ("<=", 2.0), "sins_static_time_ratio_50": ("<=", 2.0)}
+    if not quick:  # the pipeline's targets hold for the whole paper (10 replications) on the 2-core machine
+        targets.update({"paper_wall_s": ("<=", 15.0), "paper_sets_s": ("<=", 10.0), "paper_report_s": ("<=", 4.0),
+                        "rerun_noop_s": ("<=", 3.0), "cold_extra_s": ("<=", 20.0)})
     table = Table(title="sins bench" + (" --quick" if quick else ""))
     for col in ("measure", "value", "target", "met"):
         table.add_column(col)
