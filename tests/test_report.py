@@ -154,7 +154,7 @@ def write_results(root: Path, experiments=EXPERIMENTS) -> Path:
     return root
 
 
-FIGURES = ("fig2_sample_runs", "fig5_sample_runs", "fig6_c15", "fig6_c50", "fig7_set2_c15", "fig8_set2_c50",
+FIGURES = ("claims_forest", "fig2_sample_runs", "fig5_sample_runs", "fig6_c15", "fig6_c50", "fig7_set2_c15", "fig8_set2_c50",
            "fig9_set3", "fig10_set4", "library_growth")
 TABLES = ("table2.csv", "table3.csv", "claims.csv", "claim_comparisons.csv") + tuple(
     f"final_{e}.csv" for e in EXPERIMENTS) + tuple(f"tasks_{e}.csv" for e in EXPERIMENTS)
@@ -284,6 +284,19 @@ def test_final_table_of_set2_matches_pandas(report, results):
 
 
 # --- claims ----------------------------------------------------------------------------------------
+
+def test_the_claims_forest_is_the_first_figure(report):
+    md = (report / "report.md").read_text()
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert images[0] == "figures/claims_forest.png"
+    # the forest and one verdict line per claim come before the claims table
+    table = md.index("| claim | statement |")
+    assert md.index("figures/claims_forest.png") < table
+    for cid, v in _verdicts(report).items():
+        assert f"- **{cid}** **{v}**: " in md[:table], cid
+    html = (report / "report.html").read_text()
+    assert '<strong class="v-holds">holds</strong>' in html and "strong.v-holds{color:" in html
+
 
 def test_every_claim_holds_on_supporting_data(report):
     v = _verdicts(report)

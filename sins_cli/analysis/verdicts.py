@@ -15,6 +15,7 @@ the one rule above with margin 0, so touching 0 is never "better" nor "worse".
 from __future__ import annotations
 
 import math
+import re
 
 HOLDS, FAILS, INCONCLUSIVE, NOT_RUN = "holds", "does not hold", "inconclusive", "not run"
 VERDICTS = (HOLDS, FAILS, INCONCLUSIVE, NOT_RUN)
@@ -38,6 +39,14 @@ def verdict(lo: float, hi: float, margin: float, side: str) -> str:
 def criterion(margin: float, side: str) -> str:
     """The test in words, e.g. 'CI lower bound > -2'."""
     return f"CI lower bound > {margin:g}" if side == "above" else f"CI upper bound < {margin:g}"
+
+
+def margin_of(text: str) -> tuple[float, str]:
+    """(margin, side) of a ``criterion`` text: its inverse, e.g. 'CI upper bound < 1.1' -> (1.1, 'below')."""
+    m = re.fullmatch(r"CI (lower bound >|upper bound <) (\S+)", text)
+    if m is None:
+        raise ValueError(f"criterion: not of the form 'CI lower bound > m' or 'CI upper bound < m': {text!r}")
+    return float(m.group(2)), "above" if m.group(1) == "lower bound >" else "below"
 
 
 def all_of(verdicts) -> str:

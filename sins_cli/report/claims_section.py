@@ -3,6 +3,7 @@ the controls of the claim tests, and why the claims that do not hold do not.
 
 The verdicts are computed by ``sins_cli.analysis.claims``; the controls by
 ``sins_cli.analysis.controls``; the evidence by ``sins_cli.analysis.evidence``.
+The forest plot of the comparisons is ``sins_cli.report.forest``.
 This module only lays them out and writes ``claims.csv``, ``claim_comparisons.csv`` and
 ``null_controls.csv``.
 """
@@ -19,20 +20,26 @@ from sins_cli.analysis import evidence as E
 from sins_cli.analysis import tolerances
 from sins_cli.analysis.bootstrap import BOOTSTRAP_RESAMPLES, CONFIDENCE, FEW_REPLICATIONS
 from sins_cli.analysis.comparisons import describe
-from sins_cli.analysis.verdicts import PLURAL, VERDICTS, verdict_counts
+from sins_cli.analysis.verdicts import HOLDS, PLURAL, VERDICTS, verdict_counts
 from sins_cli.report.document import Document, prose
+from sins_cli.report.forest import fig_claims_forest
 from sins_cli.report.results import Results, write_csv
 
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
                       "verdict"]
 
 
-def claims_section(doc: Document, res: Results, tables: Path) -> list:
-    """The claims table (one row per claim), its comparisons, the controls and the verdict summary."""
+def claims_section(doc: Document, res: Results, tables: Path, figures: Path | None = None) -> list:
+    """The claims at a glance (a forest plot in ``figures``, one line per claim), then the claims table
+    (one row per claim), its comparisons, the controls and the verdict summary."""
     claims = C.evaluate(res.by_role())
     doc.h(2, "Claims")
-    doc.p(prose("paper_claims", resamples=BOOTSTRAP_RESAMPLES, confidence=f"{CONFIDENCE:.0%}"))
+    if figures is not None:
+        f = fig_claims_forest(claims, figures)
+        doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
     doc.p(verdict_summary(claims, res))
+    doc.ul(verdict_lines(claims))
+    doc.p(prose("paper_claims", resamples=BOOTSTRAP_RESAMPLES, confidence=f"{CONFIDENCE:.0%}"))
     rows = [[c.id, c.text, c.experiment, c.quantity, c.test, c.ours or c.note, f"**{c.verdict}**"]
             for c in claims]
     doc.table(["claim", "statement", "experiment", "quantity", "test", "ours: estimate [95% CI]", "verdict"], rows)
@@ -95,6 +102,19 @@ def verdict_summary(claims: list, res: Results) -> str:
     if reps and min(reps) < FEW_REPLICATIONS:
         text += " " + prose("few_replications", replications=min(reps), few=FEW_REPLICATIONS)
     return text
+
+
+def verdict_lines(claims: list) -> list:
+    """One line per claim: its verdict and its statement, then how many of its comparisons hold."""
+    lines = []
+    for c in claims:
+        held = sum(1 for comp in c.comparisons if comp.verdict == HOLDS)
+        if c.comparisons:
+            tail = f" ({held} of {len(c.comparisons)} comparisons hold)"
+        else:
+            tail = f" ({c.note})" if c.note else ""
+        lines.append(f"**{c.id}** **{c.verdict}**: {c.text}{tail}")
+    return lines
 
 
 def tolerances_section(doc: Document) -> None:

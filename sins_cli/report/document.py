@@ -3,8 +3,9 @@
 A report collects blocks in order and writes ``report.md`` and a self-contained
 ``report.html`` (figures embedded as PNG data, nothing loaded from outside). The HTML is the
 Markdown rendered by markdown-it-py (CommonMark with its table extension); headings get
-ids from their text. Prose lives in ``templates/<name>.md`` (``string.Template``:
-``$name`` placeholders, ``$$`` for a dollar sign) and is read with :func:`prose`.
+ids from their text, and a verdict in bold (``**holds**``) gets its colour. Prose lives in
+``templates/<name>.md`` (``string.Template``: ``$name`` placeholders, ``$$`` for a dollar
+sign) and is read with :func:`prose`.
 Output is byte-stable: nothing depends on the time or the machine.
 """
 
@@ -19,13 +20,20 @@ from string import Template
 
 from markdown_it import MarkdownIt
 
+from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN
+
 from sins_cli.model.files import write_text
 
 STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;line-height:1.4;color:#222}"
          "table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0;display:block;overflow-x:auto}"
          "th,td{border:1px solid #bbb;padding:0.2em 0.45em;vertical-align:top}th{background:#eee}"
          "td[style*=right]{white-space:nowrap}img{max-width:100%}code{background:#f3f3f3}"
-         "p>em:only-child{font-size:0.9em}")
+         "p>em:only-child{font-size:0.9em}"
+         # a verdict in bold (see VERDICT_CLASSES), in the forest plot's colours (report/forest.py)
+         "strong.v-holds{color:#1a7f37}strong.v-fails{color:#c62828}strong.v-inconclusive{color:#b06f00}"
+         "strong.v-not-run{color:#777}")
+# the bold words coloured as verdicts in the HTML (sins_cli.analysis.verdicts.VERDICTS)
+VERDICT_CLASSES = {HOLDS: "v-holds", FAILS: "v-fails", INCONCLUSIVE: "v-inconclusive", NOT_RUN: "v-not-run"}
 
 
 def prose(name: str, **values) -> str:
@@ -88,7 +96,13 @@ class Document:
         for i, tok in enumerate(tokens):
             if tok.type == "heading_open":
                 tok.attrSet("id", slug(tokens[i + 1].content))
-            for child in tok.children or ():
+            children = tok.children or []
+            for j, child in enumerate(children[:-2]):
+                if (child.type == "strong_open" and children[j + 1].type == "text"
+                        and children[j + 2].type == "strong_close"
+                        and children[j + 1].content in VERDICT_CLASSES):
+                    child.attrSet("class", VERDICT_CLASSES[children[j + 1].content])
+            for child in children:
                 if child.type == "image":
                     path = Path(base) / str(child.attrGet("src"))
                     if path.is_file():

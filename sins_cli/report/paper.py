@@ -56,7 +56,7 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
     doc.h(2, "Provenance")
     provenance_section(doc, res)
     write_task_tables(res, tables)
-    claims_section(doc, res, tables)
+    claims_section(doc, res, tables, figures)
     tables_section(doc, res, tables)
     figures_section(doc, res, figures)
     doc.h(2, "Final estimators of every experiment")
