@@ -112,13 +112,13 @@ def animate_run(world, trace: np.ndarray, out: Path, frames: int, reach: float, 
     panels = len(PARAM_NAMES) + (1 if with_cases else 0)
     fig = plt.figure(figsize=(9.6, 5.0), dpi=DPI)
     grid = fig.add_gridspec(panels, 2, width_ratios=(1.0, 1.0), wspace=0.1, hspace=0.35, left=0.01, right=0.985,
-                            bottom=0.09, top=0.93)
+                            bottom=0.1, top=0.93)
     ax = fig.add_subplot(grid[:, 0])
     draw_world_on(ax, world)
     for p in list(ax.patches):  # the obstacles again, as one collection whose colours change
         p.remove()
     fig.text(0.01, 0.985, title, fontsize=9, va="top")
-    ax.set_xlabel(("path coloured by the case in use (grey: none yet); " if with_cases else "")
+    ax.set_xlabel(("path coloured by the case in use (grey: none yet)\n" if with_cases else "")
                   + "yellow: obstacles within the sphere of influence", fontsize=7)
     moving = []
 
