@@ -245,3 +245,28 @@ def test_a_world_file_override_is_solved_once_per_sequence():
                               world_override=world)
     expected = 2.0 * math.sqrt(375.0) + 5.0 * (math.pi - 2.0 * math.acos(0.25))
     assert [r["shortest_distance"] for r in rows] == pytest.approx([expected] * 3)
+
+
+def test_packed_blocked_arcs_equal_the_dense_ones():
+    for clutter, extra in ((0.5, ()), (0.3, ("world.radius_min=1.0", "world.radius_max=3.0"))):
+        for world in some_worlds(clutter, 4, *extra):
+            n = world.obs_x.shape[0]
+            dense = [np.zeros((n, n + 4)), np.zeros((n, n + 4)), np.zeros(n, dtype=np.int64),
+                     np.zeros(n, dtype=np.bool_)]
+            sp.blocked_intervals(world.obs_x, world.obs_y, world.obs_r, world.width, world.height, *dense)
+            offsets, starts, widths, full = sp.blocked_intervals_sparse(world.obs_x, world.obs_y, world.obs_r,
+                                                                        world.width, world.height)
+            assert np.array_equal(np.diff(offsets), dense[2]) and np.array_equal(full, dense[3])
+            for i in range(n):
+                k = dense[2][i]
+                assert np.array_equal(starts[offsets[i]:offsets[i + 1]], dense[0][i, :k])
+                assert np.array_equal(widths[offsets[i]:offsets[i + 1]], dense[1][i, :k])
+                t = float(i)  # some angle: the packed and dense predicates agree
+                assert sp.row_point_blocked(t, starts[offsets[i]:offsets[i + 1]], widths[offsets[i]:offsets[i + 1]],
+                                            k, full[i]) == sp.point_blocked(i, t, *dense)
+
+
+def test_shortest_memory_bound_by_hand():
+    # 3 obstacles: 4 * 3 + 2 * 3 * 2 = 24 candidate segments; 4 * 3 + 3 * 2 = 18 blocked arcs at most
+    assert sp.candidate_segments(3) == 24
+    assert sp.shortest_memory_bound(3) == sp.BYTES_PER_SEGMENT * 24 + 16 * 18 + 64 * 3

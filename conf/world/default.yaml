@@ -23,6 +23,10 @@ max_attempts: 10000
 # obstacles, inf when the goal is enclosed; sins_cli/kernels/shortest.py) and actual_shortest_ratio
 # (distance / shortest_distance); false leaves them NaN. Costs ~0.01-0.05 ms per default world.
 shortest_path: true
+# with shortest_path, a world of more obstacles than this is refused before the run, with one line
+# (the shortest path's time grows as n^3 and its worst-case memory as n^2: 1,000 obstacles take
+# seconds and at most 1.3 GB; D42). It never changes a result, so it is not part of the config hash.
+shortest_max_obstacles: 1000
 # a world file to use instead of random worlds (JSON, see sins_cli/model/world.py)
 file: null
 # a world suite run as one sequence (a directory of world files, a glob, or a text file listing

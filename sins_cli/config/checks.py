@@ -280,14 +280,28 @@ def _check_random_worlds(c: dict) -> None:
         most = math.hypot(span_x, span_y)
         raise ConfigError(f"world.start_goal_distance: {d} does not fit in the {w['width']} x {w['height']} world "
                           f"with border {w['border']} (keep it well under {most:.1f})")
-    from sins_cli.model.world import covered_fraction
+    from sins_cli.model.world import obstacle_bound
 
-    clutters = [w["clutter"]] + [seg["clutter"] for segs in c["experiment"]["sequences"].values() for seg in segs]
-    covered = covered_fraction(max(clutters), w["clutter_definition"])
-    n = covered * w["width"] * w["height"] / (math.pi * w["radius_min"] ** 2)
+    clutter = max([w["clutter"]] + [seg["clutter"] for segs in c["experiment"]["sequences"].values() for seg in segs])
+    n = obstacle_bound(w["width"], w["height"], clutter, w["clutter_definition"], w["radius_min"])
+    check_obstacle_count(n, w, "world.radius_min", f"{w['radius_min']} is too small for a {w['width']} x "
+                         f"{w['height']} world at clutter {clutter}: it would need up to")
+
+
+def check_obstacle_count(n: int, w: dict, key: str, what: str) -> None:
+    """A world of n obstacles fits what a world may have (D42): ``MAX_OBSTACLES``, and with
+    ``world.shortest_path`` ``world.shortest_max_obstacles``; ConfigError('<key>: <what> n
+    obstacles, more than ...') otherwise. Checked before a world is generated or built."""
+    from sins_cli.model.world import world_memory_bytes
+
     if n > MAX_OBSTACLES:
-        raise ConfigError(f"world.radius_min: {w['radius_min']} is too small for a {w['width']} x {w['height']} "
-                          f"world at clutter {max(clutters)}: up to {n:.3g} obstacles (at most {MAX_OBSTACLES})")
+        raise ConfigError(f"{key}: {what} {n} obstacles, more than the {MAX_OBSTACLES} a world may have")
+    limit = w["shortest_max_obstacles"]
+    if w["shortest_path"] and n > limit:
+        gb = world_memory_bytes(n, True) / 1e9
+        raise ConfigError(f"{key}: {what} {n} obstacles, more than the {limit} a world may have with "
+                          f"world.shortest_path=true (its shortest path could need {gb:.3g} GB and takes time as "
+                          f"n^3; set world.shortest_path=false or raise world.shortest_max_obstacles)")
 
 
 def _check_experiment(c: dict, experiments: list[str]) -> None:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
+from sins_cli.config.checks import check_obstacle_count
 from sins_cli.config.errors import ConfigError
 
 _INPUT_CACHE: dict[tuple, object] = {}
@@ -32,6 +33,8 @@ def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
     wf = cfg.world.file
     if wf is not None:
         world = load_world_checked(wf)
+        check_obstacle_count(int(world.obs_x.shape[0]), OmegaConf.to_container(cfg.world), "world.file",
+                             f"the world file {wf!r} has")
         for dim in ("width", "height"):
             have, want = float(getattr(world, dim)), float(cfg.world[dim])
             if have != want:
@@ -50,8 +53,12 @@ def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
 
 def load_world_checked(path: str):
     """load_world for ``world.file``: ConfigError on any problem; cached by content."""
-    from sins_cli.model.world import WorldFileError, world_from_bytes
+    from sins_cli.model.world import WorldFileError, check_world_file_size, world_from_bytes
 
+    try:
+        check_world_file_size(path)  # before the file is read in full (D42)
+    except WorldFileError as exc:
+        raise ConfigError(f"world.file: {exc}") from None
     digest = file_digest(path, "world.file")
     key = ("world", digest)
     if key not in _INPUT_CACHE:
@@ -80,8 +87,12 @@ def load_suite_checked(spec: str) -> list[dict]:
 
 def load_library_checked(path: str, max_cases: int, max_size: int):
     """load_library for ``sins.initial_cases``: ConfigError on any problem."""
-    from sins_cli.model.library import CaseFileError, load_library
+    from sins_cli.model.library import CaseFileError, check_library_footer, load_library
 
+    try:
+        check_library_footer(path, max_cases, max_size)  # before the file is read in full (D42)
+    except CaseFileError as exc:
+        raise ConfigError(f"sins.initial_cases: {exc}") from None
     key = ("cases", file_digest(path, "sins.initial_cases"), max_cases, max_size)
     if key not in _INPUT_CACHE:
         try:

@@ -21,6 +21,8 @@ from typing import Any, Dict, List, Optional
 
 from omegaconf import MISSING
 
+from sins_cli.model.world import MAX_OBSTACLES  # noqa: F401 - obstacles any world may have (D42)
+
 # documented ranges (README "What is validated, and how to resume")
 CLUTTER_MAX = 0.9          # world.clutter and every sequence's clutter lie in [0, 0.9]
 MAX_WORLDS = 1_000_000     # worlds per segment
@@ -30,7 +32,6 @@ MAX_CASES = 1_000          # sins.max_cases and sins.max_size
 MAX_CONTROL_INTERVAL = 1_000
 MAX_ATTEMPTS = 10_000_000  # world.max_attempts
 MAX_WORKERS = 1_024        # executor.workers
-MAX_OBSTACLES = 100_000    # obstacles a random world may need at the largest clutter
 MIN_DIRECTIONS = 0.05      # fraction of directions in which start and goal must fit
 GRID_KEYS = ("sins.max_cases", "sins.max_size", "sins.control_interval")
 GROUPS = ("world", "robot", "system", "experiment", "executor")
@@ -150,6 +151,9 @@ class WorldConfig:
                             lo=1, hi=MAX_ATTEMPTS)
     shortest_path: bool = key("add the columns shortest_distance (the true shortest collision-free path, "
                               "sins_cli/kernels/shortest.py) and actual_shortest_ratio; false leaves them NaN")
+    shortest_max_obstacles: int = key("with shortest_path, a world of more obstacles is refused before the run (the "
+                                      "shortest path's time grows as n^3, its worst-case memory as n^2; D42)",
+                                      lo=0, hi=MAX_OBSTACLES)
     file: Optional[str] = key("a world file (sins-world JSON) to use instead of random worlds", kind="path")
     suite: Optional[str] = key("a world suite run as one sequence instead of random worlds: a directory of world "
                                "files, a glob, or a text file listing them", kind="path")

@@ -132,23 +132,20 @@ def save_library(lib: Library, path: str | Path, extra_meta: dict | None = None)
 
 INT_COLUMNS = ("case", "position", "used", "pred_used")
 FLOAT_COLUMNS = (*VALUE_NAMES, "sm_mean", "sm_var", "pred_mean", "pred_var")
+COLUMNS = ("case", "position", *VALUE_NAMES, "sm_mean", "sm_var", "used", "pred_mean", "pred_var", "pred_used")
 MAX_SIZE_LIMIT = 1000  # max_cases and max_size a file may declare (as sins.max_cases / sins.max_size)
 
 
-def load_library(path: str | Path, max_cases: int | None = None, max_size: int | None = None) -> Library:
-    """Load and check a case library; raises CaseFileError naming the problem.
+def check_library_footer(path: str | Path, max_cases: int | None = None, max_size: int | None = None) -> dict:
+    """Check what a case library's Parquet footer tells, before any row is read (D42).
 
-    With ``max_cases`` / ``max_size`` given, the arrays are sized for them (a
-    library may start a learner with more room than it was saved with).
-
-    Checked: a readable Parquet file (read with pyarrow only, never pickle or
-    the pandas metadata), ``format`` / ``version`` / ``max_cases`` / ``max_size``
-    in its schema metadata, exactly the format's columns with integer or
-    floating types and no nulls, finite values in [0, 1], case ids 0..n-1 and
-    positions 0..l-1 without gaps or repeats, non-negative statistics, and the
-    library fitting max_cases x max_size.
+    Checked: a readable Parquet file, its schema metadata (``format``, ``version``,
+    ``max_cases`` / ``max_size`` in [1, ``MAX_SIZE_LIMIT``]), exactly the format's columns,
+    and a row count (``metadata.num_rows``) within max_cases x max_size (the given ones, else
+    the file's own), so a file too big to be a library is refused without reading it. Returns
+    {"where", "max_cases", "max_size"}: the message prefix and the sizes the arrays get.
+    Raises CaseFileError naming the problem.
     """
-    import pyarrow as pa
     import pyarrow.parquet as pq
 
     p = Path(path)
@@ -156,26 +153,28 @@ def load_library(path: str | Path, max_cases: int | None = None, max_size: int |
     if not p.is_file():
         raise CaseFileError(f"{where}: does not exist" if not p.exists() else f"{where}: not a file")
     try:
-        table = pq.read_table(p)
+        pf = pq.ParquetFile(p)
+        schema = pf.schema_arrow
+        num_rows = int(pf.metadata.num_rows)
     except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ArrowTypeError, MemoryError... on bad bytes
         detail = " ".join(str(exc).split())[:160] or type(exc).__name__
         raise CaseFileError(f"{where}: not a readable Parquet file ({detail})") from None
     try:
-        md = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+        md = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()}
     except UnicodeDecodeError:
         raise CaseFileError(f"{where}: its metadata is not UTF-8 text") from None
     if md.get("format") != FORMAT:
         raise CaseFileError(f"{where}: format must be {FORMAT!r}, got {md.get('format')!r:.40}")
     if md.get("version") != str(VERSION):
         raise CaseFileError(f"{where}: unsupported format version {md.get('version')!r:.40} (expected {VERSION})")
-    need = ("case", "position", *VALUE_NAMES, "sm_mean", "sm_var", "used", "pred_mean", "pred_var", "pred_used")
-    missing = [c for c in need if c not in table.column_names]
+    names = list(schema.names)
+    missing = [c for c in COLUMNS if c not in names]
     if missing:
         raise CaseFileError(f"{where}: missing columns {missing}")
-    extra = [c for c in table.column_names if c not in need]
+    extra = [c for c in names if c not in COLUMNS]
     if extra:
         raise CaseFileError(f"{where}: unknown columns {extra[:5]}")
-    if len(set(table.column_names)) != len(table.column_names):
+    if len(set(names)) != len(names):
         raise CaseFileError(f"{where}: repeated columns")
     try:
         saved_cases = int(md["max_cases"])
@@ -185,8 +184,39 @@ def load_library(path: str | Path, max_cases: int | None = None, max_size: int |
     for name, v in (("max_cases", saved_cases), ("max_size", saved_size)):
         if not 1 <= v <= MAX_SIZE_LIMIT:
             raise CaseFileError(f"{where}: {name} {v} in its metadata is outside [1, {MAX_SIZE_LIMIT}]")
+    mc = max_cases or saved_cases
+    ms = max_size or saved_size
+    if num_rows > mc * ms:
+        raise CaseFileError(f"{where}: holds {num_rows} associations, more than max_cases x max_size={mc * ms}")
+    return {"where": where, "max_cases": mc, "max_size": ms}
+
+
+def load_library(path: str | Path, max_cases: int | None = None, max_size: int | None = None) -> Library:
+    """Load and check a case library; raises CaseFileError naming the problem.
+
+    With ``max_cases`` / ``max_size`` given, the arrays are sized for them (a
+    library may start a learner with more room than it was saved with).
+
+    Checked: first its footer (``check_library_footer``: a readable Parquet
+    file, read with pyarrow only, never pickle or the pandas metadata; ``format``
+    / ``version`` / ``max_cases`` / ``max_size`` in its schema metadata, exactly
+    the format's columns, and no more rows than max_cases x max_size), then its
+    rows: integer or floating types and no nulls, finite values in [0, 1], case
+    ids 0..n-1 and positions 0..l-1 without gaps or repeats, non-negative
+    statistics, and the library fitting max_cases x max_size.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    footer = check_library_footer(path, max_cases, max_size)
+    where, mc, ms = footer["where"], footer["max_cases"], footer["max_size"]
+    try:
+        table = pq.read_table(Path(path))
+    except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ArrowTypeError, MemoryError... on bad bytes
+        detail = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise CaseFileError(f"{where}: not a readable Parquet file ({detail})") from None
     cols = {}
-    for name in need:
+    for name in COLUMNS:
         col = table.column(name)
         if col.null_count:
             raise CaseFileError(f"{where}: column {name} has missing values")
@@ -216,8 +246,6 @@ def load_library(path: str | Path, max_cases: int | None = None, max_size: int |
     if stats_cols.size and (stats_cols[:, 1].min() < 0 or stats_cols[:, 3].min() < 0):
         raise CaseFileError(f"{where}: negative variances")
     n_cases = int(case.max()) + 1 if len(case) else 0
-    mc = max_cases or saved_cases
-    ms = max_size or saved_size
     if n_cases > mc:
         raise CaseFileError(f"{where}: holds {n_cases} cases, more than max_cases={mc}")
     if len(case) > mc * ms:

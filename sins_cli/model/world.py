@@ -14,6 +14,11 @@ File format (JSON, ``format`` = "sins-world", ``version`` = 1)::
      "clutter": 0.15, "achieved_clutter": 0.149, "seed": "..."}
 
 ``clutter``, ``achieved_clutter`` and ``seed`` are informational.
+
+Bounds (D42): a world has at most ``MAX_OBSTACLES`` obstacles and a world file at most
+``MAX_WORLD_FILE_BYTES`` bytes, both checked before anything is built from them;
+``obstacle_bound`` gives the most obstacles a generated world can have and
+``world_memory_bytes`` what a world of n obstacles may need.
 """
 
 from __future__ import annotations
@@ -29,6 +34,9 @@ from sins_cli.model.files import write_text
 
 FORMAT = "sins-world"
 VERSION = 1
+MAX_OBSTACLES = 100_000  # obstacles any world may have (generated or from a file)
+# a world file's size: 100,000 obstacles as save_world writes them take about 7.7 MB
+MAX_WORLD_FILE_BYTES = 16 * 2 ** 20
 
 
 class WorldFileError(ValueError):
@@ -87,6 +95,28 @@ def clutter_of(covered: float, definition: str) -> float:
     if definition == "occupied_over_free":
         return covered / (1.0 - covered) if covered < 1 else math.inf
     return covered
+
+
+def obstacle_bound(width: float, height: float, clutter: float, definition: str, radius_min: float) -> int:
+    """The most obstacles ``generate_world`` can place in a width x height [u] world at ``clutter``.
+
+    It adds obstacles, each of area at least pi radius_min^2, while their summed area is
+    under the target, so it stops after at most floor(target / (pi radius_min^2)) + 1.
+    """
+    target = covered_fraction(clutter, definition) * width * height
+    if target <= 0:
+        return 0
+    return int(math.floor(target / (math.pi * radius_min ** 2))) + 1
+
+
+def world_memory_bytes(n: int, shortest_path: bool) -> int:
+    """The most memory a world of n obstacles may need while it runs [bytes]: the kernel's
+    obstacle arrays (x, y, r: ``run_world`` allocates nothing per obstacle), the generator's
+    lists of Python floats (about 100 bytes an obstacle), and with ``shortest_path`` the
+    shortest path's worst case (``kernels.shortest.shortest_memory_bound``)."""
+    from sins_cli.kernels.shortest import shortest_memory_bound  # numba: only when asked
+
+    return 3 * 8 * n + 100 * n + (shortest_memory_bound(n) if shortest_path else 0)
 
 
 def place_start_goal(rng: np.random.Generator, width: float, height: float, distance: float, border: float):
@@ -202,6 +232,8 @@ def world_from_dict(data) -> World:
     obstacles = data["obstacles"]
     if not isinstance(obstacles, list):
         raise WorldFileError(f"obstacles must be a list of [x, y, r], got {_show(obstacles)}")
+    if len(obstacles) > MAX_OBSTACLES:
+        raise WorldFileError(f"holds {len(obstacles)} obstacles, more than the {MAX_OBSTACLES} a world may have")
     xs, ys, rs = [], [], []
     for i, ob in enumerate(obstacles):
         if not isinstance(ob, list) or len(ob) != 3:
@@ -241,6 +273,8 @@ def world_from_dict(data) -> World:
 def world_from_bytes(raw: bytes, name: str = "<world>") -> World:
     """Parse and check a world file's bytes; raises WorldFileError('world file <name>: ...')."""
     where = f"world file {str(name)!r}"
+    if len(raw) > MAX_WORLD_FILE_BYTES:
+        raise WorldFileError(f"{where}: {_too_big(len(raw))}")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -260,9 +294,26 @@ def world_from_bytes(raw: bytes, name: str = "<world>") -> World:
         raise WorldFileError(f"{where}: nested too deeply") from None
 
 
+def _too_big(size: int) -> str:
+    return (f"{size} bytes, more than the {MAX_WORLD_FILE_BYTES} a world file may have (a world holds at most "
+            f"{MAX_OBSTACLES} obstacles)")
+
+
+def check_world_file_size(path: str | Path) -> None:
+    """WorldFileError when a world file is bigger than ``MAX_WORLD_FILE_BYTES``, before it is read
+    (a file that cannot be examined is left to the reading, which names the problem)."""
+    try:
+        size = Path(path).stat().st_size
+    except OSError:
+        return
+    if size > MAX_WORLD_FILE_BYTES:
+        raise WorldFileError(f"world file {str(path)!r}: {_too_big(size)}")
+
+
 def load_world(path: str | Path) -> World:
     """Load and check a world file (JSON only, never pickle); raises WorldFileError naming the problem."""
     p = Path(path)
+    check_world_file_size(p)
     try:
         raw = p.read_bytes()
     except OSError as exc:

@@ -73,6 +73,8 @@ def _hashed_settings(settings: dict) -> dict:
     data = {k: v for k, v in settings.items() if k not in _NOT_RESULTS}
     if not settings["world"].get("suite"):  # no suite: its settings change nothing (and old hashes hold)
         data["world"] = {k: v for k, v in data["world"].items() if k not in ("suite", "suite_order")}
+    # world.shortest_max_obstacles only refuses a world before the run, it never changes a row (D42)
+    data["world"] = {k: v for k, v in data["world"].items() if k != "shortest_max_obstacles"}
     kind = settings["system"]["kind"]
     if kind == "static":
         data.pop("sins")
