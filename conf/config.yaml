@@ -45,6 +45,9 @@ systems:
   staticH: {kind: static, obstacle_gain: 0.2, goal_gain: 0.45, noise_gain: 0.2, noise_persistence: 8}
   random: {kind: random}
   sins: {kind: sins}
+  # peers of SINS (README, "Peers")
+  lm: {kind: lm}
+  bandit: {kind: bandit}
 
 # SINS, section 2.4 (docs/decisions.md explains every choice)
 sins:
@@ -90,6 +93,43 @@ sins:
   retrieval: incremental
   # save the case library at the end of each replication
   save_cases: true
+
+# Learning Momentum, a peer of SINS: MissionLab 7.0's default strategy (sins_cli/kernels/momentum.py, D45)
+lm:
+  # steps between two adaptations (HISTORY_INTERVAL)
+  interval: 10
+  # steps in the ring buffers (WINDOW_SIZE)
+  window: 5
+  # NO_MOVEMENT below this mean motion per step / max_step (MissionLab's 0.02 per cycle)
+  no_movement: 0.02
+  # PROGRESS above this mean motion towards the goal / mean motion
+  progress: 0.025
+  # NO_PROGRESS_WITH_OBSTACLES from this mean count of obstacles pushing the robot
+  obstacles: 1.5
+  # the parameters at a world's start
+  start: {obstacle_gain: 1.0, goal_gain: 1.0, noise_gain: 0.0, noise_persistence: 10}
+  # bounds after each change, MissionLab's; each is also kept inside params.* (so noise_gain <= 2.0 here)
+  bounds: {obstacle_gain: [0.0, 5.0], goal_gain: [0.5, 2.0], noise_gain: [0.01, 5.0], noise_persistence: [1, 15]}
+  # the adjustment table: each parameter's change [lo, hi] in each situation
+  table:
+    no_movement: {obstacle_gain: [-0.1, 0.0], goal_gain: [-0.1, 0.0], noise_gain: [0.1, 0.5], noise_persistence: [0, 1]}
+    progress: {obstacle_gain: [-0.1, 0.0], goal_gain: [0.5, 1.0], noise_gain: [-0.1, 0.0], noise_persistence: [-1, 0]}
+    no_progress_obstacles: {obstacle_gain: [0.1, 0.5], goal_gain: [-0.1, 0.0], noise_gain: [0.0, 0.5],
+                            noise_persistence: [0, 1]}
+    no_progress_open: {obstacle_gain: [-0.1, 0.0], goal_gain: [0.0, 0.3], noise_gain: [-0.2, 0.0],
+                       noise_persistence: [-1, 0]}
+
+# A contextual bandit, a peer of SINS: Thompson sampling over parameter vectors (sins_cli/kernels/bandit.py, D46).
+# Its control interval is sins.control_interval and its outcome SINS's (sins.good_motion).
+bandit:
+  # bins of each perceived input: 3 -> 81 contexts (plus one for a world's start)
+  bins: 3
+  # arms: these static systems' parameters ...
+  arms: [static15, static50, staticH]
+  # ... and every parameter at each of these fractions of its allowed range, crossed (16 more arms)
+  grid: [0.25, 0.75]
+  # Beta(prior, prior) for every arm in every context
+  prior: 1.0
 
 # how the tables average the estimators (section 3.1)
 estimators:

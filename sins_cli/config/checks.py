@@ -198,8 +198,8 @@ def check_system(v, key: str) -> None:
     if not isinstance(v, dict):
         raise ConfigError(f"{key}: must be a mapping with a kind, got {show(v)}")
     kind = v.get("kind")
-    if kind not in ("static", "random", "sins"):
-        raise ConfigError(f"{key}.kind: must be static, random or sins, got {show(kind)}")
+    if kind not in ("static", "random", "sins", "lm", "bandit"):
+        raise ConfigError(f"{key}.kind: must be static, random or sins, or a peer: lm or bandit, got {show(kind)}")
     allowed = {"kind", *PARAM_NAMES} if kind == "static" else ({"kind", "sins"} if kind == "sins" else {"kind"})
     _unknown(v, allowed, key, f"key for a {kind} system")
     if kind == "sins" and v.get("sins") is not None:
@@ -254,6 +254,11 @@ def cross_checks(c: dict, experiments: list[str]) -> None:
     init = c["sins"]["initial_system"]
     if init not in systems or systems[init]["kind"] != "static":
         raise ConfigError(f"sins.initial_system: must name a static system, got {show(init)}")
+    for i, name in enumerate(c["bandit"]["arms"]):
+        if name not in systems or systems[name]["kind"] != "static":
+            raise ConfigError(f"bandit.arms[{i}]: must name a static system, got {show(name)}")
+    if not c["bandit"]["arms"] and not c["bandit"]["grid"]:
+        raise ConfigError("bandit.arms: empty, and so is bandit.grid; the bandit has no arm to play")
     if c["sins"]["control_interval"] > c["max_steps"]:
         raise ConfigError(f"sins.control_interval: must be <= max_steps ({c['max_steps']}), "
                           f"got {c['sins']['control_interval']}")

@@ -66,9 +66,10 @@ PARAM_NAMES = tuple(f.name for f in fields(ParamsConfig))
 
 @dataclass
 class SystemSpec:
-    """One navigation system: ``static`` (fixed parameters), ``random`` or ``sins`` (section 3.1)."""
+    """One navigation system: ``static`` (fixed parameters), ``random`` or ``sins`` (section 3.1), or a peer of
+    SINS: ``lm`` (Learning Momentum, ``lm.*``) or ``bandit`` (a contextual bandit, ``bandit.*``)."""
 
-    kind: str = key("static, random or sins", choices=("static", "random", "sins"))
+    kind: str = key("static, random, sins, lm or bandit", choices=("static", "random", "sins", "lm", "bandit"))
     obstacle_gain: Optional[float] = key("a static system's obstacle gain", None)
     goal_gain: Optional[float] = key("a static system's goal gain", None)
     noise_gain: Optional[float] = key("a static system's noise gain", None)
@@ -111,6 +112,82 @@ class SinsSettings:
     retrieval: str = key("incremental (fast, identical results) or exhaustive similarity computation",
                          choices=("incremental", "exhaustive"))
     save_cases: bool = key("save the case library at the end of each replication")
+
+
+@dataclass
+class MomentumChange:
+    """One row of Learning Momentum's adjustment table: each parameter's change [lo, hi] in one situation."""
+
+    obstacle_gain: List[float] = key("the obstacle gain's change, uniform in [lo, hi]", kind="range", floor=-5.0)
+    goal_gain: List[float] = key("the goal gain's change, uniform in [lo, hi]", kind="range", floor=-5.0)
+    noise_gain: List[float] = key("the noise gain's change, uniform in [lo, hi]", kind="range", floor=-5.0)
+    noise_persistence: List[float] = key("the persistence's change, a random integer in [round(lo), round(hi)] "
+                                         "[steps]", kind="range", floor=-15.0)
+
+
+@dataclass
+class MomentumTable:
+    """Learning Momentum's adjustment table (MissionLab's default strategy), one row per situation (D45)."""
+
+    no_movement: MomentumChange = part(MomentumChange, "NO_MOVEMENT: the robot hardly moves")
+    progress: MomentumChange = part(MomentumChange, "PROGRESS: it moves towards the goal")
+    no_progress_obstacles: MomentumChange = part(MomentumChange, "NO_PROGRESS_WITH_OBSTACLES: it moves, not "
+                                                 "towards the goal, among obstacles")
+    no_progress_open: MomentumChange = part(MomentumChange, "NO_PROGRESS_WITHOUT_OBSTACLES: it moves, not "
+                                            "towards the goal, in the open")
+
+
+@dataclass
+class MomentumStart:
+    """Learning Momentum's parameters at a world's start."""
+
+    obstacle_gain: float = key("the obstacle gain at a world's start", lo=0.0)
+    goal_gain: float = key("the goal gain at a world's start", lo=0.0)
+    noise_gain: float = key("the noise gain at a world's start", lo=0.0)
+    noise_persistence: float = key("the noise persistence at a world's start [steps]", lo=1.0)
+
+
+@dataclass
+class MomentumBounds:
+    """Learning Momentum's bounds on each parameter after a change; each is also kept inside ``params.*``."""
+
+    obstacle_gain: List[float] = key("the obstacle gain's bounds; its min is also at least goal gain + noise "
+                                     "gain", kind="range", floor=0)
+    goal_gain: List[float] = key("the goal gain's bounds", kind="range", floor=0)
+    noise_gain: List[float] = key("the noise gain's bounds", kind="range", floor=0)
+    noise_persistence: List[float] = key("the noise persistence's bounds [steps]", kind="range", floor=1)
+
+
+@dataclass
+class MomentumSettings:
+    """Learning Momentum, a peer of SINS (Clark, Arkin & Ram 1992, as MissionLab 7.0 implements it; D45)."""
+
+    interval: int = key("steps between two adaptations (MissionLab's HISTORY_INTERVAL)", lo=1,
+                        hi=MAX_CONTROL_INTERVAL)
+    window: int = key("steps in the ring buffers the situation is read from (WINDOW_SIZE)", lo=2,
+                      hi=MAX_CONTROL_INTERVAL)
+    no_movement: float = key("NO_MOVEMENT below this mean motion per step, as a fraction of max_step", lo=0.0,
+                             hi=1.0)
+    progress: float = key("PROGRESS above this ratio of mean motion towards the goal to mean motion", lo=-1.0,
+                          hi=1.0)
+    obstacles: float = key("NO_PROGRESS_WITH_OBSTACLES from this mean count of obstacles whose repulsion is "
+                           "non-zero (each slot adds up the steps since the last adaptation)", lo=0.0)
+    start: MomentumStart = part(MomentumStart, "the parameters at a world's start")
+    bounds: MomentumBounds = part(MomentumBounds, "the bounds after each change")
+    table: MomentumTable = part(MomentumTable, "the adjustment table")
+
+
+@dataclass
+class BanditSettings:
+    """A contextual bandit, a peer of SINS: Thompson sampling over fixed parameter vectors (D46)."""
+
+    bins: int = key("bins of each of the four perceived inputs (section 2.4.1): bins**4 contexts, plus one for a "
+                    "world's start", lo=1, hi=10)
+    arms: List[str] = key("static systems whose parameters are arms", what="a list of system names",
+                          item={"kind": "name"})
+    grid: List[float] = key("more arms: every parameter at each of these fractions of its allowed range, crossed "
+                            "(2 values -> 16 arms)", what="a list of fractions", item={"lo": 0.0, "hi": 1.0})
+    prior: float = key("alpha and beta of every arm's Beta prior in every context", gt=0.0, hi=1000.0)
 
 
 @dataclass
@@ -182,7 +259,8 @@ class RobotConfig:
 class SystemChoice:
     """The ``system=`` choice of single runs; its parameters are under ``systems.<name>``."""
 
-    name: str = key("the system of single runs (static15, static50, staticH, random, sins, ...)", kind="name")
+    name: str = key("the system of single runs (static15, static50, staticH, random, sins, lm, bandit, ...)",
+                    kind="name")
 
 
 @dataclass
@@ -244,9 +322,12 @@ class SinsConfig:
     wait_for_lock: bool = key("a run on a results_dir another run holds waits for it (else it stops with one line)")
     params: ParamsConfig = part(ParamsConfig, "allowed range [min, max] of each schema parameter (section 2.2)")
     systems: Dict[str, SystemSpec] = key("the systems by name: static15, static50, staticH (calibrated, "
-                                         "docs/calibration.md), random, sins", what="a mapping of system "
+                                         "docs/calibration.md), random, sins, and the peers lm and bandit",
+                                         what="a mapping of system "
                                          "name -> {kind, ...}", item={"system": True})
     sins: SinsSettings = part(SinsSettings, "SINS, section 2.4")
+    lm: MomentumSettings = part(MomentumSettings, "Learning Momentum, a peer of SINS (D45)")
+    bandit: BanditSettings = part(BanditSettings, "a contextual bandit, a peer of SINS (D46)")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
     trace: TraceConfig = part(TraceConfig, "per-step traces")
     world: WorldConfig = part(WorldConfig, "random worlds, section 3.1")

@@ -8,10 +8,15 @@ control interval:
 - ``RANDOM``: new parameters drawn uniformly from their allowed ranges;
 - ``SINS``: ``sins_interval``, Table 1's end-of-interval block: perceive, learn
   (reinforce or explore, maybe extend), retrieve the best case, maybe create one,
-  adapt the schema parameters (section 2.4).
+  adapt the schema parameters (section 2.4);
+- ``LM``, a peer: Learning Momentum records every step and, every ``lm.interval``
+  steps, changes the parameters by its situation's row (``kernels.momentum``, D45);
+- ``BANDIT``, a peer: credits the parameter vector played with the interval's
+  outcome and chooses the next one by Thompson sampling (``kernels.bandit``, D46).
 
 One case library (arrays, see ``sins_cli.kernels.retrieval``) lives across all the
-worlds of a sequence: that is how SINS improves from world to world. The named
+worlds of a sequence: that is how SINS improves from world to world; the bandit's
+posteriors (``peer``, ``records.PEER_ARRAYS``) live across them the same way. The named
 structures the loop takes are ``sins_cli.kernels.records``.
 """
 
@@ -20,6 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sins_cli.kernels.bandit import bandit_interval, start_world
 from sins_cli.kernels.learning import (
     adapt_schemas,
     at_end_of_sequence,
@@ -32,9 +38,11 @@ from sins_cli.kernels.learning import (
     reinforce_schemas,
     reject_value,
 )
+from sins_cli.kernels.momentum import affecting_obstacles, momentum_interval, record_cycle
 from sins_cli.kernels.navigation import avoid_and_sense, execute_step
 from sins_cli.kernels.perception import N_OUTPUTS, perceive
-from sins_cli.kernels.records import LIBRARY_ARRAYS, OUTCOME, RANDOM, SCENE, SETTINGS, SINS, STATIC  # noqa: F401
+from sins_cli.kernels.records import (BANDIT, LIBRARY_ARRAYS, LM, OUTCOME, PEER_ARRAYS, RANDOM, SCENE,  # noqa: F401
+                                      SETTINGS, SINS, STATIC)
 from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
 from sins_cli.kernels.rng import next_uniform
 
@@ -118,7 +126,19 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
 
 
 @njit(cache=True)
+def no_peer():
+    """The ``peer`` of a system that carries no bandit state: empty arrays of its types."""
+    return np.zeros((0, N_OUTPUTS)), np.zeros((0, 0, 2))
+
+
+@njit(cache=True)
 def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
+    """``navigate`` with no bandit state (every kind but ``BANDIT``)."""
+    return navigate(obstacles, scene, settings, library, no_peer(), rng_state, trace, outcome)
+
+
+@njit(cache=True)
+def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcome):
     """Simulate one world (Table 1's do ... while loop); write its results into
     ``outcome`` (an ``OUTCOME`` record) and return the steps taken.
 
@@ -132,6 +152,8 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
     ``trace`` (float64[max_steps + 1, 6 or 8]: ``model.simulate.TRACE_COLUMNS``: x, y, the
     four parameters and, given 8 columns, SINS's case in use and its match position,
     -1 before the first retrieval) is filled when ``settings.tracing`` is set.
+    ``peer`` = (arms, posterior), the bandit's state (``kernels.bandit``; ``no_peer()``
+    for the other kinds).
     """
     obs_x, obs_y, obs_r = obstacles
     cases, ct, lengths, meta, stats, used, hist = library
@@ -166,6 +188,12 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
     pos[1] = world.start[1]
     if kind == RANDOM:
         draw_random_params(lo, hi, rng_state, params)
+    # the peers' own state for this world: LM's ring buffers, the bandit's (context, arm) and perception
+    momentum = np.zeros((3, max(cfg.lm_window, 1)))
+    played = np.zeros(2, dtype=np.int64)
+    probe = (np.zeros((1, N_OUTPUTS * 2)), np.zeros(2, dtype=np.int64))
+    if kind == BANDIT:
+        start_world(peer, rng_state, params, played)
     noise_state = np.zeros(3)
     work = np.zeros(2)
     avoid = np.zeros(2)
@@ -235,6 +263,9 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
         if goal_dist <= goal_radius:
             solved = True
             break
+        if kind == LM:
+            record_cycle(momentum, steps - 1, moved, goal_dist,
+                         affecting_obstacles(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere))
         if interval_steps < interval:
             continue
 
@@ -247,6 +278,13 @@ def run_world(obstacles, scene, settings, library, rng_state, trace, outcome):
                                interval_collisions)
             previous_case, previous_p = sins_interval(cfg, library, env, retrieval, previous_case, previous_p,
                                                       sensed_interval, lo, hi, params, rng_state, out)
+        elif kind == LM:
+            momentum_interval(cfg, momentum, steps, max_step, rng_state, params)
+        elif kind == BANDIT:
+            net = math.hypot(pos[0] - x0, pos[1] - y0)
+            sensed_interval = (density_sum, motion_sum, net, goal_dist0 - goal_dist, interval_steps,
+                               interval_collisions)
+            bandit_interval(cfg, peer, probe, sensed_interval, lo, hi, params, rng_state, played)
         density_sum = 0.0
         motion_sum = 0.0
         interval_collisions = 0

@@ -19,9 +19,13 @@ import numpy as np
 STATIC = 0   # the schema parameters stay fixed (static15, static50, staticH)
 RANDOM = 1   # new parameters drawn uniformly from their allowed ranges each control interval
 SINS = 2     # Table 1: learn, retrieve, adapt each control interval
+LM = 3       # a peer: Learning Momentum's situation rule every lm.interval steps (kernels.momentum)
+BANDIT = 4   # a peer: a contextual bandit's choice of a parameter vector each interval (kernels.bandit)
 
 # the order of the library tuple run_world unpacks (``Library.arrays`` builds it)
 LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist")
+# the order of the bandit's state tuple (``kernels.bandit``), carried across a sequence's worlds
+PEER_ARRAYS = ("arms", "posterior")
 
 
 def record_dtype(fields: list) -> np.dtype:
@@ -39,7 +43,7 @@ SETTINGS = record_dtype([
     ("density_norm", "f8"),         # obstacles sensed for an Obstacle-Density of 1 (D7)
     ("collision_distance", "f8"),   # a virtual collision within radius + this (D5, D28)
     # the system (section 3)
-    ("kind", "i8"),                 # STATIC, RANDOM or SINS
+    ("kind", "i8"),                 # STATIC, RANDOM, SINS, LM or BANDIT
     ("control_interval", "i8"),     # T [steps]
     ("max_steps", "i8"),            # a world is unsolved after this many steps
     ("tracing", "?"),               # record x, y and the four parameters at every step (a
@@ -62,6 +66,17 @@ SETTINGS = record_dtype([
     ("explore_case_range", "?"),    # explore within the case's own range of an output (D29)
     ("create_min_uses", "i8"),      # past uses a case needs before it can be a poor match (D30)
     ("replacement", "?"),           # a full library replaces its least used case (D31)
+    # Learning Momentum, a peer (kernels.momentum, D45); its interval is control_interval
+    ("lm_no_movement", "f8"),       # NO_MOVEMENT below this mean motion / max_step
+    ("lm_progress", "f8"),          # PROGRESS above this mean motion to goal / mean motion
+    ("lm_obstacles", "f8"),         # NO_PROGRESS_WITH_OBSTACLES from this mean count of affecting obstacles
+    ("lm_window", "i8"),            # cycles in the ring buffers
+    ("lm_change_lo", "f8", (4, 4)),  # the adjustment table: situation x parameter, lowest change ...
+    ("lm_change_hi", "f8", (4, 4)),  # ... and highest
+    ("lm_bound_lo", "f8", (4,)),    # each parameter's bounds under LM
+    ("lm_bound_hi", "f8", (4,)),
+    # the contextual bandit, a peer (kernels.bandit, D46)
+    ("bandit_bins", "i8"),          # bins of each perceived input
 ])
 
 SCENE = record_dtype([

@@ -9,11 +9,13 @@ from sins_cli.kernels import records as _R
 PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
 # the four inputs of an association (section 2.4.1, D7)
 INPUT_NAMES = ("obstacle_density", "absolute_motion", "relative_motion", "motion_towards_goal")
+# Learning Momentum's situations, in the order its rule tests them (kernels.momentum, D45)
+LM_SITUATIONS = ("no_movement", "progress", "no_progress_obstacles", "no_progress_open")
 # an association's eight values: the inputs, then the outputs (the parameters, normalised)
 VALUE_NAMES = INPUT_NAMES + PARAM_NAMES
 
 # config word -> kernel code
-SYSTEM_KINDS = {"static": _R.STATIC, "random": _R.RANDOM, "sins": _R.SINS}
+SYSTEM_KINDS = {"static": _R.STATIC, "random": _R.RANDOM, "sins": _R.SINS, "lm": _R.LM, "bandit": _R.BANDIT}
 RHO_READINGS = {"text": _L.RHO_TEXT, "literal": _L.RHO_LITERAL}                       # sins.rho_velocity (D8)
 WEIGHT_READINGS = {"printed": _L.WEIGHTS_PRINTED, "recency": _L.WEIGHTS_RECENCY}      # sins.reinforce_weights (D10)
 ALIGN_READINGS = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}                 # sins.reinforce_align (D11)

@@ -9,6 +9,7 @@ library alive across the whole sequence.
 
 from __future__ import annotations
 
+import itertools
 import time
 
 import numpy as np
@@ -18,8 +19,9 @@ from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.rng import seed_state
 from sins_cli.kernels.shortest import shortest_of_world
 from sins_cli.model.library import Library, new_library
-from sins_cli.model.names import (ALIGN_READINGS, PARAM_NAMES, RETRIEVAL_MODES, RHO_READINGS, SYSTEM_KINDS,
-                                  WEIGHT_READINGS, AttrDict)
+from sins_cli.kernels.bandit import n_contexts
+from sins_cli.model.names import (ALIGN_READINGS, LM_SITUATIONS, PARAM_NAMES, RETRIEVAL_MODES, RHO_READINGS,
+                                  SYSTEM_KINDS, WEIGHT_READINGS, AttrDict)
 from sins_cli.model.seeding import system_seed, world_seed, world_seed_sequence
 from sins_cli.model.suites import suite_order, suite_worlds
 from sins_cli.model.world import World, generate_world
@@ -27,6 +29,10 @@ from sins_cli.model.world import World, generate_world
 # the columns of a world's trace (``run_world``'s ``trace``): the robot's position [u], the four
 # schema parameters, and SINS's case in use and its match position (-1: none yet, or not SINS)
 TRACE_COLUMNS = ("x", "y", *PARAM_NAMES, "case", "position")
+
+
+# the ``peer`` of every kind but the bandit's, made once
+_NO_PEER = S.no_peer()
 
 
 def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -54,10 +60,12 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     cd = robot.get("collision_distance")
     cfg.collision_distance = robot["safety_margin"] if cd is None else cd
     cfg.kind = SYSTEM_KINDS[system["kind"]]
-    cfg.control_interval = sins["control_interval"]
+    cfg.control_interval = settings["lm"]["interval"] if cfg.kind == S.LM else sins["control_interval"]
     cfg.max_steps = settings["max_steps"]
     cfg.tracing = bool(trace)
     start = settings["systems"][sins["initial_system"]] if cfg.kind == S.SINS else system
+    if cfg.kind == S.LM:
+        start = settings["lm"]["start"]
     cfg.initial_params[:] = [float(start.get(n, 0.0) or 0.0) for n in PARAM_NAMES]
     cfg.params_lo[:], cfg.params_hi[:] = param_ranges(settings)
     cfg.learning = bool(sins["learning"])
@@ -74,7 +82,47 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     cfg.explore_case_range = sins.get("explore_range", "full") == "case"
     cfg.create_min_uses = int(sins.get("create_min_uses", 1))
     cfg.replacement = sins.get("replacement", "none") == "least_used"
+    if cfg.kind == S.LM:
+        momentum_settings(settings, cfg)
+    if cfg.kind == S.BANDIT:
+        cfg.bandit_bins = settings["bandit"]["bins"]
     return rec
+
+
+def momentum_settings(settings: dict, cfg) -> None:
+    """Learning Momentum's fields of the ``SETTINGS`` record ``cfg`` (D45): its thresholds, its
+    table (situation x parameter) and its bounds, each kept inside the parameter's allowed range."""
+    lm = settings["lm"]
+    cfg.lm_window = lm["window"]
+    cfg.lm_no_movement = lm["no_movement"]
+    cfg.lm_progress = lm["progress"]
+    cfg.lm_obstacles = lm["obstacles"]
+    for i, case in enumerate(LM_SITUATIONS):
+        for k, name in enumerate(PARAM_NAMES):
+            cfg.lm_change_lo[i, k], cfg.lm_change_hi[i, k] = lm["table"][case][name]
+    lo, hi = param_ranges(settings)
+    for k, name in enumerate(PARAM_NAMES):
+        cfg.lm_bound_lo[k] = max(float(lm["bounds"][name][0]), lo[k])
+        cfg.lm_bound_hi[k] = min(float(lm["bounds"][name][1]), hi[k])
+
+
+def bandit_arms(settings: dict) -> np.ndarray:
+    """The bandit's parameter vectors (D46): its static systems', then the grid of fractions of
+    each allowed range, crossed (the first parameter slowest); float64[n_arms, 4]."""
+    bandit = settings["bandit"]
+    rows = [[float(settings["systems"][name][p]) for p in PARAM_NAMES] for name in bandit["arms"]]
+    lo, hi = param_ranges(settings)
+    for fractions in itertools.product([float(f) for f in bandit["grid"]], repeat=len(PARAM_NAMES)):
+        rows.append([lo[k] + f * (hi[k] - lo[k]) for k, f in enumerate(fractions)])
+    return np.array(rows, dtype=np.float64).reshape(-1, len(PARAM_NAMES))
+
+
+def new_bandit(settings: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The bandit's state before a sequence's first world (``records.PEER_ARRAYS``): its arms
+    and every (context, arm)'s Beta(prior, prior)."""
+    arms = bandit_arms(settings)
+    prior = float(settings["bandit"]["prior"])
+    return arms, np.full((n_contexts(int(settings["bandit"]["bins"])), arms.shape[0], 2), prior)
 
 
 def scene_of(world: World) -> np.ndarray:
@@ -88,16 +136,17 @@ def scene_of(world: World) -> np.ndarray:
 
 
 def simulate_world(world: World, kernel: np.ndarray, rng_state: np.ndarray, library: Library,
-                   trace: np.ndarray | None = None):
+                   trace: np.ndarray | None = None, peer: tuple | None = None):
     """Run one world under the ``SETTINGS`` record ``kernel``; returns (its ``OUTCOME``
-    record, read as ``out.steps`` or ``out["steps"]``, and the kernel's wall time [ms])."""
+    record, read as ``out.steps`` or ``out["steps"]``, and the kernel's wall time [ms]).
+    ``peer``: the bandit's state (``new_bandit``), which it updates."""
     outcome = new_record(OUTCOME)
     obstacles = (world.obs_x, world.obs_y, world.obs_r)
     scene = scene_of(world)
     arrays = library.arrays()
     trace = np.zeros((1, 6)) if trace is None else trace
     t0 = time.perf_counter_ns()
-    S.run_world(obstacles, scene, kernel, arrays, rng_state, trace, outcome)
+    S.navigate(obstacles, scene, kernel, arrays, _NO_PEER if peer is None else peer, rng_state, trace, outcome)
     return outcome[0], (time.perf_counter_ns() - t0) / 1e6
 
 
@@ -144,6 +193,8 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
     sins = settings["sins"]
     if library is None:
         library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
+    # the bandit's posteriors live across the sequence's worlds, as SINS's library does
+    peer = new_bandit(settings) if settings["system"]["kind"] == "bandit" else None
     rows = []
     traces = {}
     n_worlds = int(sum(int(s["worlds"]) for s in segments))
@@ -164,10 +215,10 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
         rng_state = seed_state(system_seed(ws, system_label))
         if index in trace_worlds:
             buf = np.zeros((int(settings["max_steps"]) + 1, len(TRACE_COLUMNS)))
-            out, ms = simulate_world(world, kernel_trace, rng_state, library, buf)
+            out, ms = simulate_world(world, kernel_trace, rng_state, library, buf, peer)
             traces[index] = buf[: int(out.steps) + 1].copy()
         else:
-            out, ms = simulate_world(world, kernel, rng_state, library)
+            out, ms = simulate_world(world, kernel, rng_state, library, peer=peer)
         solved = bool(out.solved)
         optimal = world.optimal_distance
         # the true shortest collision-free distance (sins_cli/kernels/shortest.py), outside the timed call

@@ -80,6 +80,16 @@ def _hashed_settings(settings: dict) -> dict:
         data.pop("sins")
     elif kind == "random":
         data["sins"] = {"control_interval": settings["sins"]["control_interval"]}
+    elif kind == "lm":
+        data.pop("sins")
+    elif kind == "bandit":
+        data["sins"] = {k: settings["sins"][k] for k in ("control_interval", "good_motion")}
+    # the peers' settings and systems change only their own results (and the hashes before them hold)
+    for peer in ("lm", "bandit"):
+        if kind != peer:
+            data.pop(peer, None)
+    data["systems"] = {name: spec for name, spec in data["systems"].items()
+                       if spec.get("kind") not in ("lm", "bandit") or name == settings["system"]["name"]}
     return data
 
 
@@ -172,7 +182,7 @@ def warm_up() -> None:
     global _WARM
     if _WARM:
         return
-    from sins_cli.kernels.records import RANDOM, SINS, STATIC
+    from sins_cli.kernels.records import BANDIT, RANDOM, SINS, STATIC
     from sins_cli.kernels.rng import seed_state
     from sins_cli.model.library import new_library
     from sins_cli.model.simulate import build_kernel, simulate_world
@@ -187,6 +197,12 @@ def warm_up() -> None:
             cfg.kind = kind
             cfg.incremental = incremental
             simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3))
+    # the bandit's state is an argument of its own (one arm, one context and the start context)
+    kernel = build_kernel(_WARM_UP_SETTINGS)
+    kernel[0].kind = BANDIT
+    kernel[0].bandit_bins = 1
+    simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3),
+                   peer=(np.ones((1, 4)), np.ones((2, 1, 2))))
     _WARM = True
 
 
@@ -232,7 +248,8 @@ def run_task(task: Task) -> TaskResult:
     df.insert(3, "replication", task.replication)
     df["max_cases"] = int(sins["max_cases"]) if kind == "sins" else 0
     df["max_size"] = int(sins["max_size"]) if kind == "sins" else 0
-    df["control_interval"] = int(sins["control_interval"]) if kind != "static" else 0
+    df["control_interval"] = (int(settings["lm"]["interval"]) if kind == "lm" else
+                              int(sins["control_interval"]) if kind != "static" else 0)
     lib_arrays = None
     if kind == "sins":
         lib_arrays = library_arrays(lib)
