@@ -187,8 +187,7 @@ def test_manifest_entry_whose_file_is_gone_is_recomputed(cfg):
     assert run_config(cfg).ran == 3
     victim = next((store.experiment_dir(cfg.results_dir, "single") / "system=sins").glob("*.parquet"))
     victim.unlink()
-    with pytest.raises(store.StoreError, match="missing"):
-        store.read_metrics(cfg.results_dir, "single")
+    assert len(store.read_metrics(cfg.results_dir, "single")) == 4  # a reader leaves it out, with one line
     s = run_config(cfg)
     assert (s.ran, s.skipped) == (1, 2) and len(store.read_metrics(cfg.results_dir, "single")) == 6
 

@@ -1,8 +1,9 @@
 """The results of one report: the Parquet rows and manifests of its experiments, and the paper's Tables 2-3.
 
 A report reads nothing else: ``load_results`` reads the rows and manifests through
-``sins_cli.run.store``; ``paper_tables`` reads the paper's published values
-(``sins_cli/data/paper_tables.csv``). An experiment named ``set1__<swept key>-<value>`` (a
+``sins_cli.run.store``, every file checked against its manifest entry (a file that does not
+verify is quarantined and its task left out, decision D43); ``paper_tables`` reads the paper's
+published values (``sins_cli/data/paper_tables.csv``). An experiment named ``set1__<swept key>-<value>`` (a
 sweep point) plays set 1, and so on.
 """
 
@@ -18,7 +19,7 @@ import pandas as pd
 
 from sins_cli.analysis.worlds import SINS_POINT, sins_points
 from sins_cli.model.files import write_text
-from sins_cli.run.store import load_manifest, read_metrics
+from sins_cli.run.store import StoreError, missing_tasks, read_verified, warn
 
 ROLES = ("set1", "set2", "set3", "set4")
 PAPER_SYSTEMS = ("static15", "static50", "staticH", "random", "sins")
@@ -59,10 +60,21 @@ class Results:
 
 
 def load_results(results_dir, experiments) -> Results:
+    """The verified rows and manifests of ``experiments``: one line names the tasks missing from an
+    experiment's plan (the report shows what is there); StoreError when none of them has a row."""
     res = Results(Path(results_dir), [str(e) for e in experiments])
+    lines = []
     for e in res.experiments:
-        res.manifests[e] = load_manifest(results_dir, e)
-        res.frames[e] = read_metrics(results_dir, e)
+        res.manifests[e], res.frames[e] = read_verified(results_dir, e)
+        missing, planned = missing_tasks(res.manifests[e])
+        if missing:
+            shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
+            lines.append(f"{e}: {len(missing)} of {planned} tasks missing ({shown})")
+    if not res.present():
+        raise StoreError(f"results_dir: no usable results of {', '.join(res.experiments)} under "
+                         f"{str(results_dir)!r} (run `sins run` to compute them)")
+    for line in lines:
+        warn(f"warning: {line}; the report shows what is there")
     return res
 
 

@@ -18,7 +18,7 @@ from sins_cli.model.simulate import PARAM_NAMES, world_of_seed
 from sins_cli.report.curves import Figure, save_both
 from sins_cli.report.figures import draw_world_on, plt
 from sins_cli.report.results import Results, set1_systems
-from sins_cli.run.store import experiment_dir
+from sins_cli.run.store import experiment_dir, read_trace
 
 PARAM_COLORS = {"obstacle_gain": "tab:purple", "goal_gain": "tab:green", "noise_gain": "tab:orange",
                 "noise_persistence": "tab:brown"}
@@ -52,11 +52,11 @@ def sample_run(res: Results) -> SampleRun | None:
     found = {}  # (sequence, replication) -> {name: (trace df, metrics file)}
     for tid, t in sorted(tasks.items()):
         name = next((n for n, p in systems.items() if p == t.get("point")), None)
-        path = res.results_dir / "traces" / f"experiment={exp}" / t["file"]
-        if name is None or not path.is_file():
+        trace = read_trace(res.results_dir, exp, t) if name is not None else None
+        if trace is None:
             continue
         found.setdefault((t["sequence"], int(t["replication"])), {})[name] = (
-            pq.read_table(path).to_pandas(), experiment_dir(res.results_dir, exp) / t["file"])
+            trace, experiment_dir(res.results_dir, exp) / t["file"])
     c50 = sequence_of(df, 0.5) if (np.isclose(df["clutter"], 0.5)).any() else None
     order = sorted(found, key=lambda k: (k[0] != c50, k[1], k[0]))
     for key in order:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
+import pyarrow.parquet as pq
 
 from sins_cli.run import store
 from sins_cli.model.library import Library, library_of_arrays, save_library
@@ -78,14 +78,20 @@ def _library_from(arrays: dict, max_size: int) -> Library:
     return library_of_arrays(arrays)
 
 
-def _write_result(cfg, task, result, prov) -> None:
-    root = store.experiment_dir(cfg.results_dir, task.experiment)
+def _write_result(cfg, task, result, prov) -> dict:
+    """Write one task's case library, trace and rows (the rows last: their file marks the task done);
+    returns what its manifest entry records of them (rows and sha256 of each, ``store.file_record``)."""
+    results_dir = cfg.results_dir
     meta = {"task": task.task_id, "config_hash": task.config_hash, "settings": task.settings,
             "segments": task.segments, "provenance": prov}
+    records = {}
     if result.library is not None and task.settings["sins"]["save_cases"]:
-        save_library(_library_from(result.library, int(task.settings["sins"]["max_size"])),
-                     store.Path(cfg.results_dir) / "cases" / f"experiment={task.experiment}" / f"{task.task_id}.parquet",
+        rel = f"cases/experiment={task.experiment}/{task.task_id}.parquet"
+        library = _library_from(result.library, int(task.settings["sins"]["max_size"]))
+        save_library(library, store.Path(results_dir) / rel,
                      extra_meta={"task": task.task_id, "config_hash": task.config_hash})
+        rows = pq.read_metadata(store.Path(results_dir) / rel).num_rows
+        records["cases"] = store.file_record(results_dir, rel, rows)
     if result.traces:
         frames = []
         for index, arr in sorted(result.traces.items()):
@@ -95,9 +101,25 @@ def _write_result(cfg, task, result, prov) -> None:
         tr = pd.concat(frames, ignore_index=True)
         tr.insert(0, "point", task.point)
         tr.insert(1, "replication", task.replication)
-        store.write_table(pa.Table.from_pandas(tr, preserve_index=False),
-                          store.Path(cfg.results_dir) / "traces" / f"experiment={task.experiment}" / task.file)
-    store.write_table(store.rows_table(result.rows, meta), root / task.file)
+        rel = f"traces/experiment={task.experiment}/{task.file}"
+        table = store.rows_table(tr, {"kind": "trace", "task": task.task_id, "config_hash": task.config_hash})
+        store.write_table(table, store.Path(results_dir) / rel)
+        records["trace"] = store.file_record(results_dir, rel, len(tr))
+    rel = f"metrics/experiment={task.experiment}/{task.file}"
+    store.write_table(store.rows_table(result.rows, meta), store.Path(results_dir) / rel)
+    metrics = store.file_record(results_dir, rel, len(result.rows))
+    return {"rows": metrics["rows"], "sha256": metrics["sha256"], **records}
+
+
+def _expected_files(task) -> dict:
+    """The trace and case library a task writes (paths relative to results_dir): what an entry from
+    before digests were recorded is checked for on resume (``store.verify_entry``)."""
+    out = {}
+    if any(0 <= int(w) < task.n_worlds for w in task.trace_worlds):
+        out["trace"] = f"traces/experiment={task.experiment}/{task.file}"
+    if task.settings["system"]["kind"] == "sins" and task.settings["sins"]["save_cases"]:
+        out["cases"] = f"cases/experiment={task.experiment}/{task.task_id}.parquet"
+    return out
 
 
 def run_stage(experiment: str, overrides: list[str], quiet: bool | None = None) -> StageSummary:
@@ -122,6 +144,13 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     # tasks of an earlier plan (another grid or replication count) stay on disk but leave the manifest
     for stale in [k for k in done if k not in planned_ids]:
         del done[stale]
+    manifest["planned"] = sorted(planned_ids)
+    # a finished task is skipped only if its files are the ones it wrote (D43); the others run again
+    for t in tasks:
+        entry = done.get(t.task_id)
+        if (entry is not None and not cfg.overwrite and entry["config_hash"] == t.config_hash
+                and not store.verify_entry(cfg.results_dir, experiment, entry, _expected_files(t))):
+            del done[t.task_id]
     todo = [t for t in tasks if cfg.overwrite or done.get(t.task_id, {}).get("config_hash") != t.config_hash]
     worlds = sum(t.n_worlds for t in todo)
     progress = _Progress(experiment, len(todo), worlds, quiet)
@@ -130,10 +159,10 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     try:
         for result in run_tasks(todo, dict(cfg.executor)):
             task = by_id[result.task_id]
-            _write_result(cfg, task, result, prov)
-            done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "rows": len(result.rows),
-                                  "system": task.system, "point": task.point, "sequence": task.sequence,
-                                  "replication": task.replication, "wall_s": round(result.wall_s, 3)}
+            records = _write_result(cfg, task, result, prov)
+            done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "system": task.system,
+                                  "point": task.point, "sequence": task.sequence, "replication": task.replication,
+                                  "wall_s": round(result.wall_s, 3), **records}
             store.save_manifest(cfg.results_dir, experiment, manifest)
             progress.advance(task.n_worlds)
     finally:

@@ -13,15 +13,24 @@ and renamed into place, so a reader never sees a partial file, and the manifest 
 rewritten the same way after each task: an interrupted run loses nothing that
 finished and the next run resumes. Names starting with '.' or '_' are ignored
 by Parquet dataset readers.
+
+Each manifest entry records its files' row counts and sha256 digests (its metrics file,
+and its trace and case library when the task wrote them). Every read checks a file
+against its entry (``verify_entry`` on resume, ``read_verified`` in the report): a
+file that is missing, unreadable or does not match is moved to
+``results_dir/.quarantine/<same relative path>`` with one ``warning:`` line, and is
+never read (decision D43).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import os
 import platform
 import subprocess
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -32,6 +41,7 @@ from sins_cli.model.files import atomic_write_bytes, fsync_path, write_json, wri
 
 MANIFEST = "_manifest.json"
 PARTITION_COLUMNS = ("experiment", "system")
+QUARANTINE = ".quarantine"
 
 
 class StoreError(OSError):
@@ -128,10 +138,10 @@ def remove_stale_temporaries(root: Path) -> int:
 def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool = True) -> dict:
     """The experiment's manifest (an empty one if there is none).
 
-    With ``drop_missing`` (what a resuming stage wants), entries that are malformed
-    or whose file is gone are left out, so their tasks run again; leftover
-    temporaries of killed writers are removed. Without it, a missing file is a
-    StoreError (a reader must not silently lose rows).
+    With ``drop_missing`` (what a resuming stage wants), malformed entries are left
+    out, so their tasks run again, and leftover temporaries of killed writers are
+    removed. Without it, a malformed entry is a StoreError. Whether the files of an
+    entry are there and match it is for ``verify_entry`` / ``read_verified``.
     """
     root = experiment_dir(results_dir, experiment)
     path = root / MANIFEST
@@ -150,16 +160,23 @@ def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool =
     data.setdefault("tasks", {})
     tasks = data["tasks"]
     for task_id, entry in list(tasks.items()):
-        ok = (isinstance(entry, dict) and isinstance(entry.get("file"), str) and isinstance(entry.get("system"), str)
-              and isinstance(entry.get("config_hash"), str) and ".." not in Path(entry["file"]).parts)
-        if ok and (root / entry["file"]).is_file():
+        if _well_formed(entry):
             continue
         if not drop_missing:
-            what = "is malformed" if not ok else f"lists {entry['file']!r}, which is missing"
-            raise StoreError(f"manifest {str(path)!r}: task {task_id!r} {what}; run the experiment again to "
+            raise StoreError(f"manifest {str(path)!r}: task {task_id!r} is malformed; run the experiment again to "
                              f"recompute it")
         del tasks[task_id]
     return data
+
+
+def _well_formed(entry) -> bool:
+    def relative(f) -> bool:
+        return isinstance(f, str) and bool(f) and not Path(f).is_absolute() and ".." not in Path(f).parts
+
+    return (isinstance(entry, dict) and relative(entry.get("file")) and isinstance(entry.get("system"), str)
+            and isinstance(entry.get("config_hash"), str)
+            and all(isinstance(entry.get(k), dict) and relative(entry[k].get("file"))
+                    for k in ("trace", "cases") if k in entry))
 
 
 def save_manifest(results_dir: str | Path, experiment: str, manifest: dict) -> None:
@@ -182,24 +199,211 @@ def _read_table(path: Path) -> pd.DataFrame:
                          f"experiment again to recompute it") from None
 
 
+# --- verified reads (decision D43) -----------------------------------------------------------------
+
+class Unverified(Exception):
+    """A results file that is missing, unreadable or unlike its manifest entry; the message says how."""
+
+
+def digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def file_record(results_dir: str | Path, rel: str, rows: int) -> dict:
+    """What a manifest entry records of a file just written: its path relative to ``results_dir``, its row
+    count and the sha256 of its bytes."""
+    return {"file": rel, "rows": int(rows), "sha256": digest((Path(results_dir) / rel).read_bytes())}
+
+
+def warn(line: str) -> None:
+    """One ``warning:`` line on stderr."""
+    print(line, file=sys.stderr, flush=True)
+
+
+def quarantine(results_dir: str | Path, rel: str, reason: str, consequence: str) -> None:
+    """Move ``results_dir/rel`` to ``results_dir/.quarantine/rel`` (if it is there) and say so in one line."""
+    root = Path(results_dir)
+    src, dest = root / rel, root / QUARANTINE / rel
+    moved = ""
+    if src.exists() or src.is_symlink():
+        try:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            if dest.is_dir() and not dest.is_symlink():
+                import shutil
+
+                shutil.rmtree(dest)
+            os.replace(src, dest)
+            moved = f"; moved to {QUARANTINE}/{rel}"
+        except OSError as exc:
+            moved = f"; could not be moved aside ({exc.strerror or type(exc).__name__})"
+    elif dest.exists():
+        moved = f" (an earlier read moved it to {QUARANTINE}/{rel})"
+    warn(f"warning: {rel}: {reason}{moved}; {consequence}")
+
+
+# what each kind of file carries in its Parquet metadata: the key of its JSON provenance (with its
+# config_hash), and the name a mismatch is told by
+_KINDS = {"metrics": (b"sins", "results file"), "trace": (b"sins", "trace"), "cases": (b"provenance", "case library")}
+
+
+def _metadata_of(schema, kind: str) -> dict | None:
+    md = schema.metadata or {}
+    key = _KINDS[kind][0]
+    if key not in md or (kind == "cases") != (md.get(b"format") == b"sins-cases"):
+        return None
+    try:
+        out = json.loads(md[key])
+    except (ValueError, UnicodeDecodeError, RecursionError):
+        return None
+    if not isinstance(out, dict) or (kind == "trace") != (out.get("kind") == "trace"):
+        return None
+    return out
+
+
+def check_file(path: Path, record: dict, config_hash: str, kind: str, columns: dict | None = None,
+               table: bool = False):
+    """``path`` checked against its manifest ``record``; raises Unverified. Returns its table with ``table``.
+
+    A recorded sha256 must match the file's bytes: then the file is the one the task wrote and, unless
+    its table is wanted, nothing more is read. Without a digest (a manifest from before digests were
+    recorded) and whenever the table is read, what the file says of itself is checked: readable Parquet,
+    the recorded row count, the config hash in its metadata (traces written before this check have
+    none) and the ``columns`` given (name -> the value of every row).
+    """
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise Unverified("missing") from None
+    except OSError as exc:
+        raise Unverified(f"unreadable ({exc.strerror or type(exc).__name__})") from None
+    want = record.get("sha256")
+    if want is not None and digest(data) != want:
+        raise Unverified("does not match the manifest (its sha256 differs)")
+    if want is not None and not table:
+        return None
+    try:
+        pf = pq.ParquetFile(pa.BufferReader(data))
+        rows, schema = pf.metadata.num_rows, pf.schema_arrow
+        out = pf.read() if table else None
+    except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ... on damaged bytes
+        raise Unverified(f"not a readable Parquet file ({type(exc).__name__})") from None
+    if "rows" in record and rows != record["rows"]:
+        raise Unverified(f"does not match the manifest ({rows} rows, the manifest says {record['rows']})")
+    meta = _metadata_of(schema, kind)
+    if meta is None and kind != "trace":  # a trace written before traces carried their config hash has none
+        raise Unverified(f"does not match the manifest (not a {_KINDS[kind][1]} of this store)")
+    if meta is not None and meta.get("config_hash") != config_hash:
+        raise Unverified(f"does not match the manifest (config hash {str(meta.get('config_hash'))[:16]}, the "
+                         f"manifest says {config_hash})")
+    for name, value in (columns or {}).items():
+        if out is not None and value is not None and out.num_rows:
+            if name not in out.column_names or set(out[name].unique().to_pylist()) != {value}:
+                raise Unverified(f"does not match the manifest (its {name} column is not {value!r} in every row)")
+    return out
+
+
+def entry_files(experiment: str, entry: dict) -> list:
+    """(kind, path relative to results_dir, record) of every file a manifest entry records."""
+    out = [("metrics", f"metrics/experiment={experiment}/{entry['file']}", entry)]
+    return out + [(k, entry[k]["file"], entry[k]) for k in ("trace", "cases") if k in entry]
+
+
+def verify_entry(results_dir: str | Path, experiment: str, entry: dict, expected: dict | None = None) -> bool:
+    """On resume: whether every file of a finished task matches its manifest ``entry``; the files that do
+    not are quarantined (one line each) and the task must run again.
+
+    ``expected`` (kind -> path relative to results_dir) names the trace and case library the task writes;
+    it matters only for an entry from before digests were recorded, whose files are then checked for
+    what they say of themselves and recorded in ``entry`` (so each is hashed once)."""
+    root = Path(results_dir)
+    files = entry_files(experiment, entry)
+    old = "sha256" not in entry
+    if old:
+        files += [(k, rel, {}) for k, rel in (expected or {}).items() if k not in entry]
+    ok = True
+    for kind, rel, record in files:
+        try:
+            check_file(root / rel, record, entry["config_hash"], kind)
+        except Unverified as exc:
+            quarantine(results_dir, rel, str(exc), "its task runs again")
+            ok = False
+    if ok and old:
+        for kind, rel, record in files:
+            if "sha256" not in record:
+                fresh = file_record(results_dir, rel, pq.read_metadata(root / rel).num_rows)
+                if kind == "metrics":
+                    entry.update(rows=fresh["rows"], sha256=fresh["sha256"])
+                else:
+                    entry[kind] = fresh
+    return ok
+
+
+def read_verified(results_dir: str | Path, experiment: str) -> tuple[dict, pd.DataFrame]:
+    """The manifest of one experiment, cut to the tasks whose metrics file verifies, and their rows.
+
+    A file that is missing or does not match its entry is quarantined with one ``warning:`` line and its
+    task left out (a run recomputes it). ``missing_tasks`` says which planned tasks are not there."""
+    manifest = load_manifest(results_dir, experiment, drop_missing=False)
+    frames, kept = [], {}
+    for task_id, e in sorted(manifest["tasks"].items(), key=lambda kv: kv[1]["file"]):
+        rel = f"metrics/experiment={experiment}/{e['file']}"
+        try:
+            table = check_file(Path(results_dir) / rel, e, e["config_hash"], "metrics",
+                               columns={"config_hash": e["config_hash"]}, table=True)
+        except Unverified as exc:
+            quarantine(results_dir, rel, str(exc), "its task is left out (a run recomputes it)")
+            continue
+        df = table.to_pandas()
+        df.insert(0, "system", e["system"])
+        df.insert(0, "experiment", experiment)
+        frames.append(df)
+        kept[task_id] = e
+    planned = manifest.get("planned")
+    planned = {str(t) for t in planned} if isinstance(planned, list) else set(manifest["tasks"])
+    manifest["missing"] = sorted(planned - set(manifest["tasks"]))  # the quarantined have their own line
+    manifest["planned"] = sorted(planned)
+    manifest["tasks"] = kept
+    return manifest, (pd.concat(frames, ignore_index=True) if frames else pd.DataFrame())
+
+
+def missing_tasks(manifest: dict) -> tuple[list, int]:
+    """(the planned tasks a manifest from ``read_verified`` does not list, how many were planned). The
+    plan is recorded by the run (``planned``); a manifest from before that counts the tasks it lists."""
+    return list(manifest.get("missing", [])), len(manifest.get("planned", manifest.get("tasks", {})))
+
+
+def read_trace(results_dir: str | Path, experiment: str, entry: dict) -> pd.DataFrame | None:
+    """The per-step trace of a finished task, verified against its manifest entry; None when the task
+    wrote none or its file does not verify (then it is quarantined with one line)."""
+    record = entry.get("trace")
+    if record is None:
+        if "sha256" in entry:
+            return None  # recorded by a run that records traces: this task wrote none
+        record = {"file": f"traces/experiment={experiment}/{entry['file']}"}
+        if not (Path(results_dir) / record["file"]).is_file():
+            return None
+    try:
+        table = check_file(Path(results_dir) / record["file"], record, entry["config_hash"], "trace",
+                           columns={"point": entry.get("point"), "replication": entry.get("replication")},
+                           table=True)
+    except Unverified as exc:
+        quarantine(results_dir, record["file"], str(exc), "the report leaves it out (a run recomputes it)")
+        return None
+    return table.to_pandas()
+
+
 def read_metrics(results_dir: str | Path, experiment: str, only_manifest: bool = True) -> pd.DataFrame:
-    """All rows of one experiment (those listed in its manifest, by default)."""
+    """All rows of one experiment: by default those of its manifest's tasks whose files verify
+    (``read_verified``); with ``only_manifest=False`` every file of the directory, unchecked."""
+    if only_manifest:
+        return read_verified(results_dir, experiment)[1]
     root = experiment_dir(results_dir, experiment)
     frames = []
-    if only_manifest:
-        manifest = load_manifest(results_dir, experiment, drop_missing=False)
-        entries = sorted(manifest["tasks"].values(), key=lambda e: e["file"])
-        for e in entries:
-            df = _read_table(root / e["file"])
-            df.insert(0, "system", e["system"])
-            df.insert(0, "experiment", experiment)
-            frames.append(df)
-    else:
-        for f in sorted(root.glob("system=*/*.parquet")):
-            df = _read_table(f)
-            df.insert(0, "system", f.parent.name.split("=", 1)[1])
-            df.insert(0, "experiment", experiment)
-            frames.append(df)
+    for f in sorted(root.glob("system=*/*.parquet")):
+        df = _read_table(f)
+        df.insert(0, "system", f.parent.name.split("=", 1)[1])
+        df.insert(0, "experiment", experiment)
+        frames.append(df)
     if not frames:
         return pd.DataFrame()
     return pd.concat(frames, ignore_index=True)
