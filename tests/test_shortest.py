@@ -262,8 +262,8 @@ def test_packed_blocked_arcs_equal_the_dense_ones():
                 assert np.array_equal(starts[offsets[i]:offsets[i + 1]], dense[0][i, :k])
                 assert np.array_equal(widths[offsets[i]:offsets[i + 1]], dense[1][i, :k])
                 t = float(i)  # some angle: the packed and dense predicates agree
-                assert sp.row_point_blocked(t, starts[offsets[i]:offsets[i + 1]], widths[offsets[i]:offsets[i + 1]],
-                                            k, full[i]) == sp.point_blocked(i, t, *dense)
+                assert sp.point_blocked_in(t, starts, widths, offsets[i], offsets[i + 1], full[i]) == \
+                    sp.point_blocked(i, t, *dense)
 
 
 def test_shortest_memory_bound_by_hand():

@@ -29,8 +29,8 @@ optimum is a graph path; Dijkstra (binary heap) gives its length. A goal the
 graph cannot reach (enclosed by overlapping obstacles or by obstacles and walls)
 has distance ``inf``. Cost: O(n^2) candidate segments, each checked against n
 disks, so O(n^3) time for n obstacles; a straight start-goal segment that is free
-returns at once. Memory: each candidate is checked as it is made and only the
-free ones are kept, the blocked arcs are packed (one value per wall or overlap
+returns at once. Memory: candidates are made in blocks of at most 4n and only
+the free ones are kept, the blocked arcs are packed (one value per wall or overlap
 met), so memory grows with the graph's size, not with n^2 dense arrays; the
 graph's worst case (every candidate free) is ``shortest_memory_bound(n)``, which
 ``world.shortest_max_obstacles`` keeps in bounds (D42). Tolerances: a segment may
@@ -55,13 +55,13 @@ from sins_cli.kernels.visibility import (  # noqa: F401 - the geometry, re-expor
     DIST_TOL,
     TWO_PI,
     arc_free,
+    arc_free_in,
     blocked_intervals,
     blocked_intervals_sparse,
     grown,
     in_rectangle,
     point_blocked,
-    row_arc_free,
-    row_point_blocked,
+    point_blocked_in,
     segment_free,
     wrap_angle,
 )
@@ -137,47 +137,51 @@ def _grown_rows(a, capacity):
     return out
 
 
-@njit(cache=True, inline="always")  # inlined: a call per candidate segment would cost 30%
-def _keep_segment(ax, ay, ta, ca, bx, by, tb, cb, obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
-                  node_f, node_c, nn, edge_i, edge_w, ne):
-    """Add the candidate segment from (ax, ay) (angle ``ta`` on circle ``ca``; -1 the start)
-    to (bx, by) (``tb`` on ``cb``; -2 the goal) to the graph when it is free: its ends in the
-    rectangle and on free parts of their circles, no disk's interior met. Each end on a
-    circle becomes a node. Returns the graph's arrays (grown when full) and counts."""
-    for end in range(2):
-        c = ca if end == 0 else cb
-        if c >= 0:
-            x = ax if end == 0 else bx
-            y = ay if end == 0 else by
-            t = ta if end == 0 else tb
-            lo, hi = offsets[c], offsets[c + 1]
-            if not in_rectangle(x, y, width, height) or row_point_blocked(t, starts[lo:hi], widths[lo:hi], hi - lo,
-                                                                          full[c]):
-                return node_f, node_c, nn, edge_i, edge_w, ne
-    if not segment_free(ax, ay, bx, by, ca, cb, obs_x, obs_y, obs_r):
-        return node_f, node_c, nn, edge_i, edge_w, ne
-    if nn + 2 > node_c.shape[0]:
-        node_f = _grown_rows(node_f, 2 * (nn + 2))
-        node_c = grown(node_c, 2 * (nn + 2))
-    if ne == edge_w.shape[0]:
-        edge_i = _grown_rows(edge_i, 2 * ne)
-        edge_w = grown(edge_w, 2 * ne)
-    for end in range(2):
-        c = ca if end == 0 else cb
-        if c == START:
-            edge_i[ne, end] = 0
-        elif c == GOAL:
-            edge_i[ne, end] = 1
-        else:
-            node_f[nn, 0] = ax if end == 0 else bx
-            node_f[nn, 1] = ay if end == 0 else by
-            node_f[nn, 2] = ta if end == 0 else tb
-            node_c[nn] = c
-            edge_i[ne, end] = nn
-            nn += 1
-    edge_i[ne, 2] = 0
-    edge_w[ne] = math.hypot(bx - ax, by - ay)
-    return node_f, node_c, nn, edge_i, edge_w, ne + 1
+@njit(cache=True)
+def _keep_free(seg, segc, ns, obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
+               node_f, node_c, nn, edge_i, edge_w, ne):
+    """Add the free ones of the ``ns`` candidate segments ``seg`` (ax, ay, ta, bx, by, tb) on
+    circles ``segc`` (ca, cb; -1 the start, -2 the goal) to the graph, in order: a segment is
+    free when its ends are in the rectangle and on free parts of their circles and it meets no
+    disk's interior; each end on a circle becomes a node. Returns the graph's arrays (grown
+    when full) and counts."""
+    for s in range(ns):
+        ok = True
+        for end in range(2):
+            c = segc[s, end]
+            if c >= 0:
+                if not in_rectangle(seg[s, 3 * end], seg[s, 3 * end + 1], width, height) or point_blocked_in(
+                        seg[s, 3 * end + 2], starts, widths, offsets[c], offsets[c + 1], full[c]):
+                    ok = False
+                    break
+        if not ok:
+            continue
+        if not segment_free(seg[s, 0], seg[s, 1], seg[s, 3], seg[s, 4], segc[s, 0], segc[s, 1], obs_x, obs_y,
+                            obs_r):
+            continue
+        if nn + 2 > node_c.shape[0]:
+            node_f = _grown_rows(node_f, 2 * (nn + 2))
+            node_c = grown(node_c, 2 * (nn + 2))
+        if ne == edge_w.shape[0]:
+            edge_i = _grown_rows(edge_i, 2 * ne)
+            edge_w = grown(edge_w, 2 * ne)
+        for end in range(2):
+            c = segc[s, end]
+            if c == START:
+                edge_i[ne, end] = 0
+            elif c == GOAL:
+                edge_i[ne, end] = 1
+            else:
+                node_f[nn, 0] = seg[s, 3 * end]
+                node_f[nn, 1] = seg[s, 3 * end + 1]
+                node_f[nn, 2] = seg[s, 3 * end + 2]
+                node_c[nn] = c
+                edge_i[ne, end] = nn
+                nn += 1
+        edge_i[ne, 2] = 0
+        edge_w[ne] = math.hypot(seg[s, 3] - seg[s, 0], seg[s, 4] - seg[s, 1])
+        ne += 1
+    return node_f, node_c, nn, edge_i, edge_w, ne
 
 
 @njit(cache=True)
@@ -212,7 +216,6 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
         return direct, path
 
     offsets, starts, widths, full = blocked_intervals_sparse(obs_x, obs_y, obs_r, width, height)
-    counts = offsets[1:] - offsets[:-1]
 
     # the graph, grown as free segments are found: nodes (x, y, angle) on circle node_c
     # (0 = start, 1 = goal), edges (u, v, kind: 0 segment, 1 CCW arc from u to v) of length edge_w
@@ -229,8 +232,12 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
     edge_i = np.zeros((cap, 3), dtype=np.int64)
     edge_w = np.zeros(cap)
     ne = 0
-    # candidate segments, each checked as it is made (in the order of the dense version,
-    # so nodes and edges are numbered as before): tangents from the start and the goal ...
+    # candidate segments (ax, ay, ta, bx, by, tb) on circles (ca, cb), in blocks of at most 4n
+    # (the tangents from the start and the goal, then each circle's bitangents with the later
+    # ones) whose free ones are kept after each block: the dense version's order, in O(n) memory
+    seg = np.zeros((4 * n, 6))
+    segc = np.zeros((4 * n, 2), dtype=np.int64)
+    ns = 0
     for i in range(n):
         if full[i]:
             continue
@@ -247,14 +254,21 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
             a = math.acos(r / d)
             for sgn in (-1.0, 1.0):
                 t = wrap_angle(base + sgn * a)
-                node_f, node_c, nn, edge_i, edge_w, ne = _keep_segment(
-                    px, py, 0.0, START if e == 0 else GOAL, cx + r * math.cos(t), cy + r * math.sin(t), t, i,
-                    obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
-                    node_f, node_c, nn, edge_i, edge_w, ne)
-    # ... and the bitangents of every pair of circles
+                seg[ns, 0] = px
+                seg[ns, 1] = py
+                seg[ns, 2] = 0.0
+                seg[ns, 3] = cx + r * math.cos(t)
+                seg[ns, 4] = cy + r * math.sin(t)
+                seg[ns, 5] = t
+                segc[ns, 0] = START if e == 0 else GOAL
+                segc[ns, 1] = i
+                ns += 1
+    node_f, node_c, nn, edge_i, edge_w, ne = _keep_free(seg, segc, ns, obs_x, obs_y, obs_r, width, height, offsets,
+                                                        starts, widths, full, node_f, node_c, nn, edge_i, edge_w, ne)
     for i in range(n):
         if full[i]:
             continue
+        ns = 0
         for j in range(i + 1, n):
             if full[j]:
                 continue
@@ -278,11 +292,18 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
                 for sgn in (-1.0, 1.0):
                     ti = wrap_angle(base + sgn * a)
                     tj = wrap_angle(base + sgn * a + shift)
-                    node_f, node_c, nn, edge_i, edge_w, ne = _keep_segment(
-                        obs_x[i] + ri * math.cos(ti), obs_y[i] + ri * math.sin(ti), ti, i,
-                        obs_x[j] + rj * math.cos(tj), obs_y[j] + rj * math.sin(tj), tj, j,
-                        obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
-                        node_f, node_c, nn, edge_i, edge_w, ne)
+                    seg[ns, 0] = obs_x[i] + ri * math.cos(ti)
+                    seg[ns, 1] = obs_y[i] + ri * math.sin(ti)
+                    seg[ns, 2] = ti
+                    seg[ns, 3] = obs_x[j] + rj * math.cos(tj)
+                    seg[ns, 4] = obs_y[j] + rj * math.sin(tj)
+                    seg[ns, 5] = tj
+                    segc[ns, 0] = i
+                    segc[ns, 1] = j
+                    ns += 1
+        node_f, node_c, nn, edge_i, edge_w, ne = _keep_free(seg, segc, ns, obs_x, obs_y, obs_r, width, height,
+                                                            offsets, starts, widths, full, node_f, node_c, nn,
+                                                            edge_i, edge_w, ne)
     node_x = node_f[:nn, 0]
     node_y = node_f[:nn, 1]
     node_t = node_f[:nn, 2]
@@ -300,12 +321,11 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
             g1 += 1
         m = g1 - g0
         if c >= 0 and m >= 2:
-            lo, hi = offsets[c], offsets[c + 1]
             for q in range(m):
                 a = order[g0 + q]
                 b = order[g0 + (q + 1) % m]
                 span = wrap_angle(node_t[b] - node_t[a])
-                if row_arc_free(node_t[a], span, starts[lo:hi], widths[lo:hi], counts[c], full[c]):
+                if arc_free_in(node_t[a], span, starts, widths, offsets[c], offsets[c + 1], full[c]):
                     if ne == edge_w.shape[0]:
                         edge_i = _grown_rows(edge_i, 2 * ne)
                         edge_w = grown(edge_w, 2 * ne)

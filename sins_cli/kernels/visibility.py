@@ -20,7 +20,7 @@ ANGLE_TOL = 1e-9
 DIST_TOL = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def wrap_angle(a):
     """``a`` taken into [0, 2 pi)."""
     a = a % TWO_PI
@@ -130,28 +130,29 @@ def grown(a, capacity):
     return out
 
 
-@njit(cache=True)
-def row_point_blocked(t, starts, widths, count, full):
-    """Is the point at angle ``t`` strictly inside one of a circle's ``count`` blocked intervals
-    (``starts``, ``widths``; ``full``: the whole circle is blocked)?"""
+@njit(cache=True, _nrt=False)
+def point_blocked_in(t, starts, widths, lo, hi, full):
+    """Is the point at angle ``t`` on a circle strictly inside one of its blocked intervals
+    ``starts[lo:hi]``, ``widths[lo:hi]`` (``full``: the whole circle is blocked)? Indices, not a
+    slice: a view per call would cost the shortest path a fifth of its time (D27)."""
     if full:
         return True
-    for k in range(count):
+    for k in range(lo, hi):
         o = wrap_angle(t - starts[k])
         if ANGLE_TOL < o < widths[k] - ANGLE_TOL:
             return True
     return False
 
 
-@njit(cache=True)
-def row_arc_free(a, span, starts, widths, count, full):
-    """Is the CCW arc from angle ``a`` over ``span`` [rad] free of a circle's ``count`` blocked
-    intervals (``starts``, ``widths``; ``full``: the whole circle is blocked)?"""
+@njit(cache=True, _nrt=False)
+def arc_free_in(a, span, starts, widths, lo, hi, full):
+    """Is the CCW arc from angle ``a`` over ``span`` [rad] free of a circle's blocked intervals
+    ``starts[lo:hi]``, ``widths[lo:hi]`` (``full``: the whole circle is blocked)?"""
     if full:
         return False
     if span <= ANGLE_TOL:
         return True
-    for k in range(count):
+    for k in range(lo, hi):
         w = widths[k]
         if w <= ANGLE_TOL:
             continue
@@ -166,16 +167,16 @@ def row_arc_free(a, span, starts, widths, count, full):
 @njit(cache=True)
 def point_blocked(i, t, starts, widths, counts, full):
     """Is the point at angle ``t`` on circle i strictly inside a blocked interval (dense arrays)?"""
-    return row_point_blocked(t, starts[i], widths[i], counts[i], full[i])
+    return point_blocked_in(t, starts[i], widths[i], 0, counts[i], full[i])
 
 
 @njit(cache=True)
 def arc_free(i, a, span, starts, widths, counts, full):
     """Is the CCW arc of circle i from angle ``a`` over ``span`` [rad] free (dense arrays)?"""
-    return row_arc_free(a, span, starts[i], widths[i], counts[i], full[i])
+    return arc_free_in(a, span, starts[i], widths[i], 0, counts[i], full[i])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def segment_free(ax, ay, bx, by, ia, ib, obs_x, obs_y, obs_r):
     """Does the segment miss the interior of every disk but ia and ib (its tangent disks)?"""
     ex = bx - ax
@@ -197,6 +198,6 @@ def segment_free(ax, ay, bx, by, ia, ib, obs_x, obs_y, obs_r):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def in_rectangle(x, y, width, height):
     return -DIST_TOL <= x <= width + DIST_TOL and -DIST_TOL <= y <= height + DIST_TOL
