@@ -159,6 +159,17 @@ def test_a_world_file_above_the_shortest_path_limit(tmp_path):
     compose_config(["experiment=single", f"world.file={path}", "world.shortest_max_obstacles=1001"])
 
 
+def test_a_suite_world_above_the_shortest_path_limit(tmp_path):
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    world_file(suite / "a.json", 10, radius=0.05)
+    world_file(suite / "b.json", 1001, radius=0.05, seed=1)
+    with pytest.raises(ConfigError, match=r"^world\.suite: the suite's world 'b\.json' has 1001 obstacles, more than "
+                                          r"the 1000 a world may have with world\.shortest_path=true"):
+        compose_config(["experiment=single", f"world.suite={suite}"])
+    compose_config(["experiment=single", f"world.suite={suite}", "world.shortest_path=false"])
+
+
 # --- case libraries -----------------------------------------------------------------------------------
 
 def ten_million_rows(path) -> None:

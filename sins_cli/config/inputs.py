@@ -45,7 +45,9 @@ def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
     if suite is not None:
         if wf is not None:
             raise ConfigError("world.suite: cannot be used together with world.file (put the file in the suite)")
-        load_suite_checked(suite)
+        for entry in load_suite_checked(suite):
+            check_obstacle_count(len(entry["world"]["obstacles"]), OmegaConf.to_container(cfg.world), "world.suite",
+                                 f"the suite's world {entry['name']!r} has")
     ic = cfg.sins.initial_cases
     if ic is not None:
         load_library_checked(ic, int(cfg.sins.max_cases), int(cfg.sins.max_size))
