@@ -8,7 +8,6 @@ executor. Sweeps (``key=a,b``) expand Hydra-style into one experiment per point.
 from __future__ import annotations
 
 import itertools
-import json
 import os
 import re
 import shutil
@@ -21,7 +20,7 @@ from pathlib import Path
 from sins_cli.config import ConfigError, compose_config, parse_address, parse_override
 from sins_cli.model.simulate import world_at
 from sins_cli.run.executors import ExecutorError
-from sins_cli.run.store import MANIFEST, StoreError, experiment_dir
+from sins_cli.run.store import StoreError, load_manifest
 from sins_cli.run.tasks import Task, plan_tasks
 
 DEFAULT_EXPERIMENT = "paper"
@@ -246,13 +245,10 @@ def human_seconds(s: float) -> str:
 
 
 def _done_hashes(results_dir, experiment: str) -> dict:
-    """The manifest's task -> config hash, read without touching anything (the stage checks it again)."""
-    path = experiment_dir(results_dir, experiment) / MANIFEST
-    try:
-        tasks = json.loads(path.read_text()).get("tasks", {})
-        return {k: v.get("config_hash") for k, v in tasks.items() if isinstance(v, dict)}
-    except (OSError, ValueError, AttributeError):
-        return {}
+    """The manifest's task -> config hash, read without writing anything (the stage verifies the
+    files later); an unreadable manifest is the stage's one-line error, given now."""
+    tasks = load_manifest(results_dir, experiment, drop_missing=True, clean=False)["tasks"]
+    return {k: v.get("config_hash") for k, v in tasks.items()}
 
 
 def estimate(cfg, plans: list[Plan]) -> Estimate:

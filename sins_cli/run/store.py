@@ -135,17 +135,18 @@ def remove_stale_temporaries(root: Path) -> int:
     return removed
 
 
-def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool = True) -> dict:
+def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool = True, clean: bool = True) -> dict:
     """The experiment's manifest (an empty one if there is none).
 
     With ``drop_missing`` (what a resuming stage wants), malformed entries are left
     out, so their tasks run again, and leftover temporaries of killed writers are
-    removed. Without it, a malformed entry is a StoreError. Whether the files of an
+    removed (unless ``clean`` is false: a look that writes nothing). Without it, a malformed
+    entry is a StoreError. Whether the files of an
     entry are there and match it is for ``verify_entry`` / ``read_verified``.
     """
     root = experiment_dir(results_dir, experiment)
     path = root / MANIFEST
-    if drop_missing:
+    if drop_missing and clean:
         remove_stale_temporaries(root)
         remove_stale_temporaries(Path(results_dir) / "traces" / f"experiment={experiment}")
     if not path.is_file():
