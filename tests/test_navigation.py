@@ -159,13 +159,18 @@ def test_robot_never_inside_an_obstacle_nor_outside_the_world(seed, clutter, sys
     assert out.distance == pytest.approx(np.hypot(np.diff(x), np.diff(y)).sum())
 
 
+def _run_world_py(obstacles, scene, settings, library, rng_state, trace, outcome):
+    """``run_world`` with its loop (``navigate``) run as Python, not as its compiled kernel."""
+    return S.navigate.py_func(obstacles, scene, settings, library, S.no_peer(), rng_state, trace, outcome)
+
+
 @pytest.mark.parametrize("system", ["static15", "random", "sins"])
 def test_run_world_agrees_with_its_py_func(system):
     from sins_cli.model.simulate import world_settings
 
     world = generate_world(np.random.SeedSequence(11), world_settings(settings_for(system), 0.5))
     out_jit, trace_jit, lib_jit = _trace_run(world, system, 5, max_steps=150)
-    out_py, trace_py, lib_py = _trace_run(world, system, 5, max_steps=150, fn=S.run_world.py_func)
+    out_py, trace_py, lib_py = _trace_run(world, system, 5, max_steps=150, fn=_run_world_py)
     assert out_jit.tolist() == out_py.tolist()
     assert np.array_equal(trace_jit, trace_py)
     # the library may differ in the last bit of a learned value (LLVM's and CPython's float
