@@ -43,12 +43,12 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
     single = not staged and (cfg.experiment.name == "single" or plans[0][0] == "single")
     q = quiet or cfg.quiet
     est = estimate(cfg, plans)
-    if not q:
-        log(est.line())
     check_writable(cfg.results_dir)
     check_room(cfg, est)
     if not single:
         check_writable(cfg.reports_dir, "reports_dir")
+    if not q:
+        log(est.line())  # the first line of a run that goes ahead
     for line in clutter_warnings(plans):
         log(line)
     with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):

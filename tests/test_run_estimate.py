@@ -1,5 +1,5 @@
-"""A look before a run: its size and time on the first line, and a run whose results would not
-fit the disk is refused with one line (unless force=true), before anything is created."""
+"""A look before a run: its size and time on the first line of a run that goes ahead, and a run whose
+results would not fit the disk is refused with one line (unless force=true), before anything is created."""
 
 from __future__ import annotations
 
@@ -26,9 +26,9 @@ def test_a_run_that_would_not_fit_is_one_line_and_creates_nothing(tmp_path, monk
     res = CliRunner().invoke(app, ["run", *HUGE, f"results_dir={tmp_path / 'r'}", f"reports_dir={tmp_path / 'p'}"])
     assert res.exit_code == 2
     lines = res.output.strip().splitlines()
-    assert lines[0].startswith("plan: 20 tasks to run, 20,000,000 worlds, about 1.3 GB of results")
-    assert LINE.match(lines[-1]) and lines[-1].startswith("error: results_dir: the run would write about 1.3 GB")
-    assert "force=true" in lines[-1]
+    assert len(lines) == 1 and LINE.match(lines[0])
+    assert lines[0].startswith("error: results_dir: the run would write about 1.3 GB")
+    assert "(20 tasks, 20,000,000 worlds)" in lines[0] and "force=true" in lines[0]
     assert list(tmp_path.iterdir()) == []
 
 

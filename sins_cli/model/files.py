@@ -25,14 +25,15 @@ def fsync_path(path: Path, directory: bool = False) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: Path, write) -> None:
+def atomic_write_bytes(path: Path, write, make_parents: bool = True) -> None:
     """Write via a hidden temporary file, fsync it, rename it into place and fsync
     the directory: a reader never sees a partial file, and a finished file survives
     a crash of the process or of the machine (about 0.5 ms per file here)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+        if make_parents:
+            path.parent.mkdir(parents=True, exist_ok=True)
         write(tmp)
         fsync_path(tmp)
         os.replace(tmp, path)
@@ -44,9 +45,10 @@ def atomic_write_bytes(path: Path, write) -> None:
             tmp.unlink()
 
 
-def write_text(path: Path, text: str) -> None:
-    """A text file (UTF-8), written atomically."""
-    atomic_write_bytes(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"))
+def write_text(path: Path, text: str, make_parents: bool = True) -> None:
+    """A text file (UTF-8), written atomically; ``make_parents=False`` for a path the user named,
+    whose directory must exist."""
+    atomic_write_bytes(Path(path), lambda tmp: tmp.write_text(text, encoding="utf-8"), make_parents)
 
 
 def save_figure_file(fig, path: Path, **kwargs) -> None:

@@ -172,7 +172,7 @@ def generate_world(seed_sequence: np.random.SeedSequence, wcfg) -> World:
 
 
 def save_world(world: World, path: str | Path) -> None:
-    write_text(Path(path), json.dumps(world.to_dict(), indent=1) + "\n")
+    write_text(Path(path), json.dumps(world.to_dict(), indent=1) + "\n", make_parents=False)
 
 
 def _number(value, what: str) -> float:

@@ -220,8 +220,9 @@ class Estimate:
     seconds: float
 
     def line(self) -> str:
+        took = human_seconds(self.seconds)
         return (f"plan: {self.tasks:,} tasks to run, {self.worlds:,} worlds, about {human_bytes(self.bytes)} of "
-                f"results, about {human_seconds(self.seconds)}")
+                f"results, {took if took.startswith('under') else 'about ' + took}")
 
 
 def human_bytes(n: float) -> str:
