@@ -62,6 +62,7 @@ def tiny_disk(tmp_path):
     subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
+@pytest.mark.slow
 def test_a_full_disk_leaves_no_partial_report_and_names_the_file(tmp_path, tiny_disk):
     results = tmp_path / "results"
     full = subprocess.run([str(SINS), "run", *GRID, f"results_dir={results}", f"reports_dir={tmp_path / 'good'}"],
