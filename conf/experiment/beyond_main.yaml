@@ -13,3 +13,5 @@ experiment:
   sins_grid: {}
   world_stream: beyond-test
   stages: []
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper

@@ -8,3 +8,5 @@ experiment:
   sins_grid: {}
   world_stream: beyond-unseen-c30
   stages: []
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper

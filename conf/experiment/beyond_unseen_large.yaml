@@ -10,6 +10,8 @@ experiment:
   sins_grid: {}
   world_stream: beyond-unseen-large
   stages: []
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper
 world:
   width: 100.0
   height: 100.0

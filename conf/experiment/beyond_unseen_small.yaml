@@ -10,6 +10,8 @@ experiment:
   sins_grid: {}
   world_stream: beyond-unseen-small
   stages: []
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper
 world:
   radius_min: 1.0
   radius_max: 3.0

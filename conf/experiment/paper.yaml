@@ -8,3 +8,5 @@ experiment:
   # label of the world seed stream (null: the experiment's name); sweep points share it
   world_stream: null
   stages: [set1, set2, set3, set4]
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper

@@ -14,6 +14,8 @@ experiment:
   # label of the world seed stream (null: the experiment's name); sweep points share it
   world_stream: null
   stages: []
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper
 # the frozen learner: SINS's code path with sins.learning=false (an empty library stays empty, so it
 # keeps staticH's starting parameters), at one grid point; its own settings are not swept by sins_grid
 systems:

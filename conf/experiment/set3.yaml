@@ -12,3 +12,5 @@ experiment:
   # label of the world seed stream (null: the experiment's name); sweep points share it
   world_stream: null
   stages: []
+  # the report a run writes: paper (tables, figures, claims) or peers (SINS against its peers)
+  report: paper

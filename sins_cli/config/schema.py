@@ -289,6 +289,8 @@ class ExperimentConfig:
     world_stream: Optional[str] = key("label of the world seed stream (null: the experiment's name)", kind="path")
     stages: List[str] = key("other experiments run in order (used by experiment=paper)",
                             what="a list of experiment names", item={"kind": "name"})
+    report: str = key("the report a run of this experiment writes: paper (the paper's tables, figures and claims) or "
+                      "peers (SINS against its peers)", "paper", choices=("paper", "peers"))
 
 
 @dataclass
