@@ -136,6 +136,11 @@ estimators:
   # actual/optimal distance averaged over the solved worlds (solved) or over all worlds like the
   # distance (all); the paper's tables give distance / ratio = 40.6-40.8 in every column (D32)
   ratio_over: all
+  # the BARN score of worlds with a reference path (a suite's reference_length, or the true shortest path):
+  # success x OT / clip(AT, barn_k x OT, 8 x OT), OT the reference at full speed, AT the steps taken (D52)
+  barn_k: 2.0
+  # a virtual collision fails the world in the BARN score, as a collision ends a BARN trial
+  barn_collision_fails: true
 
 # per-step traces (position and parameters) for these world indices, as Parquet
 trace:

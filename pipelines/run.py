@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from pipelines import report as report_stage
-from sins_cli.analysis.estimators import final_table, use_ratio_over
+from sins_cli.analysis.estimators import final_table, use_estimators
 from sins_cli.config import ConfigError, Name, compose_config, group_options
 from sins_cli.run import stages
 from sins_cli.run.lock import results_lock
@@ -62,7 +62,7 @@ def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOut
         if not q:
             log(outcome.summaries[-1].line())
     if single:
-        use_ratio_over(str(cfg.estimators.ratio_over))
+        use_estimators(cfg.estimators)
         outcome.table = final_table(read_metrics(cfg.results_dir, cfg.experiment.name))
         outcome.title = f"{cfg.experiment.name}: the six estimators"
         return outcome

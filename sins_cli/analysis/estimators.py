@@ -10,6 +10,10 @@
 - average virtual collisions per world;
 - average time per world [ms] (wall time of simulating the world).
 
+Worlds with a reference path (a suite's ``reference_length``, BARN's stored A* path) add a
+seventh, the BARN score (``barn_scores``): success x OT / clip(AT, k x OT, 8 x OT), with OT
+the reference at full speed and AT the steps taken, in [0, 1/k] (D52).
+
 The figures use cumulative averages over the world sequence; the tables use
 final values. With several replications, each estimator is computed per
 replication, then summarised by its mean and a 95% confidence interval
@@ -52,6 +56,46 @@ def ratio_over() -> str:
     return _READING["ratio_over"]
 
 
+BARN = "barn_score"
+LABELS[BARN] = "BARN score (0-1/k)"
+# the BARN score's settings in effect (the config keys estimators.barn_k and estimators.barn_collision_fails)
+_BARN = {"k": 2.0, "collision_fails": True}
+
+
+def use_barn(k: float, collision_fails: bool = True) -> None:
+    """Set the BARN score's k and whether a virtual collision fails a world."""
+    if not 0.0 < float(k) <= 8.0:
+        raise ValueError(f"estimators.barn_k: must be > 0 and <= 8, got {k!r}")
+    _BARN.update(k=float(k), collision_fails=bool(collision_fails))
+
+
+def use_estimators(section) -> None:
+    """Apply the config's ``estimators`` section (ratio_over, barn_k, barn_collision_fails)."""
+    use_ratio_over(str(section.ratio_over))
+    use_barn(float(section.barn_k), bool(section.barn_collision_fails))
+
+
+def barn_scores(rows: pd.DataFrame, optimal_time="optimal_time") -> np.ndarray:
+    """The BARN score of each world: success x OT / clip(AT, k x OT, 8 x OT), OT = ``optimal_time``
+    (a column name, or an array: the reference path at full speed [steps]), AT = steps; success =
+    solved (and no virtual collision unless estimators.barn_collision_fails=false). NaN where the
+    world has no finite positive reference (an enclosed goal, no reference)."""
+    ot = np.asarray(rows[optimal_time] if isinstance(optimal_time, str) else optimal_time, dtype=float)
+    at = rows["steps"].to_numpy(dtype=float)
+    success = rows["solved"].to_numpy(dtype=bool)
+    if _BARN["collision_fails"]:
+        success = success & (rows["virtual_collisions"].to_numpy() == 0)
+    valid = np.isfinite(ot) & (ot > 0)
+    safe = np.where(valid, ot, 1.0)
+    score = np.where(success, safe / np.clip(at, _BARN["k"] * safe, 8.0 * safe), 0.0)
+    return np.where(valid, score, np.nan)
+
+
+def has_reference(rows: pd.DataFrame) -> bool:
+    """Whether the worlds carry a reference path, so the BARN score is defined."""
+    return "optimal_time" in rows.columns and bool(np.isfinite(rows["optimal_time"].to_numpy(dtype=float)).any())
+
+
 def estimators_of(rows: pd.DataFrame) -> dict:
     """The six final estimators of one group of worlds."""
     solved = rows["solved"].astype(bool)
@@ -59,6 +103,10 @@ def estimators_of(rows: pd.DataFrame) -> dict:
         ratio = rows["actual_optimal_ratio"].mean()
     else:
         ratio = rows.loc[solved, "actual_optimal_ratio"].mean() if solved.any() else float("nan")
+    extra = {}
+    if has_reference(rows):
+        scores = barn_scores(rows)
+        extra[BARN] = float(np.nanmean(scores)) if np.isfinite(scores).any() else float("nan")
     return {
         "percent_solved": 100.0 * solved.mean(),
         "avg_steps": rows["steps"].mean(),
@@ -66,6 +114,7 @@ def estimators_of(rows: pd.DataFrame) -> dict:
         "avg_actual_optimal": ratio,
         "avg_virtual_collisions": rows["virtual_collisions"].mean(),
         "avg_time_ms": rows["time_ms"].mean(),
+        **extra,
     }
 
 
@@ -99,7 +148,7 @@ def final_table(df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for (seq, point), g in reps.groupby(["sequence", "point"], sort=True):
         row = {"sequence": seq, "system": point, "replications": len(g)}
-        for e in ESTIMATORS:
+        for e in ESTIMATORS + ((BARN,) if BARN in g.columns else ()):
             m, h = mean_ci(g[e])
             row[e] = m
             if len(g) > 1:

@@ -196,6 +196,10 @@ class EstimatorsConfig:
 
     ratio_over: str = key("actual/optimal distance averaged over all worlds like the distance, or over the "
                           "solved ones (D32)", choices=("solved", "all"))
+    barn_k: float = key("the BARN score's k: a world's time is clipped to [k, 8] x its optimal time (BARN's k was 4 "
+                        "until 2024 and is 2 since; D52)", gt=0.0, hi=8.0)
+    barn_collision_fails: bool = key("a world with a virtual collision scores 0 in the BARN score, as a collision "
+                                     "ends a BARN trial (D52)")
 
 
 @dataclass

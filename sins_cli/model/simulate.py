@@ -255,4 +255,8 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
             entry = suite[files[index]]
             rows[-1]["world_file"] = entry["name"]
             rows[-1]["world_sha256"] = entry["sha256"]
+        if suite or world_override is not None:  # a benchmark's reference path length, NaN if it has none
+            rows[-1]["reference_length"] = float(world.reference_length)
+            # BARN's optimal time: the reference path at full speed [steps]
+            rows[-1]["optimal_time"] = float(world.reference_length) / float(settings["robot"]["max_step"])
     return rows, library, traces

@@ -13,7 +13,10 @@ File format (JSON, ``format`` = "sins-world", ``version`` = 1)::
      "obstacles": [[x, y, r], ...],
      "clutter": 0.15, "achieved_clutter": 0.149, "seed": "..."}
 
-``clutter``, ``achieved_clutter`` and ``seed`` are informational.
+``clutter``, ``achieved_clutter`` and ``seed`` are informational. An optional
+``reference_length`` [u] is a benchmark's reference path length (for example the stored
+A* path of a BARN world); with it a suite's table gains the BARN score
+(``sins_cli.analysis.estimators.barn_scores``).
 
 Bounds (D42): a world has at most ``MAX_OBSTACLES`` obstacles and a world file at most
 ``MAX_WORLD_FILE_BYTES`` bytes, both checked before anything is built from them;
@@ -56,6 +59,7 @@ class World:
     achieved_clutter: float = float("nan")
     seed: str = ""
     meta: dict = field(default_factory=dict)
+    reference_length: float = float("nan")  # a benchmark's reference path length [u], if it has one
 
     @property
     def optimal_distance(self) -> float:
@@ -74,6 +78,7 @@ class World:
             "clutter": None if math.isnan(self.clutter) else float(self.clutter),
             "achieved_clutter": None if math.isnan(self.achieved_clutter) else float(self.achieved_clutter),
             "seed": self.seed,
+            **({} if math.isnan(self.reference_length) else {"reference_length": float(self.reference_length)}),
         }
 
 
@@ -198,7 +203,8 @@ def _point(value, what: str) -> np.ndarray:
     return np.array([_number(value[0], f"{what}[0]"), _number(value[1], f"{what}[1]")])
 
 
-KEYS = ("format", "version", "width", "height", "start", "goal", "obstacles", "clutter", "achieved_clutter", "seed")
+KEYS = ("format", "version", "width", "height", "start", "goal", "obstacles", "clutter", "achieved_clutter", "seed",
+        "reference_length")
 
 
 def world_from_dict(data) -> World:
@@ -262,12 +268,18 @@ def world_from_dict(data) -> World:
             if v < 0:
                 raise WorldFileError(f"{key} must be >= 0, got {v}")
         info[key] = float("nan") if v is None else v
+    reference = data.get("reference_length")
+    if reference is not None:
+        reference = _number(reference, "reference_length")
+        if reference <= 0:
+            raise WorldFileError(f"reference_length must be > 0, got {reference}")
     seed = data.get("seed", "")
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (str, int))):
         raise WorldFileError(f"seed must be a string, got {_show(seed)}")
     return World(width, height, start, goal, np.array(xs, dtype=np.float64), np.array(ys, dtype=np.float64),
                  np.array(rs, dtype=np.float64), clutter=info["clutter"], achieved_clutter=info["achieved_clutter"],
-                 seed="" if seed is None else str(seed))
+                 seed="" if seed is None else str(seed),
+                 reference_length=float("nan") if reference is None else float(reference))
 
 
 def world_from_bytes(raw: bytes, name: str = "<world>") -> World:
