@@ -48,6 +48,8 @@ systems:
   # peers of SINS (README, "Peers")
   lm: {kind: lm}
   bandit: {kind: bandit}
+  # the bandit without context: what the contextual bandit gains from perceiving the situation
+  bandit_nocontext: {kind: bandit, bandit: {bins: 1}}
 
 # SINS, section 2.4 (docs/decisions.md explains every choice)
 sins:

@@ -20,7 +20,7 @@ from functools import lru_cache
 
 from sins_cli.config.errors import ConfigError, show, suggest
 from sins_cli.config.schema import (GRID_KEYS, MAX_OBSTACLES, MIN_DIRECTIONS, PARAM_NAMES, SinsConfig,
-                                    SinsSettings, required)
+                                    SinsSettings, BanditSettings, required)
 
 
 def _is_int(v) -> bool:
@@ -200,8 +200,16 @@ def check_system(v, key: str) -> None:
     kind = v.get("kind")
     if kind not in ("static", "random", "sins", "lm", "bandit"):
         raise ConfigError(f"{key}.kind: must be static, random or sins, or a peer: lm or bandit, got {show(kind)}")
-    allowed = {"kind", *PARAM_NAMES} if kind == "static" else ({"kind", "sins"} if kind == "sins" else {"kind"})
+    allowed = {"kind", *PARAM_NAMES} if kind == "static" else {"kind", kind} if kind in ("sins", "bandit") else {"kind"}
     _unknown(v, allowed, key, f"key for a {kind} system")
+    if kind == "bandit" and v.get("bandit") is not None:  # a bandit variant's own bandit.* settings
+        pinned = v["bandit"]
+        if not isinstance(pinned, dict):
+            raise ConfigError(f"{key}.bandit: must be a mapping of bandit settings, got {show(pinned)}")
+        _unknown(pinned, hints(BanditSettings), f"{key}.bandit", "bandit setting")
+        meta = {f.name: dict(f.metadata) for f in dataclasses.fields(BanditSettings)}
+        for k, x in pinned.items():
+            check_value(hints(BanditSettings)[k], meta[k], x, f"{key}.bandit.{k}")
     if kind == "sins" and v.get("sins") is not None:
         pinned = v["sins"]
         if not isinstance(pinned, dict):

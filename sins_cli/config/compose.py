@@ -358,6 +358,7 @@ def settings_of(cfg) -> dict:
     data["system"] = {"name": cfg.system.name, **data["systems"][cfg.system.name]}
     # a SINS variant's own sins settings win over the shared ones (and over an experiment's grid)
     data["sins"].update(data["system"].get("sins") or {})
+    data["bandit"].update(data["system"].get("bandit") or {})  # and a bandit variant's own bandit settings
     if data["world"].get("file"):
         data["world"]["file_sha256"] = file_digest(data["world"]["file"], "world.file")
     if data["world"].get("suite"):

@@ -76,6 +76,8 @@ class SystemSpec:
     noise_persistence: Optional[float] = key("a static system's noise persistence [steps]", None)
     sins: Optional[Dict[str, Any]] = key("a SINS variant's own sins.* settings, which win over the shared ones",
                                          None)
+    bandit: Optional[Dict[str, Any]] = key("a bandit variant's own bandit.* settings, which win over the shared "
+                                           "ones", None)
 
 
 @dataclass

@@ -1,0 +1,12 @@
+# @package _global_
+# SINS against its peers on the worlds of experiment set 1 (its seed stream): 15% and 50% clutter.
+experiment:
+  name: peers_set1
+  sequences:
+    c15: [{clutter: 0.15, worlds: "${worlds}"}]
+    c50: [{clutter: 0.5, worlds: "${worlds}"}]
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  sins_grid: {}
+  world_stream: set1
+  stages: []
+  report: peers

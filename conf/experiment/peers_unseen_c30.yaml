@@ -1,0 +1,11 @@
+# @package _global_
+# SINS against its peers on the unseen worlds of 30% clutter of the report beyond the paper (its seed stream).
+experiment:
+  name: peers_unseen_c30
+  sequences:
+    c30: [{clutter: 0.3, worlds: "${worlds}"}]
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  sins_grid: {}
+  world_stream: beyond-unseen-c30
+  stages: []
+  report: peers

@@ -1,0 +1,17 @@
+# @package _global_
+# SINS against its peers on the unseen large worlds of the report beyond the paper (its seed stream): 100 x 100 u,
+# start and goal 80 u apart, 15% and 50% clutter.
+experiment:
+  name: peers_unseen_large
+  sequences:
+    c15: [{clutter: 0.15, worlds: "${worlds}"}]
+    c50: [{clutter: 0.5, worlds: "${worlds}"}]
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  sins_grid: {}
+  world_stream: beyond-unseen-large
+  stages: []
+  report: peers
+world:
+  width: 100.0
+  height: 100.0
+  start_goal_distance: 80.0

@@ -1,0 +1,16 @@
+# @package _global_
+# SINS against its peers on the unseen worlds of small obstacles of the report beyond the paper (its seed
+# stream): radii 1-3 u, 15% and 50% clutter.
+experiment:
+  name: peers_unseen_small
+  sequences:
+    c15: [{clutter: 0.15, worlds: "${worlds}"}]
+    c50: [{clutter: 0.5, worlds: "${worlds}"}]
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  sins_grid: {}
+  world_stream: beyond-unseen-small
+  stages: []
+  report: peers
+world:
+  radius_min: 1.0
+  radius_max: 3.0

@@ -1,0 +1,154 @@
+"""SINS against its peers: per world set, the estimators of every system per replication, and the
+paired comparison of SINS with each other system, with the controls that test the comparison.
+
+A *world set* is one sequence of one experiment (``peers_set1`` c15, ...). Within a replication
+every system sees the same worlds, so SINS - peer is paired by replication and bootstrapped
+over replications (``sins_cli.analysis.bootstrap.paired_bootstrap``, the claims' bootstrap); the
+verdict is ``direction_verdict``: **better** when the 95% CI of the difference lies wholly on
+SINS's favourable side, **worse** when wholly on the other, else no clear difference.
+
+The BARN score needs a reference path: a suite's ``optimal_time`` when the rows carry it, else
+the true shortest path (``shortest_distance``) at full speed (``with_reference``).
+
+Controls (``controls``), known answers the test must give before it decides anything:
+
+- ``self``: every system against itself gives no clear difference in every estimator;
+- ``worse`` / ``better``: SINS against a copy of itself made worse (better) by a constant in
+  every replication must come out better (worse): the direction of each estimator is right;
+- ``unpaired`` (a calibration, not a pass/fail control): SINS's first half of the replications
+  against its second half, the same system on other worlds; the share of comparisons that
+  report a difference is the test's false-difference rate with half as many replications.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from sins_cli.analysis.bootstrap import paired_bootstrap
+from sins_cli.analysis.estimators import BARN, ESTIMATORS, has_reference, per_replication
+from sins_cli.analysis.verdicts import BETTER, NA, UNCLEAR, WORSE, direction_verdict
+from sins_cli.analysis.worlds import SINS_POINT
+
+# the systems of a peers report, in the order shown (others follow by name)
+ORDER = ("sins", "lm", "bandit", "bandit_nocontext", "static15", "static50", "staticH", "random")
+PEERS = ("lm", "bandit", "bandit_nocontext")
+# +1: higher is better
+DIRECTION = {"percent_solved": 1, "avg_steps": -1, "avg_distance": -1, "avg_actual_optimal": -1,
+             "avg_virtual_collisions": -1, "avg_time_ms": -1, BARN: 1}
+UNPAIRED_RATE_MAX = 0.10  # the calibration's false-difference rate beyond which the report warns
+
+
+def system_of(point: str) -> str:
+    """A SINS point (sins-mc20-ms15-ci4) -> its system name (sins); other points are their system."""
+    m = SINS_POINT.match(str(point))
+    return m.group("name") if m else str(point)
+
+
+def ordered(systems) -> list[str]:
+    systems = list(dict.fromkeys(systems))
+    return [s for s in ORDER if s in systems] + sorted(s for s in systems if s not in ORDER)
+
+
+def with_reference(df: pd.DataFrame, max_step: float) -> pd.DataFrame:
+    """The rows with BARN's optimal time: the suite's own, else the true shortest path at full speed."""
+    if has_reference(df) or "shortest_distance" not in df.columns:
+        return df
+    out = df.copy()
+    out["optimal_time"] = out["shortest_distance"].to_numpy(dtype=float) / float(max_step)
+    return out
+
+
+def estimators_in(df: pd.DataFrame) -> list[str]:
+    """The six estimators, and the BARN score when the rows carry a reference."""
+    return list(ESTIMATORS) + ([BARN] if has_reference(df) else [])
+
+
+def replication_table(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per (sequence, system, replication) with every estimator."""
+    reps = per_replication(df, keys=("sequence", "point"))
+    reps.insert(1, "system", reps["point"].map(system_of))
+    return reps
+
+
+def _values(reps: pd.DataFrame, sequence: str, system: str, estimator: str) -> pd.Series:
+    g = reps[(reps["sequence"] == sequence) & (reps["system"] == system)]
+    return g.set_index("replication")[estimator].sort_index()
+
+
+def compare_values(a: pd.Series, b: pd.Series, estimator: str, key: str) -> dict:
+    """SINS - peer on the replications both have: estimate, 95% CI, verdict (better/worse/...)."""
+    common = a.index.intersection(b.index)
+    x, y = a.loc[common].to_numpy(float), b.loc[common].to_numpy(float)
+    if len(common) == 0 or np.isnan(x).any() or np.isnan(y).any():
+        return {"estimate": float("nan"), "lo": float("nan"), "hi": float("nan"), "replications": len(common),
+                "verdict": NA}
+    est, lo, hi, _ = paired_bootstrap(x, y, "difference", key)
+    return {"estimate": est, "lo": lo, "hi": hi, "replications": len(common),
+            "verdict": direction_verdict(lo, hi, DIRECTION[estimator])}
+
+
+def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins") -> pd.DataFrame:
+    """SINS against every other system of the world set, per estimator."""
+    systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
+    if base not in systems:
+        return pd.DataFrame()
+    rows = []
+    for peer in [s for s in systems if s != base]:
+        for e in estimators:
+            c = compare_values(_values(reps, sequence, base, e), _values(reps, sequence, peer, e), e,
+                               f"peers {world_set} {e} {base} - {peer}")
+            rows.append({"world_set": world_set, "peer": peer, "estimator": e, **c})
+    return pd.DataFrame(rows)
+
+
+def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins") -> pd.DataFrame:
+    """The known-answer controls of the comparison on this world set (module docstring)."""
+    systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
+    rows = []
+
+    def add(control, system, e, a, b, expected):
+        c = compare_values(a, b, e, f"peers control {control} {world_set} {e} {system}")
+        rows.append({"world_set": world_set, "control": control, "system": system, "estimator": e,
+                     "expected": expected, "verdict": c["verdict"], "lo": c["lo"], "hi": c["hi"],
+                     "passed": c["verdict"] == expected})
+
+    for s in systems:
+        for e in estimators:
+            v = _values(reps, sequence, s, e)
+            if len(v) and not v.isna().any():
+                add("self", s, e, v, v, UNCLEAR)
+    if base in systems:
+        for e in estimators:
+            a = _values(reps, sequence, base, e)
+            if a.isna().any() or len(a) == 0:
+                continue
+            delta = max(float(a.abs().max()), 1.0)  # more than any replication's own spread
+            add("worse", base, e, a, a - DIRECTION[e] * delta, BETTER)
+            add("better", base, e, a, a + DIRECTION[e] * delta, WORSE)
+            n = len(a) // 2
+            if n >= 2:  # the first half of the replications against the second: other worlds, same system
+                first = pd.Series(a.to_numpy()[:n], index=range(n))
+                add("unpaired", base, e, first, pd.Series(a.to_numpy()[n:2 * n], index=range(n)), UNCLEAR)
+    return pd.DataFrame(rows)
+
+
+def control_summary(table: pd.DataFrame) -> dict:
+    """Pass/fail counts of the controls that must pass, and the calibration's false-difference rate."""
+    if table.empty:
+        return {"passed": 0, "total": 0, "unpaired_differences": 0, "unpaired_total": 0, "unpaired_rate": float("nan")}
+    must = table[table["control"] != "unpaired"]
+    cal = table[table["control"] == "unpaired"]
+    diff = int((cal["verdict"].isin([BETTER, WORSE])).sum())
+    return {"passed": int(must["passed"].sum()), "total": int(len(must)), "unpaired_differences": diff,
+            "unpaired_total": int(len(cal)), "unpaired_rate": diff / len(cal) if len(cal) else float("nan")}
+
+
+def verdict_counts(comp: pd.DataFrame) -> pd.DataFrame:
+    """Per (world set, peer): how many estimators SINS is better / worse / not clearly different in."""
+    rows = []
+    for (ws, peer), g in comp.groupby(["world_set", "peer"], sort=False):
+        rows.append({"world_set": ws, "peer": peer, "better": int((g["verdict"] == BETTER).sum()),
+                     "worse": int((g["verdict"] == WORSE).sum()), "unclear": int((g["verdict"] == UNCLEAR).sum()),
+                     "n/a": int((g["verdict"] == NA).sum())})
+    return pd.DataFrame(rows)

@@ -1,0 +1,199 @@
+"""The peers report: SINS against Learning Momentum, a contextual bandit, the bandit without
+context, the static systems and random, on the same worlds (``experiment=peers``).
+
+``build_peers_report(results_dir, experiments, name)`` reads only the Parquet results and their
+manifests and writes ``reports/<name>/``: ``report.md`` and ``report.html``, ``figures/`` (the
+learning curves of every world set) and ``tables/`` (the estimators per system, the paired
+comparisons of SINS with every other system, their controls, the tasks). The comparisons and
+controls are ``sins_cli.analysis.peers``; the prose is in ``templates/peers_*.md``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from sins_cli.analysis import formatting
+from sins_cli.analysis.estimators import BARN, ESTIMATORS, LABELS, cumulative, mean_ci
+from sins_cli.analysis.peers import (PEERS, UNPAIRED_RATE_MAX, comparisons, control_summary, controls,
+                                     estimators_in, ordered, replication_table, system_of, verdict_counts,
+                                     with_reference)
+from sins_cli.analysis.verdicts import BETTER, WORSE
+from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band, save_both
+from sins_cli.report.document import Document, prose
+from sins_cli.report.figures import plt
+from sins_cli.report.results import load_results, safe_name, write_csv
+from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task_tables
+
+TITLES = {"peers_set1": "set-1 worlds", "peers_unseen_c30": "unseen: 30% clutter",
+          "peers_unseen_large": "unseen: large world", "peers_unseen_small": "unseen: small obstacles"}
+PEER_COLORS = {**COLORS, "lm": "tab:purple", "bandit": "tab:brown", "bandit_nocontext": "tab:pink"}
+SHORT_ALL = {**SHORT, BARN: "BARN score"}
+DECIMALS = {**formatting.DECIMALS, BARN: 3}
+
+
+def world_set_name(experiment: str, sequence: str) -> str:
+    """e.g. 'set-1 worlds, c15' for (peers_set1, c15)."""
+    return f"{TITLES.get(experiment, experiment)}, {sequence}"
+
+
+def _max_step(manifest: dict) -> float:
+    return float(manifest.get("provenance", {}).get("config", {}).get("robot", {}).get("max_step", 1.0))
+
+
+def build_peers_report(results_dir, experiments, name, reports_dir="reports") -> Path:
+    """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results; returns report.md."""
+    res = load_results(results_dir, experiments)
+    out = Path(reports_dir) / name
+    figures, tables = out / "figures", out / "tables"
+    figures.mkdir(parents=True, exist_ok=True)
+    tables.mkdir(parents=True, exist_ok=True)
+    sets = []  # (world set, experiment, sequence, rows, replication table, estimators)
+    for e in res.present():
+        df = with_reference(res.frames[e], _max_step(res.manifests[e]))
+        df = df.assign(system=df["point"].map(system_of))
+        for seq in sorted(df["sequence"].unique()):
+            rows = df[df["sequence"] == seq]
+            sets.append((world_set_name(e, seq), e, seq, rows, replication_table(rows), estimators_in(rows)))
+    comp = pd.concat([comparisons(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
+    ctrl = pd.concat([controls(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
+    write_csv(comp, tables / "comparisons.csv")
+    write_csv(ctrl, tables / "controls.csv")
+    write_task_tables(res, tables)
+    systems = ordered(s for *_, rows, _, _ in sets for s in rows["system"].unique())
+
+    doc = Document(f"SINS against its peers: report {name}")
+    doc.p(prose("peers_intro", systems=", ".join(f"`{s}`" for s in systems),
+                sets="; ".join(ws for ws, *_ in sets)))
+    doc.h(2, "Provenance")
+    provenance_section(doc, res)
+    glance_section(doc, comp, [ws for ws, *_ in sets])
+    controls_section(doc, ctrl)
+    for ws, e, seq, rows, reps, est in sets:
+        world_set_section(doc, ws, e, seq, rows, reps, est, comp, figures, tables)
+    time_section(doc, sets, systems)
+    doc.h(2, "Method")
+    doc.p(prose("peers_method"))
+    return doc.write(out)
+
+
+def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> None:
+    """Per peer and world set: in how many estimators SINS is better, worse, not clearly different."""
+    doc.h(2, "At a glance: SINS against each system")
+    if comp.empty:
+        doc.p("No SINS results: nothing to compare.")
+        return
+    counts = verdict_counts(comp)
+    peers = ordered(counts["peer"])
+    rows = []
+    for peer in peers:
+        row = [f"`{peer}`"]
+        for ws in world_sets:
+            c = counts[(counts["peer"] == peer) & (counts["world_set"] == ws)]
+            row.append("" if c.empty else f"{int(c['better'].iloc[0])} / {int(c['worse'].iloc[0])}")
+        rows.append(row)
+    doc.p(prose("peers_glance"))
+    doc.table(["SINS against", *world_sets], rows, right=set(range(1, len(world_sets) + 1)))
+    lines = []
+    for peer in [p for p in peers if p in PEERS]:
+        g = comp[comp["peer"] == peer]
+        lines.append(f"against `{peer}`: SINS is better in {int((g['verdict'] == BETTER).sum())} and worse in "
+                     f"{int((g['verdict'] == WORSE).sum())} of {len(g)} comparisons")
+    if lines:
+        doc.ul(lines)
+
+
+def controls_section(doc: Document, ctrl: pd.DataFrame) -> None:
+    doc.h(2, "The paired test and its controls")
+    s = control_summary(ctrl)
+    rate = s["unpaired_rate"]
+    warn = (f" That is above {UNPAIRED_RATE_MAX:.0%}: read single differences with care."
+            if rate == rate and rate > UNPAIRED_RATE_MAX else "")
+    doc.p(prose("peers_controls", passed=s["passed"], total=s["total"], diff=s["unpaired_differences"],
+                n=s["unpaired_total"], rate="n/a" if rate != rate else f"{rate:.0%}") + warn)
+    failed = ctrl[(ctrl["control"] != "unpaired") & ~ctrl["passed"]]
+    if len(failed):
+        doc.p("Failed controls (the comparisons below are not to be trusted until these pass):")
+        doc.table(["world set", "control", "system", "estimator", "expected", "verdict"],
+                  failed[["world_set", "control", "system", "estimator", "expected", "verdict"]].values.tolist())
+
+
+def _estimator_rows(reps: pd.DataFrame, est, systems) -> list[list[str]]:
+    rows = []
+    for s in systems:
+        g = reps[reps["system"] == s]
+        cells = []
+        for e in est:
+            m, h = mean_ci(g[e])
+            cells.append(formatting.mean_ci(m, h, DECIMALS.get(e, 2)) if e == BARN else fmt_ci(m, h, e))
+        rows.append([f"`{s}`", str(g["replication"].nunique())] + cells)
+    return rows
+
+
+def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figures, tables) -> None:
+    systems = ordered(reps["system"])
+    doc.h(2, f"World set: {ws}")
+    n_worlds = rows.groupby(["point", "replication"])["world_index"].nunique()
+    doc.p(f"Experiment `{experiment}`, sequence `{sequence}`: {int(n_worlds.max())} worlds per replication, the "
+          "same worlds for every system within a replication. Final estimators, mean and 95% CI over replications"
+          + (" (the BARN score's reference is the true shortest path, or the suite's reference length)"
+             if BARN in est else "") + ":")
+    doc.table(["system", "reps"] + [SHORT_ALL[e] for e in est], _estimator_rows(reps, est, systems),
+              right=set(range(1, len(est) + 2)))
+    write_csv(reps, tables / f"replications_{safe_name(experiment)}_{safe_name(sequence)}.csv")
+    f = fig_peers(rows, ws, systems, figures, f"curves_{safe_name(experiment)}_{safe_name(sequence)}")
+    doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
+    c = comp[comp["world_set"] == ws]
+    if c.empty:
+        return
+    doc.p("SINS minus each system, paired by replication (95% bootstrap CI over replications); **better** / "
+          "**worse** when the whole CI is on one side of 0:")
+    table = []
+    for peer in ordered(c["peer"]):
+        cells = []
+        for e in est:
+            r = c[(c["peer"] == peer) & (c["estimator"] == e)].iloc[0]
+            d = DECIMALS.get(e, 2)
+            cells.append(f"{formatting.number(r['estimate'], d)} [{formatting.number(r['lo'], d)}, "
+                         f"{formatting.number(r['hi'], d)}] **{r['verdict']}**"
+                         if r["verdict"] in (BETTER, WORSE) else
+                         f"{formatting.number(r['estimate'], d)} [{formatting.number(r['lo'], d)}, "
+                         f"{formatting.number(r['hi'], d)}]")
+        table.append([f"`{peer}`"] + cells)
+    doc.table(["SINS minus"] + [SHORT_ALL[e] for e in est], table, right=set(range(1, len(est) + 1)))
+
+
+def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: Path, stem: str) -> Figure:
+    """Learning curves: the cumulative average of each estimator over the world sequence, every system."""
+    sequence = str(rows["sequence"].iloc[0])
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
+    for ax, est in zip(axes.flat, ESTIMATORS):
+        cum = cumulative(rows, est)
+        cum["system"] = cum["point"].map(system_of)
+        for s in systems:
+            pts = sorted(cum.loc[cum["system"] == s, "point"].unique())
+            plot_band(ax, curves(cum, sequence, pts), s, PEER_COLORS.get(s), ls="-" if s in ("sins", *PEERS) else "--",
+                      lw=2.0 if s == "sins" else 1.2)
+        _style(ax, est)
+    axes.flat[0].legend(fontsize=7)
+    fig.suptitle(f"SINS and its peers, {ws}: cumulative estimators", fontsize=10)
+    save_both(fig, figures, stem)
+    plt.close(fig)
+    return Figure(stem, f"{ws}: cumulative average of each estimator over the world sequence (mean and 95% CI "
+                        "band over replications); SINS thick, its peers solid, the fixed and random systems dashed.")
+
+
+def time_section(doc: Document, sets, systems) -> None:
+    """The wall time per world of every system on every world set."""
+    doc.h(2, "Time per world")
+    doc.p(f"{LABELS['avg_time_ms']}: mean and 95% CI over replications (wall time of the compiled control loop "
+          "alone, on the machine of the run; see the provenance).")
+    rows = []
+    for s in systems:
+        row = [f"`{s}`"]
+        for _, _, _, _, reps, _ in sets:
+            g = reps[reps["system"] == s]
+            row.append(fmt_ci(*mean_ci(g["avg_time_ms"]), "avg_time_ms") if len(g) else "")
+        rows.append(row)
+    doc.table(["system"] + [ws for ws, *_ in sets], rows, right=set(range(1, len(sets) + 1)))
