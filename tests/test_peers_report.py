@@ -1,0 +1,216 @@
+"""SINS against its peers: the BARN score, the bandit without context, the paired comparisons and
+their controls, and experiment=peers end to end (its report)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sins_cli.analysis import estimators as est
+from sins_cli.analysis.peers import (BETTER, DIRECTION, UNCLEAR, WORSE, comparisons, control_summary, controls,
+                                     with_reference)
+from sins_cli.config import ConfigError, compose_config, settings_of
+from sins_cli.model.world import WorldFileError, world_from_dict
+from sins_cli.run.tasks import plan_tasks
+
+from helpers import assert_one_line_error, good_world, invoke
+
+
+@pytest.fixture(autouse=True)
+def _barn_defaults():
+    est.use_barn(2.0, True)
+    yield
+    est.use_barn(2.0, True)
+
+
+def _rows(steps, solved, collisions, ot):
+    return pd.DataFrame({"steps": steps, "solved": solved, "virtual_collisions": collisions, "optimal_time": ot})
+
+
+# --- the BARN score ------------------------------------------------------------------------------------
+
+def test_barn_score_clips_the_time_between_k_and_8_optimal_times():
+    # OT = 10 steps: 5 steps (faster than k x OT) scores 1/k; 40 scores 10/40; 100 (over 8 x OT) scores 1/8
+    s = est.barn_scores(_rows([5, 20, 40, 100], [True] * 4, [0] * 4, [10.0] * 4))
+    assert s.tolist() == [0.5, 0.5, 0.25, 0.125]
+    est.use_barn(4.0)
+    assert est.barn_scores(_rows([5, 40], [True, True], [0, 0], [10.0, 10.0])).tolist() == [0.25, 0.25]
+
+
+def test_barn_score_is_zero_when_unsolved_or_collided_and_nan_without_a_reference():
+    s = est.barn_scores(_rows([20, 20, 20, 20], [False, True, True, True], [0, 2, 0, 0], [10.0, 10.0, np.inf, np.nan]))
+    assert s[0] == 0.0 and s[1] == 0.0 and np.isnan(s[2]) and np.isnan(s[3])
+    est.use_barn(2.0, collision_fails=False)
+    assert est.barn_scores(_rows([20], [True], [2], [10.0]))[0] == 0.5
+
+
+def test_barn_k_is_a_checked_config_value():
+    assert compose_config([]).estimators.barn_k == 2.0
+    with pytest.raises(ConfigError, match="estimators.barn_k"):
+        compose_config(["estimators.barn_k=0"])
+    with pytest.raises(ValueError):
+        est.use_barn(9.0)
+
+
+def test_the_estimators_gain_the_barn_score_only_with_a_reference():
+    rows = pd.DataFrame({"sequence": "s", "point": "p", "replication": [0, 0, 1, 1], "solved": True, "steps": 20,
+                         "distance": 40.0, "actual_optimal_ratio": 1.0, "virtual_collisions": 0, "time_ms": 0.1})
+    assert "barn_score" not in est.final_table(rows).columns
+    with_ref = rows.assign(optimal_time=[10.0, 5.0, 10.0, 5.0])  # scores 0.5, 0.25 in each replication
+    table = est.final_table(with_ref)
+    assert table["barn_score"].iloc[0] == pytest.approx(0.375) and table["barn_score_ci"].iloc[0] == 0.0
+
+
+def test_a_world_file_carries_a_reference_length_checked_and_kept():
+    w = world_from_dict({**good_world(), "reference_length": 70.5})
+    assert w.reference_length == 70.5 and world_from_dict(w.to_dict()).reference_length == 70.5
+    assert "reference_length" not in world_from_dict(good_world()).to_dict()
+    for bad in (0, -3.0, "far", float("inf")):
+        with pytest.raises(WorldFileError, match="reference_length"):
+            world_from_dict({**good_world(), "reference_length": bad})
+
+
+def test_a_suite_with_reference_lengths_reports_the_barn_score(tmp_path):
+    d = tmp_path / "suite"
+    d.mkdir()
+    (d / "a.json").write_text(json.dumps({**good_world(), "reference_length": 60.0}))
+    (d / "b.json").write_text(json.dumps(good_world()))  # no reference: no score for this world
+    results = tmp_path / "results"
+    res = invoke("run", "experiment=single", "system=static15", "replications=2", "executor=serial", "quiet=true",
+                 f"world.suite={d}", f"results_dir={results}")
+    assert res.exit_code == 0, res.output
+    assert "barn_sco" in res.stdout
+    from sins_cli.run.store import read_metrics
+
+    df = read_metrics(results, "single").sort_values(["replication", "world_file"])
+    assert df["optimal_time"].tolist()[:1] == [60.0] and np.isnan(df["optimal_time"].tolist()[1])
+    assert np.isfinite(est.estimators_of(df)["barn_score"])
+
+
+def test_generated_worlds_take_the_shortest_path_as_the_reference():
+    df = pd.DataFrame({"shortest_distance": [40.0, np.inf], "steps": [50, 50]})
+    assert with_reference(df, 2.0)["optimal_time"].tolist() == [20.0, np.inf]
+    suite_rows = df.assign(optimal_time=[7.0, 7.0])
+    assert with_reference(suite_rows, 2.0)["optimal_time"].tolist() == [7.0, 7.0]  # a suite's own reference wins
+
+
+# --- the bandit without context ---------------------------------------------------------------------------
+
+def test_the_bandit_without_context_is_the_bandit_with_one_bin():
+    s = settings_of(compose_config(["experiment=single", "system=bandit_nocontext"]))
+    assert s["system"]["kind"] == "bandit" and s["bandit"]["bins"] == 1
+    assert settings_of(compose_config(["experiment=single", "system=bandit"]))["bandit"]["bins"] == 3
+
+
+def test_a_bandit_variant_pins_only_known_checked_settings():
+    res = invoke("run", "experiment=single", "system=bandit_nocontext", "systems.bandit_nocontext.bandit.bins=0")
+    assert_one_line_error(res, "systems.bandit_nocontext.bandit.bins")
+    res = invoke("run", "experiment=single", "system=bandit_nocontext", "+systems.bandit_nocontext.bandit.arm=1")
+    assert_one_line_error(res, "unknown bandit setting")
+
+
+def test_the_peers_systems_leave_the_other_systems_hashes_alone():
+    ov = ["experiment=peers_set1", "trace.worlds=[0,199]"]  # set 1 traces two worlds, which enters the hash
+    hashes = {(t.point, t.sequence, t.replication): t.config_hash for t in plan_tasks(compose_config(ov), ov)}
+    ov1 = ["experiment=set1"]
+    set1 = {(t.point, t.sequence, t.replication): t.config_hash for t in plan_tasks(compose_config(ov1), ov1)}
+    # the set-1 worlds (same stream) and the same static system: the same task, whatever else runs beside it
+    assert hashes[("static15", "c15", 0)] == set1[("static15", "c15", 0)] == "123aa99b56fd12e2"
+    assert len({h for k, h in hashes.items() if k[0] in ("bandit", "bandit_nocontext")}) == 2 * 2 * 10
+
+
+# --- the paired comparisons and their controls -----------------------------------------------------------
+
+def _reps(values: dict) -> pd.DataFrame:
+    rows = []
+    for system, per_rep in values.items():
+        for r, v in enumerate(per_rep):
+            rows.append({"sequence": "c15", "system": system, "point": system, "replication": r,
+                         **{e: v[e] if isinstance(v, dict) else v for e in DIRECTION}})
+    return pd.DataFrame(rows)
+
+
+def test_a_clearly_worse_peer_makes_sins_better_in_every_estimator_in_its_own_direction():
+    rng = np.random.default_rng(0)
+    base = {e: 50 + rng.normal(0, 1, 10) for e in DIRECTION}
+    # worse by hand: fewer worlds solved and a lower BARN score, more of everything else
+    worse = {e: base[e] + (-20 if e in ("percent_solved", "barn_score") else 20) for e in DIRECTION}
+    reps = _reps({"sins": [{e: base[e][r] for e in DIRECTION} for r in range(10)],
+                  "lm": [{e: worse[e][r] for e in DIRECTION} for r in range(10)]})
+    comp = comparisons(reps, "w", "c15", list(DIRECTION))
+    assert set(comp["verdict"]) == {BETTER} and len(comp) == 7
+    flipped = comparisons(reps, "w", "c15", list(DIRECTION), base="lm")
+    assert set(flipped["verdict"]) == {WORSE}
+
+
+def test_noise_alone_is_mostly_no_clear_difference():
+    rng = np.random.default_rng(1)
+    unclear = 0
+    for trial in range(20):
+        reps = _reps({"sins": list(rng.normal(50, 5, 10)), "lm": list(rng.normal(50, 5, 10))})
+        comp = comparisons(reps, f"w{trial}", "c15", ["avg_steps"])
+        unclear += int(comp["verdict"].iloc[0] == UNCLEAR)
+    assert unclear >= 15  # ~90-95% expected under the null; 15 of 20 fails only with a broken test
+
+
+def test_the_controls_pass_and_a_comparison_that_ignores_its_direction_fails_them(monkeypatch):
+    rng = np.random.default_rng(2)
+    reps = _reps({s: [{e: 10 + rng.normal(0, 1) for e in DIRECTION} for _ in range(10)]
+                  for s in ("sins", "lm", "static15")})
+    table = controls(reps, "w", "c15", list(DIRECTION))
+    summary = control_summary(table)
+    assert summary["passed"] == summary["total"] == 3 * 7 + 2 * 7 and summary["unpaired_total"] == 7
+    # a broken verdict that always reads higher as better must fail the direction controls of steps etc.
+    import sins_cli.analysis.peers as peers
+    from sins_cli.analysis.verdicts import direction_verdict
+
+    monkeypatch.setattr(peers, "direction_verdict", lambda lo, hi, d: direction_verdict(lo, hi, 1))
+    broken = controls(reps, "w", "c15", list(DIRECTION))
+    failed = set(broken.loc[~broken["passed"], "estimator"])
+    assert failed == {e for e in DIRECTION if e not in ("percent_solved", "barn_score")}
+
+
+# --- experiment=peers end to end -------------------------------------------------------------------------
+
+EIGHT = ("sins", "lm", "bandit", "bandit_nocontext", "static15", "static50", "staticH", "random")
+
+
+def _peers_run(tmp_path, experiment, *extra):
+    from pipelines.run import run
+
+    return run([f"experiment={experiment}", "worlds=3", "replications=2", "executor=serial",
+                f"results_dir={tmp_path / 'results'}", f"reports_dir={tmp_path / 'reports'}", *extra], quiet=True)
+
+
+def _check_report(path, world_sets: int):
+    text = path.read_text()
+    for s in EIGHT:
+        assert f"| `{s}` |" in text, s
+    assert text.count("## World set:") == world_sets
+    assert "controls pass" in text and "## Time per world" in text and "BARN score" in text
+    comp = pd.read_csv(path.parent / "tables" / "comparisons.csv")
+    assert set(comp["peer"]) == set(EIGHT) - {"sins"}
+    ctrl = pd.read_csv(path.parent / "tables" / "controls.csv")
+    assert ctrl.loc[ctrl["control"] != "unpaired", "passed"].all()
+
+
+def test_one_peers_stage_runs_all_eight_systems_resumes_and_reports(tmp_path):
+    out = _peers_run(tmp_path, "peers_unseen_c30")
+    assert out.report.endswith("peers_unseen_c30/report.md")
+    _check_report(tmp_path / "reports" / "peers_unseen_c30" / "report.md", 1)
+    again = _peers_run(tmp_path, "peers_unseen_c30")
+    assert again.summaries[0].ran == 0  # every task already done
+    res = invoke("report", "--experiment", "peers_unseen_c30", f"results_dir={tmp_path / 'results'}",
+                 f"reports_dir={tmp_path / 'again'}")
+    assert res.exit_code == 0, res.output
+    _check_report(tmp_path / "again" / "peers_unseen_c30" / "report.md", 1)
+
+
+@pytest.mark.slow
+def test_experiment_peers_writes_reports_peers_with_all_eight_systems(tmp_path):
+    out = _peers_run(tmp_path, "peers")
+    assert out.report.endswith("peers/report.md")
+    _check_report(tmp_path / "reports" / "peers" / "report.md", 7)
