@@ -10,19 +10,19 @@ library alive across the whole sequence.
 from __future__ import annotations
 
 import itertools
-import time
 
 import numpy as np
 
 from sins_cli.kernels import control as S
-from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
-from sins_cli.kernels.rng import seed_state
-from sins_cli.kernels.shortest import shortest_of_world
-from sins_cli.model.library import Library, new_library
 from sins_cli.kernels.bandit import n_contexts
+from sins_cli.kernels.batch import navigate_worlds
+from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
+from sins_cli.kernels.seeds import system_states
+from sins_cli.model.library import Library, new_library
 from sins_cli.model.names import (ALIGN_READINGS, LM_SITUATIONS, PARAM_NAMES, RETRIEVAL_MODES, RHO_READINGS,
                                   SYSTEM_KINDS, WEIGHT_READINGS, AttrDict)
-from sins_cli.model.seeding import system_seed, world_seed, world_seed_sequence
+from sins_cli.model.packed import finite_ratio, pack_worlds, random_worlds, sequence_world_seeds
+from sins_cli.model.seeding import label_key, system_seed, world_seed, world_seed_sequence  # noqa: F401 - system_seed for callers
 from sins_cli.model.suites import suite_order, suite_worlds
 from sins_cli.model.world import World, generate_world
 
@@ -33,6 +33,8 @@ TRACE_COLUMNS = ("x", "y", *PARAM_NAMES, "case", "position")
 
 # the ``peer`` of every kind but the bandit's, made once
 _NO_PEER = S.no_peer()
+_NO_TRACE = np.zeros((1, 6))
+_ZERO = np.zeros(1, dtype=np.int64)
 
 
 def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -139,15 +141,17 @@ def simulate_world(world: World, kernel: np.ndarray, rng_state: np.ndarray, libr
                    trace: np.ndarray | None = None, peer: tuple | None = None):
     """Run one world under the ``SETTINGS`` record ``kernel``; returns (its ``OUTCOME``
     record, read as ``out.steps`` or ``out["steps"]``, and the kernel's wall time [ms]).
-    ``peer``: the bandit's state (``new_bandit``), which it updates."""
+    ``rng_state`` (int64[1]) advances in place. ``peer``: the bandit's state (``new_bandit``),
+    which it updates."""
     outcome = new_record(OUTCOME)
-    obstacles = (world.obs_x, world.obs_y, world.obs_r)
-    scene = scene_of(world)
-    arrays = library.arrays()
     trace = np.zeros((1, 6)) if trace is None else trace
-    t0 = time.perf_counter_ns()
-    S.navigate(obstacles, scene, kernel, arrays, _NO_PEER if peer is None else peer, rng_state, trace, outcome)
-    return outcome[0], (time.perf_counter_ns() - t0) / 1e6
+    counts = np.zeros(1, dtype=np.int64)
+    ns = np.zeros(1, dtype=np.int64)
+    offsets = np.array([0, world.obs_x.shape[0]], dtype=np.int64)
+    obstacles = [np.ascontiguousarray(a, dtype=np.float64) for a in (world.obs_x, world.obs_y, world.obs_r)]
+    navigate_worlds(0, 1, _ZERO, offsets, *obstacles, scene_of(world), kernel, library.arrays(),
+                    _NO_PEER if peer is None else peer, rng_state, trace, outcome, counts, np.zeros(1), ns)
+    return outcome[0], int(ns[0]) / 1e6
 
 
 def world_settings(settings: dict, clutter: float) -> AttrDict:
@@ -184,79 +188,96 @@ def run_sequence(settings: dict, experiment: str, sequence_label: str, segments:
                  world_override: World | None = None, suite: list[dict] | None = None):
     """Run one system through one world sequence.
 
-    Returns (rows, library, traces): rows is a list of dicts, one per world;
-    traces maps world index -> float64[steps + 1, 8], the ``TRACE_COLUMNS``.
+    Returns (rows, library, traces): rows is a list of dicts, one per world (``run_columns``'
+    columns, row by row); traces maps world index -> float64[steps + 1, 8], the ``TRACE_COLUMNS``.
     """
-    trace_worlds = set(int(i) for i in trace_worlds)
+    columns, library, traces = run_columns(settings, experiment, sequence_label, segments, replication,
+                                           system_label, library, trace_worlds, world_override, suite)
+    names = list(columns)
+    values = [columns[k].tolist() if isinstance(columns[k], np.ndarray) else list(columns[k]) for k in names]
+    return [dict(zip(names, row)) for row in zip(*values)], library, traces
+
+
+def sequence_worlds(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
+                    world_override: World | None = None, suite: list[dict] | None = None):
+    """(the sequence's worlds as ``packed.Packed``, the suite's file index of each world or None)."""
+    n_worlds = int(sum(int(s["worlds"]) for s in segments))
+    if suite:  # a world suite (sins_cli/model/suites.py): its files in order, SINS's library kept across them
+        files = suite_order(len(suite), n_worlds, settings["world"].get("suite_order", "name"), settings["seed"],
+                            experiment, sequence_label, replication)
+        seeds = sequence_world_seeds(settings["seed"], experiment, sequence_label, replication, n_worlds)
+        return pack_worlds(suite_worlds(suite), files, seeds), files
+    if world_override is not None:
+        seeds = sequence_world_seeds(settings["seed"], experiment, sequence_label, replication, n_worlds)
+        return pack_worlds([world_override], np.zeros(n_worlds, dtype=np.int64), seeds), None
+    return random_worlds(settings, experiment, sequence_label, segments, replication), None
+
+
+def run_columns(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
+                system_label: str, library: Library | None = None, trace_worlds=(),
+                world_override: World | None = None, suite: list[dict] | None = None):
+    """``run_sequence``'s results as columns: (dict name -> array (or list of str), one entry per
+    world, library, traces). All the worlds run in a few kernel calls (``kernels.batch``)."""
     kernel = build_kernel(settings)
-    kernel_trace = build_kernel(settings, trace=True) if trace_worlds else kernel
     sins = settings["sins"]
     if library is None:
         library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
     # the bandit's posteriors live across the sequence's worlds, as SINS's library does
     peer = new_bandit(settings) if settings["system"]["kind"] == "bandit" else None
-    rows = []
+    packed, files = sequence_worlds(settings, experiment, sequence_label, segments, replication, world_override,
+                                    suite)
+    n = packed.which.shape[0]
+    states = np.empty(n, dtype=np.int64)
+    system_states(packed.world_seeds, label_key(system_label), states)
+    outcomes = np.zeros(n, dtype=OUTCOME)
+    n_cases = np.zeros(n, dtype=np.int64)
+    mean_length = np.zeros(n)
+    time_ns = np.zeros(n, dtype=np.int64)
+    arrays = library.arrays()
+    peer = _NO_PEER if peer is None else peer
     traces = {}
-    n_worlds = int(sum(int(s["worlds"]) for s in segments))
-    if suite:  # a world suite (sins_cli/model/suites.py): its files in order, SINS's library kept across them
-        files = suite_order(len(suite), n_worlds, settings["world"].get("suite_order", "name"), settings["seed"],
-                            experiment, sequence_label, replication)
-        suite_world = suite_worlds(suite)
-        worlds = ((i, world_seed(settings["seed"], experiment, sequence_label, replication, i),
-                   suite_world[files[i]]) for i in range(n_worlds))
-    elif world_override is not None:
-        worlds = ((i, world_seed(settings["seed"], experiment, sequence_label, replication, i), world_override)
-                  for i in range(int(sum(int(s["worlds"]) for s in segments))))
-    else:
-        worlds = iter_worlds(settings, experiment, sequence_label, segments, replication)
-    with_shortest = bool(settings["world"].get("shortest_path", False))
-    last_world, shortest = None, float("nan")
-    for index, ws, world in worlds:
-        rng_state = seed_state(system_seed(ws, system_label))
-        if index in trace_worlds:
+    first = 0
+    for stop in sorted(i for i in set(int(i) for i in trace_worlds) if 0 <= i < n) + [n]:
+        common = (packed.which, packed.offsets, packed.obs_x, packed.obs_y, packed.obs_r, packed.scenes)
+        if first < stop:
+            navigate_worlds(first, stop, *common, kernel, arrays, peer, states, _NO_TRACE, outcomes, n_cases,
+                            mean_length, time_ns)
+        if stop < n:  # a traced world runs alone, with its buffer
             buf = np.zeros((int(settings["max_steps"]) + 1, len(TRACE_COLUMNS)))
-            out, ms = simulate_world(world, kernel_trace, rng_state, library, buf, peer)
-            traces[index] = buf[: int(out.steps) + 1].copy()
-        else:
-            out, ms = simulate_world(world, kernel, rng_state, library, peer=peer)
-        solved = bool(out.solved)
-        optimal = world.optimal_distance
-        # the true shortest collision-free distance (sins_cli/kernels/shortest.py), outside the timed call
-        if not with_shortest:
-            shortest = float("nan")
-        elif world is not last_world:
-            shortest = shortest_of_world(world)
-            last_world = world
-        rows.append({
-            "clutter": float(world.clutter),
-            "achieved_clutter": float(world.achieved_clutter),
-            "n_obstacles": int(world.obs_x.shape[0]),
-            "world_index": index,
-            "world_seed": ws,
-            "solved": solved,
-            "steps": int(out.steps),
-            "distance": float(out.distance),
-            "optimal_distance": optimal,
-            "actual_optimal_ratio": float(out.distance) / optimal,
-            "shortest_distance": shortest,
-            "actual_shortest_ratio": (float(out.distance) / shortest if 0.0 < shortest < float("inf")
-                                      else float("nan")),
-            "virtual_collisions": int(out.collisions),
-            "time_ms": ms,
-            "retrievals": int(out.retrievals),
-            "created": int(out.created),
-            "reinforced": int(out.reinforced),
-            "explored": int(out.explored),
-            "extended": int(out.extended),
-            "n_cases": int(library.meta[0]),
-            "mean_case_length": float(library.lengths[: library.meta[0]].mean()) if library.meta[0] else 0.0,
-        })
-        if suite:
-            entry = suite[files[index]]
-            rows[-1]["world_file"] = entry["name"]
-            rows[-1]["world_sha256"] = entry["sha256"]
-        if suite or world_override is not None:  # a benchmark's reference path length, NaN if it has none
-            rows[-1]["reference_length"] = float(world.reference_length)
-            # BARN's optimal time: the reference path at full speed [steps]
-            rows[-1]["optimal_time"] = float(world.reference_length) / float(settings["robot"]["max_step"])
-    return rows, library, traces
+            navigate_worlds(stop, stop + 1, *common, build_kernel(settings, trace=True), arrays, peer, states, buf,
+                            outcomes, n_cases, mean_length, time_ns)
+            traces[stop] = buf[: int(outcomes[stop]["steps"]) + 1].copy()
+        first = stop + 1
+    w = packed.which
+    distance = outcomes["distance"].copy()
+    optimal = packed.optimal[w]
+    # the true shortest collision-free distance (sins_cli/kernels/shortest.py), outside the timed calls
+    with_shortest = bool(settings["world"].get("shortest_path", False))
+    shortest = packed.shortest_distances()[w] if with_shortest else np.full(n, np.nan)
+    columns = {
+        "clutter": packed.clutter[w],
+        "achieved_clutter": packed.achieved[w],
+        "n_obstacles": packed.n_obstacles[w],
+        "world_index": np.arange(n, dtype=np.int64),
+        "world_seed": packed.world_seeds.copy(),
+        "solved": outcomes["solved"].copy(),
+        "steps": outcomes["steps"].copy(),
+        "distance": distance,
+        "optimal_distance": optimal,
+        "actual_optimal_ratio": distance / optimal,
+        "shortest_distance": shortest,
+        "actual_shortest_ratio": finite_ratio(distance, shortest),
+        "virtual_collisions": outcomes["collisions"].copy(),
+        "time_ms": time_ns / 1e6,
+        **{name: outcomes[name].copy() for name in ("retrievals", "created", "reinforced", "explored", "extended")},
+        "n_cases": n_cases,
+        "mean_case_length": mean_length,
+    }
+    if suite:
+        columns["world_file"] = [suite[k]["name"] for k in files]
+        columns["world_sha256"] = [suite[k]["sha256"] for k in files]
+    if suite or world_override is not None:  # a benchmark's reference path length, NaN if it has none
+        columns["reference_length"] = packed.reference[w]
+        # BARN's optimal time: the reference path at full speed [steps]
+        columns["optimal_time"] = packed.reference[w] / float(settings["robot"]["max_step"])
+    return columns, library, traces

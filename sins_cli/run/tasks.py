@@ -225,7 +225,7 @@ _WARM_UP_SETTINGS = {
 def run_task(task: Task) -> TaskResult:
     """Run one task: its system through its world sequence, one replication."""
     from sins_cli.model.library import library_arrays, library_of_arrays
-    from sins_cli.model.simulate import run_sequence
+    from sins_cli.model.simulate import run_columns
     from sins_cli.model.world import world_from_dict
 
     warm_up()
@@ -237,10 +237,10 @@ def run_task(task: Task) -> TaskResult:
     if "initial_cases" in inputs:
         library = library_of_arrays(inputs["initial_cases"], copy=True)
     world_override = world_from_dict(inputs["world"]) if "world" in inputs else None
-    rows, lib, traces = run_sequence(settings, task.stream, task.sequence, task.segments, task.replication,
-                                     task.point, library=library, trace_worlds=task.trace_worlds,
-                                     world_override=world_override, suite=inputs.get("suite"))
-    df = pd.DataFrame(rows)
+    columns, lib, traces = run_columns(settings, task.stream, task.sequence, task.segments, task.replication,
+                                       task.point, library=library, trace_worlds=task.trace_worlds,
+                                       world_override=world_override, suite=inputs.get("suite"))
+    df = pd.DataFrame(columns)
     kind = settings["system"]["kind"]
     df.insert(0, "point", task.point)
     df.insert(1, "sequence", task.sequence)
