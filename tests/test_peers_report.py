@@ -112,14 +112,13 @@ def test_a_bandit_variant_pins_only_known_checked_settings():
     assert_one_line_error(res, "unknown bandit setting")
 
 
-def test_the_peers_systems_leave_the_other_systems_hashes_alone():
-    ov = ["experiment=peers_set1", "trace.worlds=[0,199]"]  # set 1 traces two worlds, which enters the hash
+def test_the_peers_systems_leave_the_other_experiments_hashes_alone():
+    ov = ["experiment=set1"]  # the root config's bandit_nocontext must not change set 1's tasks
+    set1 = {(t.point, t.sequence, t.replication): t.config_hash for t in plan_tasks(compose_config(ov), ov)}
+    assert set1[("static15", "c15", 0)] == "123aa99b56fd12e2"
+    ov = ["experiment=peers_set1"]
     hashes = {(t.point, t.sequence, t.replication): t.config_hash for t in plan_tasks(compose_config(ov), ov)}
-    ov1 = ["experiment=set1"]
-    set1 = {(t.point, t.sequence, t.replication): t.config_hash for t in plan_tasks(compose_config(ov1), ov1)}
-    # the set-1 worlds (same stream) and the same static system: the same task, whatever else runs beside it
-    assert hashes[("static15", "c15", 0)] == set1[("static15", "c15", 0)] == "123aa99b56fd12e2"
-    assert len({h for k, h in hashes.items() if k[0] in ("bandit", "bandit_nocontext")}) == 2 * 2 * 10
+    assert len(set(hashes.values())) == len(hashes) == 9 * 2 * 10  # eight systems and the twin
 
 
 # --- the paired comparisons and their controls -----------------------------------------------------------
@@ -159,10 +158,12 @@ def test_noise_alone_is_mostly_no_clear_difference():
 def test_the_controls_pass_and_a_comparison_that_ignores_its_direction_fails_them(monkeypatch):
     rng = np.random.default_rng(2)
     reps = _reps({s: [{e: 10 + rng.normal(0, 1) for e in DIRECTION} for _ in range(10)]
-                  for s in ("sins", "lm", "static15")})
+                  for s in ("sins", "lm", "static15", "sins_twin")})
     table = controls(reps, "w", "c15", list(DIRECTION))
     summary = control_summary(table)
-    assert summary["passed"] == summary["total"] == 3 * 7 + 2 * 7 and summary["unpaired_total"] == 7
+    # self for the three shown systems (not the twin), worse and better for SINS; the twin is a calibration
+    assert summary["passed"] == summary["total"] == 3 * 7 + 2 * 7 and summary["twin_total"] == 7
+    assert "sins_twin" not in set(comparisons(reps, "w", "c15", list(DIRECTION))["peer"])
     # a broken verdict that always reads higher as better must fail the direction controls of steps etc.
     import sins_cli.analysis.peers as peers
     from sins_cli.analysis.verdicts import direction_verdict
@@ -194,7 +195,8 @@ def _check_report(path, world_sets: int):
     comp = pd.read_csv(path.parent / "tables" / "comparisons.csv")
     assert set(comp["peer"]) == set(EIGHT) - {"sins"}
     ctrl = pd.read_csv(path.parent / "tables" / "controls.csv")
-    assert ctrl.loc[ctrl["control"] != "unpaired", "passed"].all()
+    assert ctrl.loc[ctrl["control"] != "twin", "passed"].all()
+    assert (ctrl["control"] == "twin").any() and "| `sins_twin` |" not in text
 
 
 def test_one_peers_stage_runs_all_eight_systems_resumes_and_reports(tmp_path):

@@ -5,8 +5,11 @@ experiment:
   sequences:
     c15: [{clutter: 0.15, worlds: "${worlds}"}]
     c50: [{clutter: 0.5, worlds: "${worlds}"}]
-  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer)
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext, sins_twin]
   sins_grid: {}
   world_stream: set1
   stages: []
   report: peers
+systems:
+  sins_twin: {kind: sins}

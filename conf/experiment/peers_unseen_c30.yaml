@@ -4,8 +4,11 @@ experiment:
   name: peers_unseen_c30
   sequences:
     c30: [{clutter: 0.3, worlds: "${worlds}"}]
-  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer)
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext, sins_twin]
   sins_grid: {}
   world_stream: beyond-unseen-c30
   stages: []
   report: peers
+systems:
+  sins_twin: {kind: sins}

@@ -6,7 +6,8 @@ experiment:
   sequences:
     c15: [{clutter: 0.15, worlds: "${worlds}"}]
     c50: [{clutter: 0.5, worlds: "${worlds}"}]
-  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext]
+  # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer)
+  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext, sins_twin]
   sins_grid: {}
   world_stream: beyond-unseen-large
   stages: []
@@ -15,3 +16,5 @@ world:
   width: 100.0
   height: 100.0
   start_goal_distance: 80.0
+systems:
+  sins_twin: {kind: sins}

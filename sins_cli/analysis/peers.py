@@ -15,9 +15,10 @@ Controls (``controls``), known answers the test must give before it decides anyt
 - ``self``: every system against itself gives no clear difference in every estimator;
 - ``worse`` / ``better``: SINS against a copy of itself made worse (better) by a constant in
   every replication must come out better (worse): the direction of each estimator is right;
-- ``unpaired`` (a calibration, not a pass/fail control): SINS's first half of the replications
-  against its second half, the same system on other worlds; the share of comparisons that
-  report a difference is the test's false-difference rate with half as many replications.
+- ``twin`` (a calibration at the real number of replications): SINS against ``sins_twin``,
+  SINS again on the same worlds with its own random stream, a system that differs from SINS in
+  nothing but chance; the share of its comparisons that report a difference is the test's
+  false-difference rate (nominally 5%). The twin is a control, never shown as a system.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ PEERS = ("lm", "bandit", "bandit_nocontext")
 # +1: higher is better
 DIRECTION = {"percent_solved": 1, "avg_steps": -1, "avg_distance": -1, "avg_actual_optimal": -1,
              "avg_virtual_collisions": -1, "avg_time_ms": -1, BARN: 1}
-UNPAIRED_RATE_MAX = 0.10  # the calibration's false-difference rate beyond which the report warns
+TWINS = {"sins": "sins_twin"}  # a system -> its twin: the same system on its own random stream (a control)
+TWIN_RATE_MAX = 0.10  # the twin's false-difference rate beyond which the report warns
 
 
 def system_of(point: str) -> str:
@@ -46,7 +48,8 @@ def system_of(point: str) -> str:
 
 
 def ordered(systems) -> list[str]:
-    systems = list(dict.fromkeys(systems))
+    """The systems shown (twins left out), in ``ORDER``."""
+    systems = [s for s in dict.fromkeys(systems) if s not in TWINS.values()]
     return [s for s in ORDER if s in systems] + sorted(s for s in systems if s not in ORDER)
 
 
@@ -126,22 +129,21 @@ def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base
             delta = max(float(a.abs().max()), 1.0)  # more than any replication's own spread
             add("worse", base, e, a, a - DIRECTION[e] * delta, BETTER)
             add("better", base, e, a, a + DIRECTION[e] * delta, WORSE)
-            n = len(a) // 2
-            if n >= 2:  # the first half of the replications against the second: other worlds, same system
-                first = pd.Series(a.to_numpy()[:n], index=range(n))
-                add("unpaired", base, e, first, pd.Series(a.to_numpy()[n:2 * n], index=range(n)), UNCLEAR)
+            twin = TWINS.get(base)
+            if twin and twin in set(reps.loc[reps["sequence"] == sequence, "system"]):
+                add("twin", base, e, a, _values(reps, sequence, twin, e), UNCLEAR)
     return pd.DataFrame(rows)
 
 
 def control_summary(table: pd.DataFrame) -> dict:
     """Pass/fail counts of the controls that must pass, and the calibration's false-difference rate."""
     if table.empty:
-        return {"passed": 0, "total": 0, "unpaired_differences": 0, "unpaired_total": 0, "unpaired_rate": float("nan")}
-    must = table[table["control"] != "unpaired"]
-    cal = table[table["control"] == "unpaired"]
+        return {"passed": 0, "total": 0, "twin_differences": 0, "twin_total": 0, "twin_rate": float("nan")}
+    must = table[table["control"] != "twin"]
+    cal = table[table["control"] == "twin"]
     diff = int((cal["verdict"].isin([BETTER, WORSE])).sum())
-    return {"passed": int(must["passed"].sum()), "total": int(len(must)), "unpaired_differences": diff,
-            "unpaired_total": int(len(cal)), "unpaired_rate": diff / len(cal) if len(cal) else float("nan")}
+    return {"passed": int(must["passed"].sum()), "total": int(len(must)), "twin_differences": diff,
+            "twin_total": int(len(cal)), "twin_rate": diff / len(cal) if len(cal) else float("nan")}
 
 
 def verdict_counts(comp: pd.DataFrame) -> pd.DataFrame:

@@ -16,7 +16,7 @@ import pandas as pd
 
 from sins_cli.analysis import formatting
 from sins_cli.analysis.estimators import BARN, ESTIMATORS, LABELS, cumulative, mean_ci
-from sins_cli.analysis.peers import (PEERS, UNPAIRED_RATE_MAX, comparisons, control_summary, controls,
+from sins_cli.analysis.peers import (PEERS, TWIN_RATE_MAX, comparisons, control_summary, controls,
                                      estimators_in, ordered, replication_table, system_of, verdict_counts,
                                      with_reference)
 from sins_cli.analysis.verdicts import BETTER, WORSE
@@ -107,12 +107,12 @@ def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> 
 def controls_section(doc: Document, ctrl: pd.DataFrame) -> None:
     doc.h(2, "The paired test and its controls")
     s = control_summary(ctrl)
-    rate = s["unpaired_rate"]
-    warn = (f" That is above {UNPAIRED_RATE_MAX:.0%}: read single differences with care."
-            if rate == rate and rate > UNPAIRED_RATE_MAX else "")
-    doc.p(prose("peers_controls", passed=s["passed"], total=s["total"], diff=s["unpaired_differences"],
-                n=s["unpaired_total"], rate="n/a" if rate != rate else f"{rate:.0%}") + warn)
-    failed = ctrl[(ctrl["control"] != "unpaired") & ~ctrl["passed"]]
+    rate = s["twin_rate"]
+    warn = (f" That is above {TWIN_RATE_MAX:.0%}: read single differences with care."
+            if rate == rate and rate > TWIN_RATE_MAX else "")
+    doc.p(prose("peers_controls", passed=s["passed"], total=s["total"], diff=s["twin_differences"],
+                n=s["twin_total"], rate="n/a" if rate != rate else f"{rate:.0%}") + warn)
+    failed = ctrl[(ctrl["control"] != "twin") & ~ctrl["passed"]]
     if len(failed):
         doc.p("Failed controls (the comparisons below are not to be trusted until these pass):")
         doc.table(["world set", "control", "system", "estimator", "expected", "verdict"],
