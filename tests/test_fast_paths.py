@@ -167,3 +167,20 @@ def test_the_clock_is_perf_counter():
     b = now()
     c = time.perf_counter_ns()
     assert a <= b <= c
+
+
+def test_rows_table_is_from_pandas():
+    from sins_cli.run import store
+    from sins_cli.run.tasks import plan_tasks, run_task
+
+    overrides = ["experiment=set1", "worlds=6", "replications=1"]
+    cfg = compose_config(overrides)
+    results = [run_task(t) for t in plan_tasks(cfg, overrides)[:6]]
+    store._SCHEMAS.clear()
+    for r in results:
+        r.rows.loc[2, "shortest_distance"] = math.nan  # a NaN becomes a null, as pandas' conversion makes it
+        fast = store.rows_table(r.rows, {"k": 1})
+        slow = store._pandas_table(r.rows)
+        assert fast.equals(slow) and fast.column("shortest_distance").null_count >= 1
+        assert fast.schema.metadata[b"pandas"] == slow.schema.metadata[b"pandas"]
+    assert len(store._SCHEMAS) >= 1

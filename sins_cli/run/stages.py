@@ -8,6 +8,7 @@ rows the moment it finishes (``sins_cli.run.store``). It knows nothing of numba.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from dataclasses import dataclass
@@ -78,6 +79,13 @@ def _library_from(arrays: dict, max_size: int) -> Library:
     return library_of_arrays(arrays)
 
 
+# the trace file's columns after (point, replication, world_index, step): a trace's first six
+_TRACE_NAMES = ("x", "y", "obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
+# the manifest is saved after a finished task at most this often [s] (and when the stage ends or
+# stops): a crash recomputes at most the tasks of the last interval (D54)
+MANIFEST_INTERVAL_S = 1.0
+
+
 def _write_result(cfg, task, result, prov) -> dict:
     """Write one task's case library, trace and rows (the rows last: their file marks the task done);
     returns what its manifest entry records of them (rows and sha256 of each, ``store.file_record``)."""
@@ -93,14 +101,13 @@ def _write_result(cfg, task, result, prov) -> dict:
         rows = pq.read_metadata(store.Path(results_dir) / rel).num_rows
         records["cases"] = store.file_record(results_dir, rel, rows)
     if result.traces:
-        frames = []
-        for index, arr in sorted(result.traces.items()):
-            frames.append(pd.DataFrame({"world_index": index, "step": np.arange(arr.shape[0]), "x": arr[:, 0],
-                                        "y": arr[:, 1], "obstacle_gain": arr[:, 2], "goal_gain": arr[:, 3],
-                                        "noise_gain": arr[:, 4], "noise_persistence": arr[:, 5]}))
-        tr = pd.concat(frames, ignore_index=True)
-        tr.insert(0, "point", task.point)
-        tr.insert(1, "replication", task.replication)
+        arrays = [arr for _, arr in sorted(result.traces.items())]
+        stacked = np.concatenate(arrays)
+        tr = pd.DataFrame({"point": task.point, "replication": task.replication,
+                           "world_index": np.concatenate([np.full(arr.shape[0], index, dtype=np.int64)
+                                                          for index, arr in sorted(result.traces.items())]),
+                           "step": np.concatenate([np.arange(arr.shape[0]) for arr in arrays]),
+                           **{name: stacked[:, k] for k, name in enumerate(_TRACE_NAMES)}})
         rel = f"traces/experiment={task.experiment}/{task.file}"
         table = store.rows_table(tr, {"kind": "trace", "task": task.task_id, "config_hash": task.config_hash})
         store.write_table(table, store.Path(results_dir) / rel)
@@ -156,6 +163,8 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     progress = _Progress(experiment, len(todo), worlds, quiet)
     by_id = {t.task_id: t for t in todo}
     store.save_manifest(cfg.results_dir, experiment, manifest)
+    unsaved = False
+    saved_at = -MANIFEST_INTERVAL_S
     try:
         for result in run_tasks(todo, dict(cfg.executor)):
             task = by_id[result.task_id]
@@ -163,9 +172,19 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
             done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "system": task.system,
                                   "point": task.point, "sequence": task.sequence, "replication": task.replication,
                                   "wall_s": round(result.wall_s, 3), **records}
-            store.save_manifest(cfg.results_dir, experiment, manifest)
+            unsaved = True
+            if time.perf_counter() - saved_at >= MANIFEST_INTERVAL_S:
+                store.save_manifest(cfg.results_dir, experiment, manifest)
+                unsaved, saved_at = False, time.perf_counter()
             progress.advance(task.n_worlds)
+    except BaseException:
+        if unsaved:  # an interrupted stage keeps every task it finished
+            with contextlib.suppress(OSError):
+                store.save_manifest(cfg.results_dir, experiment, manifest)
+        raise
     finally:
         progress.close()
+    if unsaved:
+        store.save_manifest(cfg.results_dir, experiment, manifest)
     return StageSummary(experiment, len(tasks), len(todo), len(tasks) - len(todo), worlds,
                         time.perf_counter() - t0, str(store.experiment_dir(cfg.results_dir, experiment)))

@@ -184,9 +184,27 @@ def save_manifest(results_dir: str | Path, experiment: str, manifest: dict) -> N
     write_json(manifest, experiment_dir(results_dir, experiment) / MANIFEST)
 
 
+# the schema (with pandas' metadata) ``pa.Table.from_pandas`` gives a frame of these columns and dtypes
+_SCHEMAS: dict = {}
+
+
+def _pandas_table(rows: pd.DataFrame) -> pa.Table:
+    return pa.Table.from_pandas(rows.drop(columns=[c for c in PARTITION_COLUMNS if c in rows.columns]),
+                                preserve_index=False)
+
+
 def rows_table(rows: pd.DataFrame, metadata: dict) -> pa.Table:
-    table = pa.Table.from_pandas(rows.drop(columns=[c for c in PARTITION_COLUMNS if c in rows.columns]),
-                                 preserve_index=False)
+    """A result frame as an Arrow table (``pa.Table.from_pandas``, no index) with ``metadata``
+    under the schema key ``sins``. The first frame of each column layout goes through pandas;
+    the next ones reuse its schema and convert column by column (the same table, much faster)."""
+    key = tuple((str(c), str(t)) for c, t in rows.dtypes.items() if c not in PARTITION_COLUMNS)
+    schema = _SCHEMAS.get(key)
+    if schema is None or not isinstance(rows.index, pd.RangeIndex):
+        table = _pandas_table(rows)
+        _SCHEMAS.setdefault(key, table.schema)
+    else:
+        table = pa.Table.from_arrays([pa.array(rows[f.name].to_numpy(), type=f.type, from_pandas=True) for f in schema],
+                                     schema=schema)
     md = dict(table.schema.metadata or {})
     md[b"sins"] = json.dumps(metadata, sort_keys=True, default=str).encode()
     return table.replace_schema_metadata(md)
