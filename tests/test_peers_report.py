@@ -216,3 +216,34 @@ def test_experiment_peers_writes_reports_peers_with_all_eight_systems(tmp_path):
     out = _peers_run(tmp_path, "peers")
     assert out.report.endswith("peers/report.md")
     _check_report(tmp_path / "reports" / "peers" / "report.md", 7)
+
+
+# --- the test's own calibration ----------------------------------------------------------------------------
+
+def test_the_t_interval_and_the_rule_that_picks_the_deciding_test():
+    from scipy import stats
+
+    from sins_cli.analysis.peers import TWIN_RATE_MAX, choose_method, t_interval
+
+    d = np.array([1.0, 2.0, 3.0, 4.0])
+    half = stats.t.ppf(0.975, 3) * d.std(ddof=1) / 2.0
+    assert t_interval(d) == pytest.approx((2.5 - half, 2.5 + half))
+    assert all(np.isnan(t_interval(np.array([1.0]))))
+    assert choose_method(TWIN_RATE_MAX) == "bootstrap" and choose_method(TWIN_RATE_MAX + 0.01) == "t"
+    assert choose_method(float("nan")) == "bootstrap"
+
+
+def test_on_null_data_the_bootstrap_over_ten_replications_is_liberal_and_the_t_interval_is_not():
+    """Why the twin matters: two systems that differ by chance alone, 10 paired replications, 400 times."""
+    from sins_cli.analysis.peers import compare_values
+
+    rng = np.random.default_rng(7)
+    boot = t = 0
+    for k in range(400):
+        a = pd.Series(rng.normal(100, 10, 10))
+        b = pd.Series(rng.normal(100, 10, 10))
+        c = compare_values(a, b, "avg_steps", f"null {k}")
+        boot += c["verdict"] != UNCLEAR
+        t += not (c["t_lo"] <= 0 <= c["t_hi"])
+    assert 0.06 <= boot / 400 <= 0.16  # the percentile bootstrap: about 10%, twice the nominal 5%
+    assert 0.02 <= t / 400 <= 0.09  # Student's t: about 5%

@@ -19,6 +19,11 @@ Controls (``controls``), known answers the test must give before it decides anyt
   SINS again on the same worlds with its own random stream, a system that differs from SINS in
   nothing but chance; the share of its comparisons that report a difference is the test's
   false-difference rate (nominally 5%). The twin is a control, never shown as a system.
+
+The rule, fixed before the twin was first run (D52): the claims' percentile bootstrap decides
+when the twin's false-difference rate is at most ``TWIN_RATE_MAX``; above it, the bootstrap is
+too liberal on these results and the Student-t interval of the paired differences decides
+(``choose_method``). Both CIs are always in the tables.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from sins_cli.analysis.bootstrap import paired_bootstrap
-from sins_cli.analysis.estimators import BARN, ESTIMATORS, has_reference, per_replication
+from sins_cli.analysis.estimators import BARN, ESTIMATORS, has_reference, per_replication, t_quantile
 from sins_cli.analysis.verdicts import BETTER, NA, UNCLEAR, WORSE, direction_verdict
 from sins_cli.analysis.worlds import SINS_POINT
 
@@ -38,7 +43,9 @@ PEERS = ("lm", "bandit", "bandit_nocontext")
 DIRECTION = {"percent_solved": 1, "avg_steps": -1, "avg_distance": -1, "avg_actual_optimal": -1,
              "avg_virtual_collisions": -1, "avg_time_ms": -1, BARN: 1}
 TWINS = {"sins": "sins_twin"}  # a system -> its twin: the same system on its own random stream (a control)
-TWIN_RATE_MAX = 0.10  # the twin's false-difference rate beyond which the report warns
+# the twin's false-difference rate up to which the bootstrap's verdicts stand (else the t interval's, D52)
+TWIN_RATE_MAX = 0.10
+METHODS = ("bootstrap", "t")
 
 
 def system_of(point: str) -> str:
@@ -79,19 +86,34 @@ def _values(reps: pd.DataFrame, sequence: str, system: str, estimator: str) -> p
     return g.set_index("replication")[estimator].sort_index()
 
 
-def compare_values(a: pd.Series, b: pd.Series, estimator: str, key: str) -> dict:
-    """SINS - peer on the replications both have: estimate, 95% CI, verdict (better/worse/...)."""
+def t_interval(d: np.ndarray) -> tuple[float, float]:
+    """The 95% Student-t interval of the mean of paired differences (NaN with fewer than 2)."""
+    if len(d) < 2:
+        return float("nan"), float("nan")
+    half = t_quantile(len(d) - 1) * float(np.std(d, ddof=1)) / np.sqrt(len(d))
+    return float(d.mean() - half), float(d.mean() + half)
+
+
+def compare_values(a: pd.Series, b: pd.Series, estimator: str, key: str, method: str = "bootstrap") -> dict:
+    """SINS - peer on the replications both have: the estimate, the claims' bootstrap CI and the
+    Student-t CI of the paired differences, and the verdict (better/worse/...) of ``method``'s CI."""
+    if method not in METHODS:
+        raise ValueError(f"method: one of {', '.join(METHODS)}, got {method!r}")
     common = a.index.intersection(b.index)
     x, y = a.loc[common].to_numpy(float), b.loc[common].to_numpy(float)
     if len(common) == 0 or np.isnan(x).any() or np.isnan(y).any():
-        return {"estimate": float("nan"), "lo": float("nan"), "hi": float("nan"), "replications": len(common),
-                "verdict": NA}
+        nan = float("nan")
+        return {"estimate": nan, "lo": nan, "hi": nan, "t_lo": nan, "t_hi": nan, "replications": len(common),
+                "method": method, "verdict": NA}
     est, lo, hi, _ = paired_bootstrap(x, y, "difference", key)
-    return {"estimate": est, "lo": lo, "hi": hi, "replications": len(common),
-            "verdict": direction_verdict(lo, hi, DIRECTION[estimator])}
+    t_lo, t_hi = t_interval(x - y)
+    use = (lo, hi) if method == "bootstrap" else (t_lo, t_hi)
+    return {"estimate": est, "lo": lo, "hi": hi, "t_lo": t_lo, "t_hi": t_hi, "replications": len(common),
+            "method": method, "verdict": direction_verdict(*use, DIRECTION[estimator])}
 
 
-def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins") -> pd.DataFrame:
+def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins",
+                method: str = "bootstrap") -> pd.DataFrame:
     """SINS against every other system of the world set, per estimator."""
     systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
     if base not in systems:
@@ -100,20 +122,22 @@ def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, b
     for peer in [s for s in systems if s != base]:
         for e in estimators:
             c = compare_values(_values(reps, sequence, base, e), _values(reps, sequence, peer, e), e,
-                               f"peers {world_set} {e} {base} - {peer}")
+                               f"peers {world_set} {e} {base} - {peer}", method)
             rows.append({"world_set": world_set, "peer": peer, "estimator": e, **c})
     return pd.DataFrame(rows)
 
 
-def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins") -> pd.DataFrame:
+def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins",
+             method: str = "bootstrap") -> pd.DataFrame:
     """The known-answer controls of the comparison on this world set (module docstring)."""
     systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
     rows = []
 
     def add(control, system, e, a, b, expected):
-        c = compare_values(a, b, e, f"peers control {control} {world_set} {e} {system}")
+        c = compare_values(a, b, e, f"peers control {control} {world_set} {e} {system}", method)
         rows.append({"world_set": world_set, "control": control, "system": system, "estimator": e,
-                     "expected": expected, "verdict": c["verdict"], "lo": c["lo"], "hi": c["hi"],
+                     "expected": expected, "method": method, "verdict": c["verdict"], "lo": c["lo"], "hi": c["hi"],
+                     "t_lo": c["t_lo"], "t_hi": c["t_hi"],
                      "passed": c["verdict"] == expected})
 
     for s in systems:
@@ -138,12 +162,22 @@ def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base
 def control_summary(table: pd.DataFrame) -> dict:
     """Pass/fail counts of the controls that must pass, and the calibration's false-difference rate."""
     if table.empty:
-        return {"passed": 0, "total": 0, "twin_differences": 0, "twin_total": 0, "twin_rate": float("nan")}
+        return {"passed": 0, "total": 0, "twin_differences": 0, "twin_total": 0, "twin_rate": float("nan"),
+                "twin_differences_t": 0, "twin_rate_t": float("nan")}
     must = table[table["control"] != "twin"]
     cal = table[table["control"] == "twin"]
-    diff = int((cal["verdict"].isin([BETTER, WORSE])).sum())
+    boot = [direction_verdict(r.lo, r.hi, DIRECTION[r.estimator]) for r in cal.itertuples()]
+    t = [direction_verdict(r.t_lo, r.t_hi, DIRECTION[r.estimator]) for r in cal.itertuples()]
+    diff, diff_t = sum(v in (BETTER, WORSE) for v in boot), sum(v in (BETTER, WORSE) for v in t)
+    n = len(cal)
     return {"passed": int(must["passed"].sum()), "total": int(len(must)), "twin_differences": diff,
-            "twin_total": int(len(cal)), "twin_rate": diff / len(cal) if len(cal) else float("nan")}
+            "twin_total": n, "twin_rate": diff / n if n else float("nan"), "twin_differences_t": diff_t,
+            "twin_rate_t": diff_t / n if n else float("nan")}
+
+
+def choose_method(twin_rate: float) -> str:
+    """The bootstrap while its false-difference rate on the twin is at most TWIN_RATE_MAX, else t."""
+    return "t" if twin_rate == twin_rate and twin_rate > TWIN_RATE_MAX else "bootstrap"
 
 
 def verdict_counts(comp: pd.DataFrame) -> pd.DataFrame:

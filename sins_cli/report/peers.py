@@ -16,7 +16,7 @@ import pandas as pd
 
 from sins_cli.analysis import formatting
 from sins_cli.analysis.estimators import BARN, ESTIMATORS, LABELS, cumulative, mean_ci
-from sins_cli.analysis.peers import (PEERS, TWIN_RATE_MAX, comparisons, control_summary, controls,
+from sins_cli.analysis.peers import (PEERS, TWIN_RATE_MAX, choose_method, comparisons, control_summary, controls,
                                      estimators_in, ordered, replication_table, system_of, verdict_counts,
                                      with_reference)
 from sins_cli.analysis.verdicts import BETTER, WORSE
@@ -56,8 +56,13 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports") ->
         for seq in sorted(df["sequence"].unique()):
             rows = df[df["sequence"] == seq]
             sets.append((world_set_name(e, seq), e, seq, rows, replication_table(rows), estimators_in(rows)))
-    comp = pd.concat([comparisons(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
     ctrl = pd.concat([controls(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
+    method = choose_method(control_summary(ctrl)["twin_rate"])  # the rule of D52, before any comparison
+    if method != "bootstrap":
+        ctrl = pd.concat([controls(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
+                         ignore_index=True)
+    comp = pd.concat([comparisons(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
+                     ignore_index=True)
     write_csv(comp, tables / "comparisons.csv")
     write_csv(ctrl, tables / "controls.csv")
     write_task_tables(res, tables)
@@ -69,9 +74,9 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports") ->
     doc.h(2, "Provenance")
     provenance_section(doc, res)
     glance_section(doc, comp, [ws for ws, *_ in sets])
-    controls_section(doc, ctrl)
+    controls_section(doc, ctrl, method)
     for ws, e, seq, rows, reps, est in sets:
-        world_set_section(doc, ws, e, seq, rows, reps, est, comp, figures, tables)
+        world_set_section(doc, ws, e, seq, rows, reps, est, comp, figures, tables, method)
     time_section(doc, sets, systems)
     doc.h(2, "Method")
     doc.p(prose("peers_method"))
@@ -104,14 +109,19 @@ def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> 
         doc.ul(lines)
 
 
-def controls_section(doc: Document, ctrl: pd.DataFrame) -> None:
+def _pct(rate: float) -> str:
+    return "n/a" if rate != rate else f"{rate:.0%}"
+
+
+def controls_section(doc: Document, ctrl: pd.DataFrame, method: str) -> None:
     doc.h(2, "The paired test and its controls")
     s = control_summary(ctrl)
-    rate = s["twin_rate"]
-    warn = (f" That is above {TWIN_RATE_MAX:.0%}: read single differences with care."
-            if rate == rate and rate > TWIN_RATE_MAX else "")
+    decides = (f"the claims' bootstrap decides (its rate is at most {TWIN_RATE_MAX:.0%})" if method == "bootstrap"
+               else f"the bootstrap is too liberal here (more than {TWIN_RATE_MAX:.0%}), so the Student-t interval "
+                    "of the paired differences decides; the bootstrap's CI stays in the tables")
     doc.p(prose("peers_controls", passed=s["passed"], total=s["total"], diff=s["twin_differences"],
-                n=s["twin_total"], rate="n/a" if rate != rate else f"{rate:.0%}") + warn)
+                n=s["twin_total"], rate=_pct(s["twin_rate"]), diff_t=s["twin_differences_t"],
+                rate_t=_pct(s["twin_rate_t"]), decides=decides))
     failed = ctrl[(ctrl["control"] != "twin") & ~ctrl["passed"]]
     if len(failed):
         doc.p("Failed controls (the comparisons below are not to be trusted until these pass):")
@@ -131,7 +141,7 @@ def _estimator_rows(reps: pd.DataFrame, est, systems) -> list[list[str]]:
     return rows
 
 
-def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figures, tables) -> None:
+def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figures, tables, method) -> None:
     systems = ordered(reps["system"])
     doc.h(2, f"World set: {ws}")
     n_worlds = rows.groupby(["point", "replication"])["world_index"].nunique()
@@ -147,19 +157,19 @@ def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figu
     c = comp[comp["world_set"] == ws]
     if c.empty:
         return
-    doc.p("SINS minus each system, paired by replication (95% bootstrap CI over replications); **better** / "
-          "**worse** when the whole CI is on one side of 0:")
+    ci = "bootstrap CI over replications" if method == "bootstrap" else "Student-t CI of the paired differences"
+    doc.p(f"SINS minus each system, paired by replication (95% {ci}); **better** / **worse** when the whole CI "
+          "is on one side of 0:")
     table = []
     for peer in ordered(c["peer"]):
         cells = []
         for e in est:
             r = c[(c["peer"] == peer) & (c["estimator"] == e)].iloc[0]
             d = DECIMALS.get(e, 2)
-            cells.append(f"{formatting.number(r['estimate'], d)} [{formatting.number(r['lo'], d)}, "
-                         f"{formatting.number(r['hi'], d)}] **{r['verdict']}**"
-                         if r["verdict"] in (BETTER, WORSE) else
-                         f"{formatting.number(r['estimate'], d)} [{formatting.number(r['lo'], d)}, "
-                         f"{formatting.number(r['hi'], d)}]")
+            lo, hi = (r["lo"], r["hi"]) if method == "bootstrap" else (r["t_lo"], r["t_hi"])
+            mark = f" **{r['verdict']}**" if r["verdict"] in (BETTER, WORSE) else ""
+            cells.append(f"{formatting.number(r['estimate'], d)} [{formatting.number(lo, d)}, "
+                         f"{formatting.number(hi, d)}]{mark}")
         table.append([f"`{peer}`"] + cells)
     doc.table(["SINS minus"] + [SHORT_ALL[e] for e in est], table, right=set(range(1, len(est) + 1)))
 
