@@ -20,7 +20,7 @@ Controls (``controls``), known answers the test must give before it decides anyt
   nothing but chance; the share of its comparisons that report a difference is the test's
   false-difference rate (nominally 5%). The twin is a control, never shown as a system.
 
-The rule, fixed before the twin was first run (D52): the claims' percentile bootstrap decides
+The rule, fixed before any result of the twin was seen (D52): the claims' percentile bootstrap decides
 when the twin's false-difference rate is at most ``TWIN_RATE_MAX``; above it, the bootstrap is
 too liberal on these results and the Student-t interval of the paired differences decides
 (``choose_method``). Both CIs are always in the tables.
