@@ -110,18 +110,29 @@ def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> 
 
 
 def _pct(rate: float) -> str:
-    return "n/a" if rate != rate else f"{rate:.0%}"
+    return "n/a" if rate != rate else f"{rate:.1%}"
+
+
+def _twin_time_note(ctrl: pd.DataFrame) -> str:
+    """How many of the twin's differences are in the wall time, which also measures the machine's load."""
+    twin = ctrl[(ctrl["control"] == "twin") & (ctrl["verdict"].isin([BETTER, WORSE]))]
+    n_time = int((twin["estimator"] == "avg_time_ms").sum())
+    if n_time == 0:
+        return ""
+    return (f" {n_time} of the twin's {len(twin)} differences are in the time per world, which measures the "
+            "machine's load while each task ran as well as the system (the twin's tasks run after SINS's), so time "
+            "differences are the least trustworthy.")
 
 
 def controls_section(doc: Document, ctrl: pd.DataFrame, method: str) -> None:
     doc.h(2, "The paired test and its controls")
     s = control_summary(ctrl)
     decides = (f"the claims' bootstrap decides (its rate is at most {TWIN_RATE_MAX:.0%})" if method == "bootstrap"
-               else f"the bootstrap is too liberal here (more than {TWIN_RATE_MAX:.0%}), so the Student-t interval "
-                    "of the paired differences decides; the bootstrap's CI stays in the tables")
+               else f"the bootstrap's rate is above {TWIN_RATE_MAX:.0%}, so the Student-t interval of the paired "
+                    "differences decides below; the bootstrap's CI stays in `tables/comparisons.csv`")
     doc.p(prose("peers_controls", passed=s["passed"], total=s["total"], diff=s["twin_differences"],
                 n=s["twin_total"], rate=_pct(s["twin_rate"]), diff_t=s["twin_differences_t"],
-                rate_t=_pct(s["twin_rate_t"]), decides=decides))
+                rate_t=_pct(s["twin_rate_t"]), decides=decides) + _twin_time_note(ctrl))
     failed = ctrl[(ctrl["control"] != "twin") & ~ctrl["passed"]]
     if len(failed):
         doc.p("Failed controls (the comparisons below are not to be trusted until these pass):")
