@@ -1,22 +1,33 @@
 """The report stage: regenerate a report (the paper's, or SINS against its peers) from the Parquet
-results alone. Which one is the experiment's ``experiment.report``."""
+results alone. Which one is the experiment's ``experiment.report``. A report whose inputs and outputs are
+unchanged since its last build is not rebuilt (``sins_cli.report.cache``); ``overwrite=true`` rebuilds it."""
 
 from __future__ import annotations
 
 
 def run(overrides: list[str], experiments: list[str], name: str) -> str:
     from sins_cli.config import compose_config
-    from sins_cli.analysis.estimators import use_estimators
 
     base = name.split("__")[0]  # a sweep point (peers__seed-3) writes its experiment's kind of report
     own = [o for o in overrides if not o.startswith("experiment=")]
     cfg = compose_config(own + [f"experiment={base}"] if base in _groups() else own)
-    use_estimators(cfg.estimators)
-    if str(cfg.experiment.report) == "peers":
-        from sins_cli.report.peers import build_peers_report as build
-    else:
-        from sins_cli.report.paper import build_report as build
-    return str(build(cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir))
+    kind = "peers" if str(cfg.experiment.report) == "peers" else "paper"
+
+    def build(results_dir, experiments, name, reports_dir):  # imported and set only when the report is rebuilt
+        from sins_cli.analysis.estimators import use_estimators
+
+        use_estimators(cfg.estimators)
+        if kind == "peers":
+            from sins_cli.report.peers import build_peers_report as builder
+        else:
+            from sins_cli.report.paper import build_report as builder
+        return builder(results_dir, experiments, name, reports_dir=reports_dir)
+
+    from sins_cli.report.cache import cached_report  # rebuilt only when its inputs or outputs changed (D53)
+
+    return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
+                             settings={"report": kind, "estimators": dict(cfg.estimators)},
+                             fresh=bool(cfg.overwrite)))
 
 
 def _groups() -> set[str]:

@@ -120,8 +120,9 @@ def fig6(df: pd.DataFrame, sequence: str, figures: Path, stem: str) -> Figure:
 
 def _baselines(ax, df: pd.DataFrame, sequence: str, est: str, cum: pd.DataFrame | None = None) -> None:
     """The four baselines: as cumulative curves (cum given) or as horizontal lines of their final value."""
+    present = set(df["point"].unique())  # not set(column): iterating Arrow strings one by one is slow
     for name in PAPER_SYSTEMS[:4]:
-        if name not in set(df["point"]):
+        if name not in present:
             continue
         if cum is not None:
             plot_band(ax, curves(cum, sequence, [name]), name, COLORS[name], ls="--", lw=1.0, shade=False)

@@ -66,16 +66,23 @@ def load_results(results_dir, experiments) -> Results:
     lines = []
     for e in res.experiments:
         res.manifests[e], res.frames[e] = read_verified(results_dir, e)
-        missing, planned = missing_tasks(res.manifests[e])
-        if missing:
-            shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
-            lines.append(f"{e}: {len(missing)} of {planned} tasks missing ({shown})")
+        lines.append(missing_line(e, res.manifests[e]))
     if not res.present():
         raise StoreError(f"results_dir: no usable results of {', '.join(res.experiments)} under "
                          f"{str(results_dir)!r} (run `sins run` to compute them)")
     for line in lines:
-        warn(f"warning: {line}; the report shows what is there")
+        if line:
+            warn(line)
     return res
+
+
+def missing_line(experiment: str, manifest: dict) -> str | None:
+    """The warning naming the planned tasks a manifest from ``read_verified`` lacks; None if it lacks none."""
+    missing, planned = missing_tasks(manifest)
+    if not missing:
+        return None
+    shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
+    return f"warning: {experiment}: {len(missing)} of {planned} tasks missing ({shown}); the report shows what is there"
 
 
 def paper_tables() -> pd.DataFrame:
@@ -105,7 +112,8 @@ def safe_name(name: str) -> str:
 
 def set1_systems(df: pd.DataFrame) -> dict:
     """The paper's five system names (Tables 2-3) -> the set-1 point that plays each (sins: its one SINS point)."""
-    out = {s: s for s in PAPER_SYSTEMS[:4] if s in set(df["point"])}
+    present = set(df["point"].unique())
+    out = {s: s for s in PAPER_SYSTEMS[:4] if s in present}
     pts = sins_points(df)
     if pts:
         out["sins"] = pts[0]
