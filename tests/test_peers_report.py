@@ -247,3 +247,29 @@ def test_on_null_data_the_bootstrap_over_ten_replications_is_liberal_and_the_t_i
         t += not (c["t_lo"] <= 0 <= c["t_hi"])
     assert 0.06 <= boot / 400 <= 0.16  # the percentile bootstrap: about 10%, twice the nominal 5%
     assert 0.02 <= t / 400 <= 0.09  # Student's t: about 5%
+
+
+# --- the peers take every override a system takes ------------------------------------------------------------
+
+@pytest.mark.parametrize("system", ["lm", "bandit", "bandit_nocontext"])
+def test_a_peer_takes_the_shared_overrides_a_world_file_and_a_suite(tmp_path, system):
+    from sins_cli.run.store import read_metrics
+
+    d = tmp_path / "suite"
+    d.mkdir()
+    for i in range(2):
+        (d / f"w{i}.json").write_text(json.dumps({**good_world(), "reference_length": 60.0 + i}))
+    common = ["experiment=single", f"system={system}", "replications=2", "worlds=3", "max_steps=200", "quiet=true"]
+    shared = ["seed=3", "world.clutter=0.3", "robot.sphere_of_influence=3", "params.goal_gain=[0.1,2.5]",
+              "sins.control_interval=6", "trace.worlds=[1]", "executor=local", "executor.workers=2"]
+    runs = {"shared": shared, "file": [f"world.file={d / 'w0.json'}", "executor=serial"],
+            "suite": [f"world.suite={d}", "world.suite_order=shuffle", "executor=serial"]}
+    for name, extra in runs.items():
+        results = tmp_path / name
+        res = invoke("run", *common, *extra, f"results_dir={results}")
+        assert res.exit_code == 0, (name, res.output, res.exception)
+        df = read_metrics(results, "single")
+        assert len(df) == 6 and set(df["point"]) == {system}, name
+    assert any((tmp_path / "shared" / "traces").rglob("*.parquet"))
+    suite = read_metrics(tmp_path / "suite", "single")
+    assert set(suite["optimal_time"]) == {60.0, 61.0}  # the suite's reference lengths at max_step 1
