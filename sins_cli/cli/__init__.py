@@ -86,7 +86,7 @@ def config_show(ctx: typer.Context):
 @world_app.command("show", context_settings=EXTRA)
 @guard
 def world_show(ctx: typer.Context,
-               experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, single)."),
+               experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, peers_set1, ..., single)."),
                sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
                replication: int = typer.Option(0, min=0, help="Replication."),
                index: int = typer.Option(0, min=0, help="World index in the sequence."),
@@ -107,7 +107,7 @@ def world_show(ctx: typer.Context,
 @guard
 def world_replay(ctx: typer.Context,
                  out: Path = typer.Option(..., help="The animation: .gif, .html (offline player) or .mp4 (ffmpeg)."),
-                 experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, single)."),
+                 experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, peers_set1, ..., single)."),
                  sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
                  replication: int = typer.Option(0, min=0, help="Replication."),
                  index: int = typer.Option(0, min=0, help="World index in the sequence."),
@@ -166,7 +166,8 @@ def cases_plot(path: Path = typer.Argument(..., help="A case library (Parquet)."
 @app.command(context_settings=EXTRA)
 @guard
 def report(ctx: typer.Context,
-           experiment: str = typer.Option("paper", help="paper (sets 1-4) or one experiment's name.")):
+           experiment: str = typer.Option("paper", help="paper (sets 1-4), peers (SINS against its peers) or one "
+                                                     "experiment's name.")):
     """Regenerate a report from the Parquet results alone (reports/<experiment>/)."""
     from pipelines import run as pipeline
 

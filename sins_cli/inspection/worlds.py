@@ -30,7 +30,9 @@ def world_of_run(cfg, experiment: str, sequence: str | None, replication: int, i
         return seed, world_of_seed(dict(cfg.world), seed, float(cfg.world.clutter))
     sequences = dict(cfg.experiment.sequences)
     if not sequences:
-        raise ConfigError(f"--experiment: {experiment} has no world sequences of its own (use set1-set4)")
+        stages = ", ".join(str(s) for s in cfg.experiment.stages) or "set1-set4"
+        raise ConfigError(f"--experiment: {experiment} has no world sequences of its own (use one of its stages: "
+                          f"{stages})")
     label = sequence or next(iter(sequences))
     if label not in sequences:
         raise ConfigError(f"--sequence: {label!r} is not a sequence of {experiment} ({', '.join(sequences)})")
