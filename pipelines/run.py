@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass, field
-
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from pipelines import report as report_stage
-from sins_cli.analysis.estimators import final_table, use_estimators
 from sins_cli.config import ConfigError, Name, compose_config, group_options
-from sins_cli.run import stages
 from sins_cli.run.lock import results_lock
 from sins_cli.run.plan import (check_room, clutter_warnings, estimate, plan_run, report_experiments,
                                sweep_runs)
 from sins_cli.run.store import MANIFEST, check_writable, experiment_dir, read_metrics
+
+if TYPE_CHECKING:  # pandas and the kernels are imported after the first line is out
+    import pandas as pd
 
 
 def _stderr(line: str) -> None:
@@ -56,12 +56,16 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
 
 
 def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOutcome:
+    from sins_cli.run import stages  # imported after the first line: the kernels take a while
+
     outcome = RunOutcome()
     for stage, sov, _tasks in plans:
         outcome.summaries.append(stages.run_stage(stage, sov, quiet=q))
         if not q:
             log(outcome.summaries[-1].line())
     if single:
+        from sins_cli.analysis.estimators import final_table, use_estimators
+
         use_estimators(cfg.estimators)
         outcome.table = final_table(read_metrics(cfg.results_dir, cfg.experiment.name))
         outcome.title = f"{cfg.experiment.name}: the six estimators"

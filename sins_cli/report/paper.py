@@ -34,7 +34,8 @@ from sins_cli.report.claims_section import claims_section, tolerances_section
 from sins_cli.report.curves import fig6, fig9, fig10, fig_cumulative, fig_library_growth, fig_set2
 from sins_cli.report.document import Document, prose
 from sins_cli.report.results import Results, load_results, paper_tables, safe_name, write_csv  # noqa: F401
-from sins_cli.report.sample_runs import sample_figures
+from sins_cli.report.parallel import Pending
+from sins_cli.report.sample_runs import sample_figure_jobs
 from sins_cli.report.tables import (final_estimators, final_table_section, paper_table, paper_table_section,
                                     provenance_section, write_task_tables)
 
@@ -52,19 +53,20 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
     figures.mkdir(parents=True, exist_ok=True)
     tables.mkdir(parents=True, exist_ok=True)
     doc = Document(f"SINS re-implementation: report {name}")
-    doc.p(prose("paper_intro"))
-    doc.h(2, "Provenance")
-    provenance_section(doc, res)
-    write_task_tables(res, tables)
-    claims_section(doc, res, tables, figures)
-    tables_section(doc, res, tables)
-    figures_section(doc, res, figures)
+    with Pending(*figure_jobs(res, figures)) as drawn:  # the figures are drawn by two workers meanwhile (D53)
+        doc.p(prose("paper_intro"))
+        doc.h(2, "Provenance")
+        provenance_section(doc, res)
+        write_task_tables(res, tables)
+        claims_section(doc, res, tables, figures)
+        tables_section(doc, res, tables)
+        finals = {e: final_estimators(res.frames[e]) for e in res.present()}
+        figures_section(doc, drawn.results())
     doc.h(2, "Final estimators of every experiment")
     for e in res.experiments:
-        if e in res.present():
-            t = final_estimators(res.frames[e])
-            write_csv(t, tables / f"final_{safe_name(e)}.csv")
-            final_table_section(doc, e, t)
+        if e in finals:
+            write_csv(finals[e], tables / f"final_{safe_name(e)}.csv")
+            final_table_section(doc, e, finals[e])
         else:
             doc.h(3, f"{e}: final estimators")
             doc.p("Not run: no results for this experiment.")
@@ -92,38 +94,57 @@ def tables_section(doc: Document, res: Results, tables: Path) -> None:
         write_csv(t, tables / f"table{no}.csv")
 
 
-def figures_section(doc: Document, res: Results, figures: Path) -> None:
-    """Figures 2 and 5-10 (and cumulative curves of any experiment the paper has no figure for)."""
+def figure_jobs(res: Results, figures: Path) -> tuple[list, list]:
+    """The figures of the results as jobs for ``parallel.Pending``, in the report's order, and their weights
+    (the set-2 figures are the heaviest). A job returns (group, Figure), or (None, the line that says why
+    Figure 10 is missing). Whatever reads the store (the sample runs' traces) is read here."""
     roles = res.by_role()
-    figs = []
+    jobs, weights = [], []
+
+    def job(weight, group, draw, *args):
+        jobs.append(lambda: (group, draw(*args)))
+        weights.append(weight)
+
     if "set1" in roles:
         df = roles["set1"]
         for clutter, stem in ((0.5, "fig6_c50"), (0.15, "fig6_c15")):
             if np.isclose(df["clutter"], clutter).any():
-                figs.append(("set1", fig6(df, sequence_of(df, clutter), figures, stem)))
-        figs += [("set1", f) for f in sample_figures(res, figures)]
+                job(2, "set1", fig6, df, sequence_of(df, clutter), figures, stem)
+        for draw in sample_figure_jobs(res, figures):
+            job(1, "set1", draw)
     if "set2" in roles and sins_grid(roles["set2"]):
         df = roles["set2"]
         for clutter, stem, no in ((0.15, "fig7_set2_c15", 7), (0.5, "fig8_set2_c50", 8)):
             if np.isclose(df["clutter"], clutter).any():
-                figs.append(("set2", fig_set2(df, sequence_of(df, clutter), figures, stem, no)))
-        figs.append(("set2", fig_library_growth(df, figures, "library_growth")))
+                job(3, "set2", fig_set2, df, sequence_of(df, clutter), figures, stem, no)
+        job(1, "set2", fig_library_growth, df, figures, "library_growth")
     if "set3" in roles and sins_grid(roles["set3"]) and np.isclose(roles["set3"]["clutter"], 0.5).any():
-        figs.append(("set3", fig9(roles["set3"], figures, "fig9_set3")))
-    set4_missing = None
+        job(1, "set3", fig9, roles["set3"], figures, "fig9_set3")
     if "set4" in roles:
-        try:
-            figs.append(("set4", fig10(roles["set4"], figures, "fig10_set4")))
-        except NotRun as exc:
-            set4_missing = f"Figure 10: {exc}."
+        jobs.append(lambda: _fig10_or_why(roles["set4"], figures))
+        weights.append(1)
     role_exps = {res.experiment_of(r) for r in roles}
     for e in res.present():
         if e not in role_exps:
             df = res.frames[e]
             for seq in sorted(df["sequence"].unique()):
-                figs.append((e, fig_cumulative(df, e, seq, figures, f"cumulative_{safe_name(e)}_{safe_name(seq)}")))
-    if set4_missing:
-        doc.p(set4_missing)
+                job(1, e, fig_cumulative, df, e, seq, figures, f"cumulative_{safe_name(e)}_{safe_name(seq)}")
+    return jobs, weights
+
+
+def _fig10_or_why(df, figures: Path):
+    try:
+        return "set4", fig10(df, figures, "fig10_set4")
+    except NotRun as exc:
+        return None, f"Figure 10: {exc}."
+
+
+def figures_section(doc: Document, drawn: list) -> None:
+    """Figures 2 and 5-10 (and cumulative curves of any experiment the paper has no figure for)."""
+    for group, why in drawn:
+        if group is None:
+            doc.p(why)
+    figs = [(g, f) for g, f in drawn if g is not None]
     doc.h(2, "Figures")
     shown = None
     for group, f in figs:

@@ -134,20 +134,25 @@ def fig_sample(run: SampleRun, names, layout, figures: Path, stem: str, caption:
 
 def sample_figures(res: Results, figures: Path) -> list:
     """Figures 2 (staticH vs SINS) and 5 (static15, static50, random, SINS) on one traced world."""
+    return [draw() for draw in sample_figure_jobs(res, figures)]
+
+
+def sample_figure_jobs(res: Results, figures: Path) -> list:
+    """Figures 2 and 5 as functions of no arguments that draw them; the traces are read (and checked) now."""
     run = sample_run(res)
     if run is None:
         return []
     out = []
     where = f"the {run.sequence} sequence of set 1, replication {run.replication}, world {run.world_index}"
     if all(n in run.traces for n in ("staticH", "sins")):
-        out.append(fig_sample(run, ("staticH", "sins"), (1, 2), figures, "fig2_sample_runs",
-                              f"Figure 2: staticH (left; SINS's starting parameters) and SINS (right) on {where}; "
-                              "under each path, the four schema parameters over time, each normalised to its "
-                              "allowed range."))
+        out.append(lambda: fig_sample(run, ("staticH", "sins"), (1, 2), figures, "fig2_sample_runs",
+                                      f"Figure 2: staticH (left; SINS's starting parameters) and SINS (right) on "
+                                      f"{where}; under each path, the four schema parameters over time, each "
+                                      "normalised to its allowed range."))
     names = [n for n in ("static15", "static50", "random", "sins") if n in run.traces]
     if len(names) == 4:
-        out.append(fig_sample(run, names, (2, 2), figures, "fig5_sample_runs",
-                              f"Figure 5: static15 (top left), static50 (top right), random (bottom left) and SINS "
-                              f"(bottom right) on {where}; black box start, white box goal; under each path the "
-                              "schema parameters over time (normalised)."))
+        out.append(lambda: fig_sample(run, names, (2, 2), figures, "fig5_sample_runs",
+                                      f"Figure 5: static15 (top left), static50 (top right), random (bottom left) "
+                                      f"and SINS (bottom right) on {where}; black box start, white box goal; under "
+                                      "each path the schema parameters over time (normalised)."))
     return out

@@ -1,0 +1,79 @@
+"""Figures drawn in parallel: a report's figure jobs (functions of no arguments that draw and save one
+figure each) run in two forked worker processes while the report's own process goes on with its
+tables and claims (decision D53).
+
+Forked, so the workers have the results already loaded and nothing is pickled but each job's
+number and its return value (a ``curves.Figure``). A job only draws and writes its files: whatever
+reads the store (and could quarantine a file) runs before, in the report's process. The results
+come back in the jobs' order, so the report reads the same whichever worker finished first. Where
+fork is not available, with one core, or for a single job, the jobs run here, in order.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+
+WORKERS = 2
+_JOBS: list = []  # the jobs of the pool being started: the forked workers find them here
+
+
+def _quiet_worker() -> None:
+    """A worker leaves Ctrl-C and SIGTERM to the report's process, which stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, signal.SIG_DFL)
+
+
+def _call(i: int):
+    return _JOBS[i]()
+
+
+class Pending:
+    """Jobs started (``Pending(jobs)``), their results in order (``results()``); a context manager that
+    stops the workers however the report ends."""
+
+    def __init__(self, jobs: list, weights: list | None = None, workers: int = WORKERS):
+        global _JOBS
+        self.jobs = list(jobs)
+        self._pool = self._async = None
+        # the heaviest first, so that the two workers finish together; the results keep the jobs' order
+        self._order = sorted(range(len(self.jobs)), key=lambda i: -(weights[i] if weights else 0))
+        workers = min(workers, os.cpu_count() or 1, len(self.jobs))
+        if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+            _JOBS = self.jobs
+            try:
+                self._pool = multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_worker)
+            finally:
+                _JOBS = []
+            self._async = self._pool.map_async(_call, self._order, chunksize=1)
+
+    def results(self) -> list:
+        """The jobs' results, in the jobs' order (an exception of a job is raised here)."""
+        if self._pool is None:
+            return [job() for job in self.jobs]
+        try:
+            done = self._async.get()
+        finally:
+            self.close()
+        out = [None] * len(done)
+        for i, value in zip(self._order, done):
+            out[i] = value
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            if self._async is not None and self._async.ready():
+                self._pool.close()
+            else:
+                self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+    def __enter__(self) -> "Pending":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
