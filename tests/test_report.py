@@ -27,6 +27,7 @@ from sins_cli.analysis import claims_set2
 from sins_cli.analysis.bootstrap import paired_bootstrap
 from sins_cli.analysis.verdicts import all_of, any_of, verdict
 from sins_cli.run import store
+from sins_cli.report import parallel
 from sins_cli.report.paper import build_report, load_results
 from sins_cli.model.seeding import world_seed
 from sins_cli.model.simulate import world_of_seed
@@ -423,7 +424,8 @@ def test_learning_windows():
 
 # --- stability and rendering -----------------------------------------------------------------------------
 
-def test_two_builds_are_byte_identical(report, results, tmp_path):
+def test_two_builds_are_byte_identical(report, results, tmp_path, monkeypatch):
+    monkeypatch.setattr(parallel, "WORKERS", 1)  # the figures drawn here, in order, not by two workers
     again = Path(build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path)).parent
     files = sorted(p.relative_to(report) for p in report.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())

@@ -169,3 +169,63 @@ def test_a_failed_build_leaves_no_record(results, tmp_path, builder, monkeypatch
     with pytest.raises(RuntimeError):
         _report(results, tmp_path / "reports", "overwrite=true")
     assert not record_path.exists()
+
+
+# --- the figures' two workers (parallel.Pending) ---------------------------------------------------------
+
+def _job(value, pids=False):
+    import os
+
+    return lambda: (value, os.getpid()) if pids else value
+
+
+def test_the_workers_return_the_jobs_results_in_order():
+    import os
+
+    from sins_cli.report.parallel import Pending
+
+    with Pending([_job(i, pids=True) for i in range(6)], weights=[1, 1, 1, 3, 3, 2]) as pending:
+        got = pending.results()
+    assert [v for v, _ in got] == list(range(6))
+    assert os.getpid() not in {pid for _, pid in got}  # drawn by the forked workers
+    with Pending([_job(i, pids=True) for i in range(3)], workers=1) as pending:
+        assert pending.results() == [(i, os.getpid()) for i in range(3)]  # one worker: here, in order
+
+
+def test_a_failing_job_fails_the_report():
+    from sins_cli.report.parallel import Pending
+
+    def broken():
+        raise ValueError("no figure")
+
+    with pytest.raises(ValueError, match="no figure"):
+        with Pending([_job(1), broken, _job(2)]) as pending:
+            pending.results()
+
+
+def test_the_workers_die_with_the_report_process(tmp_path):
+    import os
+    import subprocess
+    import sys
+    import time
+
+    code = ("import os, time\nfrom sins_cli.report.parallel import Pending\n"
+            "p = Pending([lambda: time.sleep(60)] * 3)\n"
+            "print(' '.join(str(c.pid) for c in p._pool._pool), flush=True)\n"
+            "os.kill(os.getpid(), 9)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout
+    pids = [int(p) for p in out.split()]
+    assert len(pids) == 2
+
+    def alive(pid):  # a zombie (dead, not yet reaped by whoever adopted it) counts as dead
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        stat = Path(f"/proc/{pid}/stat")
+        return not (stat.is_file() and stat.read_text().rsplit(")", 1)[-1].split()[0] == "Z")
+
+    deadline = time.monotonic() + 20
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(alive(p) for p in pids)  # they would otherwise draw on, holding the results lock

@@ -11,20 +11,32 @@ fork is not available, with one core, or for a single job, the jobs run here, in
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import signal
+import sys
 
 WORKERS = 2
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
 _JOBS: list = []  # the jobs of the pool being started: the forked workers find them here
 
 
-def _quiet_worker() -> None:
-    """A worker leaves Ctrl-C and SIGTERM to the report's process, which stops the pool."""
+def _quiet_worker(parent: int) -> None:
+    """A worker leaves Ctrl-C and SIGTERM to the report's process, which stops the pool, and dies with
+    it: a report's process killed outright (SIGKILL) leaves no worker drawing on (and holding the results
+    directory's lock, D48, which the workers inherit)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if sig is not None:
             signal.signal(sig, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the report's process died before the line above
+        os._exit(1)
 
 
 def _call(i: int):
@@ -35,17 +47,18 @@ class Pending:
     """Jobs started (``Pending(jobs)``), their results in order (``results()``); a context manager that
     stops the workers however the report ends."""
 
-    def __init__(self, jobs: list, weights: list | None = None, workers: int = WORKERS):
+    def __init__(self, jobs: list, weights: list | None = None, workers: int | None = None):
         global _JOBS
         self.jobs = list(jobs)
         self._pool = self._async = None
         # the heaviest first, so that the two workers finish together; the results keep the jobs' order
         self._order = sorted(range(len(self.jobs)), key=lambda i: -(weights[i] if weights else 0))
-        workers = min(workers, os.cpu_count() or 1, len(self.jobs))
+        workers = min(WORKERS if workers is None else workers, os.cpu_count() or 1, len(self.jobs))
         if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
             _JOBS = self.jobs
             try:
-                self._pool = multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_worker)
+                self._pool = multiprocessing.get_context("fork").Pool(workers, initializer=_quiet_worker,
+                                                                     initargs=(os.getpid(),))
             finally:
                 _JOBS = []
             self._async = self._pool.map_async(_call, self._order, chunksize=1)
