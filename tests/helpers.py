@@ -204,15 +204,12 @@ def start_sins_run(args, results):
 
 
 def tasks_done(results) -> int:
-    """How many set1 tasks the manifest lists as finished."""
-    import json
-
+    """How many set1 tasks the manifest and its journal list as finished (a read that writes nothing)."""
     from sins_cli.run import store
 
-    man = store.experiment_dir(results, "set1") / store.MANIFEST
     try:
-        return len(json.loads(man.read_text())["tasks"])
-    except FileNotFoundError:
+        return len(store.load_manifest(results, "set1", clean=False)["tasks"])
+    except (FileNotFoundError, store.StoreError):  # a manifest being replaced at this very moment
         return 0
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from sins_cli.run import store
+from sins_cli.run import journal, store
 from sins_cli.model.library import Library, library_of_arrays, save_library
 from sins_cli.config import compose_config, settings_of
 from sins_cli.run.executors import run_tasks
@@ -81,8 +81,8 @@ def _library_from(arrays: dict, max_size: int) -> Library:
 
 # the trace file's columns after (point, replication, world_index, step): a trace's first six
 _TRACE_NAMES = ("x", "y", "obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
-# the manifest is saved after a finished task at most this often [s] (and when the stage ends or
-# stops): a crash recomputes at most the tasks of the last interval (D54)
+# the manifest is rewritten after a finished task at most this often [s] (and when the stage ends or
+# stops); in between, finished tasks go to its journal (sins_cli/run/journal.py, D54)
 MANIFEST_INTERVAL_S = 1.0
 
 
@@ -176,6 +176,8 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
             if time.perf_counter() - saved_at >= MANIFEST_INTERVAL_S:
                 store.save_manifest(cfg.results_dir, experiment, manifest)
                 unsaved, saved_at = False, time.perf_counter()
+            else:  # until the next rewrite, the entry is in the journal: a crash loses no finished task
+                journal.append(store.experiment_dir(cfg.results_dir, experiment), task.task_id, done[task.task_id])
             progress.advance(task.n_worlds)
     except BaseException:
         if unsaved:  # an interrupted stage keeps every task it finished

@@ -37,6 +37,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from sins_cli.run import journal
 from sins_cli.model.files import atomic_write_bytes, fsync_path, write_json, write_table  # noqa: F401
 
 MANIFEST = "_manifest.json"
@@ -150,7 +151,9 @@ def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool =
         remove_stale_temporaries(root)
         remove_stale_temporaries(Path(results_dir) / "traces" / f"experiment={experiment}")
     if not path.is_file():
-        return {"experiment": experiment, "tasks": {}}
+        data = {"experiment": experiment, "tasks": {}}
+        journal.replay(root, data["tasks"])  # tasks finished before the manifest was first written
+        return data
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
@@ -160,6 +163,7 @@ def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool =
         raise StoreError(f"manifest {str(path)!r}: malformed; delete it to recompute the experiment")
     data.setdefault("tasks", {})
     tasks = data["tasks"]
+    journal.replay(root, tasks)  # the tasks finished since the manifest was last written (D54)
     for task_id, entry in list(tasks.items()):
         if _well_formed(entry):
             continue
@@ -181,7 +185,9 @@ def _well_formed(entry) -> bool:
 
 
 def save_manifest(results_dir: str | Path, experiment: str, manifest: dict) -> None:
+    """Write the manifest atomically; it now holds the journal's entries, so the journal is emptied."""
     write_json(manifest, experiment_dir(results_dir, experiment) / MANIFEST)
+    journal.clear(experiment_dir(results_dir, experiment))
 
 
 # the schema (with pandas' metadata) ``pa.Table.from_pandas`` gives a frame of these columns and dtypes
