@@ -118,24 +118,41 @@ def fig6(df: pd.DataFrame, sequence: str, figures: Path, stem: str) -> Figure:
                         f"{sequence} sequence for the five systems; line = mean over replications, band = 95% CI.")
 
 
-def _baselines(ax, df: pd.DataFrame, sequence: str, est: str, cum: pd.DataFrame | None = None) -> None:
+class _Reps:
+    """``per_replication`` of the rows of a sequence and some points, computed once for every estimator
+    (a figure asks for several)."""
+
+    def __init__(self, df: pd.DataFrame):
+        self.df = df
+        self.memo: dict = {}
+
+    def __call__(self, sequence: str, points) -> pd.DataFrame:
+        key = (sequence, tuple(points))
+        if key not in self.memo:
+            df = self.df
+            self.memo[key] = per_replication(df[(df["sequence"] == sequence) & df["point"].isin(list(points))],
+                                             keys=("point",))
+        return self.memo[key]
+
+
+def _baselines(ax, df: pd.DataFrame, sequence: str, est: str, cum: pd.DataFrame | None = None,
+               reps: _Reps | None = None) -> None:
     """The four baselines: as cumulative curves (cum given) or as horizontal lines of their final value."""
     present = set(df["point"].unique())  # not set(column): iterating Arrow strings one by one is slow
+    reps = reps or _Reps(df)
     for name in PAPER_SYSTEMS[:4]:
         if name not in present:
             continue
         if cum is not None:
             plot_band(ax, curves(cum, sequence, [name]), name, COLORS[name], ls="--", lw=1.0, shade=False)
         else:
-            reps = per_replication(df[(df["sequence"] == sequence) & (df["point"] == name)], keys=("point",))
-            m, _ = mean_ci(reps[est])
+            m, _ = mean_ci(reps(sequence, [name])[est])
             ax.axhline(m, color=COLORS[name], ls="--", lw=1.0, label=name)
 
 
-def _final_by(df: pd.DataFrame, sequence: str, points, est: str):
+def _final_by(reps: _Reps, sequence: str, points, est: str):
     """mean and CI over replications of an estimator averaged over ``points`` per replication."""
-    reps = per_replication(df[(df["sequence"] == sequence) & df["point"].isin(list(points))], keys=("point",))
-    per_rep = reps.groupby("replication", sort=True)[est].mean()
+    per_rep = reps(sequence, points).groupby("replication", sort=True)[est].mean()
     return mean_ci(per_rep)
 
 
@@ -148,6 +165,7 @@ def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: 
     mss = sorted({g[1] for g in grid.values()})
     ests = ("avg_steps", "avg_virtual_collisions")
     fig, axes = plt.subplots(3, 2, figsize=(11, 12), layout="constrained")
+    reps = _Reps(df)
     mc_col = sins_colors([f"mc{m}" for m in mcs])
     ms_col = sins_colors([f"ms{m}" for m in mss])
     for j, est in enumerate(ests):
@@ -159,13 +177,13 @@ def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: 
             for ms in mss:
                 pts = [p for p, g in grid.items() if g[0] == mc and g[1] == ms]
                 if pts:
-                    m, h = _final_by(df, sequence, pts, est)
+                    m, h = _final_by(reps, sequence, pts, est)
                     xs.append(ms + dodge)
                     ms_.append(m)
                     hs.append(0.0 if math.isnan(h) else h)
             ax.errorbar(xs, ms_, yerr=hs, marker="o", ms=4, capsize=3, color=mc_col[f"mc{mc}"],
                         label=f"max-cases {mc}")
-        _baselines(ax, df, sequence, est)
+        _baselines(ax, df, sequence, est, reps=reps)
         _style(ax, est, xlabel="max-size")
         ax.set_xticks(mss)
         ax.set_title(f"final {LABELS[est].lower()}", fontsize=9)
@@ -233,6 +251,7 @@ def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
     colors = sins_colors([p for p, _ in by_ci])
     ests = ("percent_solved", "avg_steps", "avg_virtual_collisions")
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
+    reps = _Reps(df)
     for j, est in enumerate(ests):
         cum = cumulative(df[df["sequence"] == seq], est)
         for p, g in by_ci:
@@ -243,12 +262,12 @@ def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
         ax = axes[1, j]
         cis, ms_, hs = [], [], []
         for p, g in by_ci:
-            m, h = _final_by(df, seq, [p], est)
+            m, h = _final_by(reps, seq, [p], est)
             cis.append(g[2])
             ms_.append(m)
             hs.append(0.0 if math.isnan(h) else h)
         ax.errorbar(cis, ms_, yerr=hs, marker="o", capsize=3, color="tab:red", label="sins")
-        _baselines(ax, df, seq, est)
+        _baselines(ax, df, seq, est, reps=reps)
         _style(ax, est, xlabel="control-interval")
         ax.set_xticks(cis)
         ax.set_title(f"final {LABELS[est].lower()}", fontsize=9)
