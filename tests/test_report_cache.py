@@ -111,6 +111,18 @@ def test_the_ratio_setting_rebuilds(results, tmp_path, builder):
     assert builder.calls == 3
 
 
+
+def test_an_entry_in_the_manifests_journal_rebuilds(results, tmp_path, builder):
+    from sins_cli.run import journal
+
+    _report(results, tmp_path / "reports")
+    root = store.experiment_dir(results, "set1")
+    manifest = json.loads((root / store.MANIFEST).read_text())
+    task = "c50__sins-mc10-ms10-ci4__r001"
+    journal.append(root, task, {**manifest["tasks"][task], "wall_s": 99.0})  # a rerun, not yet in the manifest
+    _report(results, tmp_path / "reports")
+    assert builder.calls == 2
+
 @pytest.mark.parametrize("damage", ["edit", "delete"])
 def test_a_changed_output_rebuilds(results, tmp_path, builder, damage):
     md = _report(results, tmp_path / "reports")

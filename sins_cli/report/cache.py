@@ -3,14 +3,14 @@
 ``cached_report(build, results_dir, experiments, name, reports_dir, settings)`` calls
 ``build(results_dir, experiments, name, reports_dir=reports_dir)`` (the paper's or the peers'
 report) unless the record of its last build says that neither its inputs nor its outputs changed
-since. The inputs are, by content: every experiment's manifest (its bytes: the tasks, their
-digests, the provenance the report shows), the metrics file and trace of every task it lists
-(their bytes must match the manifest's sha256, as ``store.read_verified`` checks them), the
-report code (every module of the project loaded when the build ended, templates and data included,
-by sha256), the versions of the libraries that draw and compute, ``settings`` (the config the
-report reads, e.g. ``estimators``) and the builder, the report's name and directory. The outputs are every file of
-``reports/<name>/``, recorded by sha256 after the build: an output edited or deleted since
-means a rebuild.
+since. The inputs are, by content: every experiment's manifest as read (its journal's entries
+included: the tasks, their digests, the provenance the report shows), the metrics file and trace
+of every task it lists (their bytes must match the manifest's sha256, as ``store.read_verified``
+checks them), the report code (every module of the project loaded when the build ended,
+templates and data included, by sha256), the versions of the libraries that draw and compute,
+``settings`` (the config the report reads, e.g. ``estimators``), the builder, the report's name
+and directory. The outputs are every file of ``reports/<name>/``, recorded by sha256 after the
+build: an output edited or deleted since means a rebuild.
 
 The record is ``results_dir/.report-cache/<name>.<dir digest>.json``, written atomically after a
 build. A store with a file that does not verify, or a manifest from before digests were recorded, is
@@ -84,13 +84,12 @@ def store_inputs(results_dir, experiments) -> tuple[dict, dict] | None:
     digests, manifests = {}, {}
     root = Path(results_dir)
     for e in experiments:
-        path = experiment_dir(results_dir, e) / MANIFEST
-        raw = path.read_bytes() if path.is_file() else b""
         try:
-            manifest = load_manifest(results_dir, e, drop_missing=False)
+            manifest = load_manifest(results_dir, e, drop_missing=False)  # with its journal's entries (D54)
         except StoreError:
             return None
-        h = hashlib.sha256(raw)
+        there = (experiment_dir(results_dir, e) / MANIFEST).is_file()
+        h = hashlib.sha256(json.dumps([there, manifest], sort_keys=True, default=str).encode())
         for task_id, entry in sorted(manifest["tasks"].items()):
             records = [(f"metrics/experiment={e}/{entry['file']}", entry)]
             if "trace" in entry:
