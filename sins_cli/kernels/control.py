@@ -210,8 +210,9 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     out.explored = 0
     out.extended = 0
 
-    previous_case = -1
-    previous_p = -1
+    # int64, not the literal -1: a literal would compile sins_interval (and its callees) twice
+    previous_case = np.int64(-1)
+    previous_p = np.int64(-1)
     steps = 0
     distance = 0.0
     collisions = 0

@@ -113,7 +113,7 @@ def adjust_momentum(case, change_lo, change_hi, bound_lo, bound_hi, rng_state, p
     floor = max(params[GOAL_GAIN] + params[NOISE_GAIN], bound_lo[OBSTACLE_GAIN])
     params[OBSTACLE_GAIN] = min(max(params[OBSTACLE_GAIN], floor), bound_hi[OBSTACLE_GAIN])
     persistence = math.floor(params[NOISE_PERSISTENCE] + 0.5)
-    params[NOISE_PERSISTENCE] = clamp(persistence, bound_lo[NOISE_PERSISTENCE], bound_hi[NOISE_PERSISTENCE])
+    params[NOISE_PERSISTENCE] = clamp(float(persistence), bound_lo[NOISE_PERSISTENCE], bound_hi[NOISE_PERSISTENCE])
 
 
 @njit(cache=True, _nrt=False)

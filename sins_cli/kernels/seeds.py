@@ -73,7 +73,7 @@ def int_words(value, words, at):
 def seed_pool(entropy, spawn_key, n_spawn, words, pool):
     """The pool of ``SeedSequence(entropy, spawn_key=spawn_key[:n_spawn])`` into ``pool``
     (int64[4]); ``words`` is int64 scratch of at least 2 + 2 * n_spawn + 4 entries."""
-    n = int_words(entropy, words, 0)
+    n = int_words(entropy, words, np.int64(0))
     if n_spawn > 0:
         while n < POOL_SIZE:
             words[n] = 0
@@ -191,9 +191,9 @@ def sequence_seeds(root, key_a, key_b, replication, n, world_seeds, pcg_states):
     spawn[2] = replication
     for i in range(n):
         spawn[3] = i
-        ws = seed_int(root, spawn, 4, words, pool, out)
+        ws = seed_int(root, spawn, np.int64(4), words, pool, out)
         world_seeds[i] = ws
-        seed_pool(ws, spawn, 0, words, pool)
+        seed_pool(ws, spawn, np.int64(0), words, pool)
         generate_words(pool, out)
         pcg_seed(out, pcg_states[i])
 
@@ -208,6 +208,6 @@ def system_states(world_seeds, system_key, out):
     spawn = np.zeros(1, dtype=np.int64)
     spawn[0] = system_key
     for i in range(world_seeds.shape[0]):
-        seed_pool(world_seeds[i], spawn, 1, words, pool)
+        seed_pool(world_seeds[i], spawn, np.int64(1), words, pool)
         generate_words(pool, word)
         out[i] = 0x9E3779B9 if word[0] == 0 else word[0]

@@ -205,7 +205,7 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
         if math.hypot(gx - obs_x[k], gy - obs_y[k]) < obs_r[k] - DIST_TOL:
             return math.inf, empty
     direct = math.hypot(gx - sx, gy - sy)
-    if segment_free(sx, sy, gx, gy, -1, -1, obs_x, obs_y, obs_r):
+    if segment_free(sx, sy, gx, gy, np.int64(-1), np.int64(-1), obs_x, obs_y, obs_r):
         path = np.zeros((2, 4))
         path[0, 0] = sx
         path[0, 1] = sy
@@ -228,16 +228,16 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
     node_f[1, 0] = gx
     node_f[1, 1] = gy
     node_c[1] = GOAL
-    nn = 2
+    nn = np.int64(2)  # int64 counters, not literals: each literal type would compile _keep_free again
     edge_i = np.zeros((cap, 3), dtype=np.int64)
     edge_w = np.zeros(cap)
-    ne = 0
+    ne = np.int64(0)
     # candidate segments (ax, ay, ta, bx, by, tb) on circles (ca, cb), in blocks of at most 4n
     # (the tangents from the start and the goal, then each circle's bitangents with the later
     # ones) whose free ones are kept after each block: the dense version's order, in O(n) memory
     seg = np.zeros((4 * n, 6))
     segc = np.zeros((4 * n, 2), dtype=np.int64)
-    ns = 0
+    ns = np.int64(0)
     for i in range(n):
         if full[i]:
             continue
@@ -268,7 +268,7 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
     for i in range(n):
         if full[i]:
             continue
-        ns = 0
+        ns = np.int64(0)
         for j in range(i + 1, n):
             if full[j]:
                 continue
@@ -368,7 +368,7 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
     done = np.zeros(nn, dtype=np.bool_)
     hkeys = np.zeros(2 * ne + 1)
     hitems = np.zeros(2 * ne + 1, dtype=np.int64)
-    size = _heap_push(hkeys, hitems, 0, 0.0, 0)
+    size = _heap_push(hkeys, hitems, np.int64(0), 0.0, np.int64(0))
     dist[0] = 0.0
     while size > 0:
         du, u, size = _heap_pop(hkeys, hitems, size)

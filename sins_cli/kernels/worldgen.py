@@ -161,7 +161,7 @@ def generate_worlds(pcg_states, width, height, distance, border, target, clearan
     obs_x = np.empty(size)
     obs_y = np.empty(size)
     obs_r = np.empty(size)
-    total = 0
+    total = np.int64(0)  # not a literal: _grown compiles once
     for i in range(n):
         state = pcg_states[i]
         count = 0

@@ -200,3 +200,19 @@ def finite_ratio(distance: np.ndarray, shortest: np.ndarray) -> np.ndarray:
     out = np.full(distance.shape[0], np.nan)
     np.divide(distance, shortest, out=out, where=ok)
     return out
+
+
+
+def warm_up_worlds(wcfg: dict) -> None:
+    """Compile (or load) the kernels of a sequence's seeds and worlds through the calls
+    ``random_worlds`` and ``simulate.run_columns`` make (the same argument types, so each kernel
+    compiles once), on one world of the world settings ``wcfg``."""
+    from sins_cli.kernels.seeds import system_states
+
+    packed = _generated(wcfg, 1, "warm", "up", 0, [{"clutter": 0.1, "worlds": 1}])
+    system_states(packed.world_seeds, label_key("warm"), np.empty(1, dtype=np.int64))
+
+
+def warm_up_shortest(world: World) -> None:
+    """Compile (or load) the shortest path's kernels through ``Packed.shortest_distances``."""
+    pack_worlds([world], np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64)).shortest_distances()

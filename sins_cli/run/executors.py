@@ -18,7 +18,7 @@ import os
 import signal
 from collections.abc import Callable, Iterator
 
-from sins_cli.run.tasks import Task, TaskResult, run_task, warm_up
+from sins_cli.run.tasks import WARM_GROUPS, Task, TaskResult, run_task, task_groups, warm_up
 
 
 class ExecutorError(RuntimeError):
@@ -34,12 +34,14 @@ def run_serial(tasks: list[Task]) -> Iterator[TaskResult]:
         yield run_task(task)
 
 
-def _pool(n: int):
-    """A pool of ``n`` fresh (spawned) worker processes, each with its kernels warmed up."""
+def _pool(n: int, groups: tuple = WARM_GROUPS):
+    """A pool of ``n`` fresh (spawned) worker processes, each with the kernel ``groups`` warmed
+    up (on an empty kernel cache the workers compile different groups at once, see ``warm_up``)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=warm_up)
+    return ProcessPoolExecutor(max_workers=n, mp_context=mp.get_context("spawn"), initializer=warm_up,
+                               initargs=(groups,))
 
 
 @contextlib.contextmanager
@@ -71,7 +73,8 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
     if n == 1:
         yield from run_serial(tasks)
         return
-    pool = _pool(n)
+    needed = {g for t in tasks for g in task_groups(t.settings)}
+    pool = _pool(n, tuple(g for g in WARM_GROUPS if g in needed))
     pending = set()
     queue = list(tasks)
     # workers are spawned by the first submissions: they inherit an ignored SIGINT (through

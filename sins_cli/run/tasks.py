@@ -9,14 +9,24 @@ its traces; it touches no file, so any executor gives identical results.
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import itertools
+import os
+import tempfile
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from sins_cli.config import compose_config, config_hash, settings_of
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: no compile locks
+    fcntl = None
 
 # settings that do not change a task's results
 _NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "replications", "experiment", "trace",
@@ -172,24 +182,93 @@ def _inputs(settings: dict, loaded: dict) -> dict:
     return out
 
 
-_WARM = False
+# the kernel groups a run compiles (``warm_up``): the control loop, the worlds' seeds and
+# generator, the shortest path (only with world.shortest_path)
+WARM_GROUPS = ("navigate", "shortest", "worlds")
+_WARMED: set = set()
 
 
-def warm_up() -> None:
-    """Compile (or load from the cache) every kernel once in this process, so
-    that no world's time_ms includes JIT compilation: each system kind, with
-    incremental and exhaustive retrieval, on a small world with one obstacle."""
-    global _WARM
-    if _WARM:
+def task_groups(settings: dict) -> tuple:
+    """The kernel groups a task of these settings calls."""
+    return tuple(g for g in WARM_GROUPS if g != "shortest" or settings["world"].get("shortest_path", False))
+
+
+def warm_up(groups=WARM_GROUPS) -> None:
+    """Compile (or load from the cache) the kernels of ``groups`` once in this process, so that
+    no world's time_ms includes JIT compilation.
+
+    Each group is compiled under its own inter-process lock (``_compile_lock``): processes that
+    start together on an empty kernel cache (a pool's workers) take the free groups first and
+    compile them in parallel, then wait for the others' and load them from the cache, so no
+    kernel compiles twice at the same time. Warm caches make every lock free at once."""
+    todo = [g for g in groups if g not in _WARMED]
+    while todo:
+        group = None
+        for g in todo:
+            with _compile_lock(g, wait=False) as free:
+                if free:
+                    _WARM_UP[g]()
+                    group = g
+                    break
+        if group is None:  # every group left is being compiled elsewhere: wait for the first, then load it
+            group = todo[0]
+            with _compile_lock(group, wait=True):
+                _WARM_UP[group]()
+        todo.remove(group)
+        _WARMED.add(group)
+
+
+@contextlib.contextmanager
+def _compile_lock(group: str, wait: bool):
+    """An exclusive lock (``flock``) per kernel group and kernel cache; yields whether it is held
+    (always true with ``wait``). Without ``fcntl`` (not POSIX) it is always free."""
+    if fcntl is None:  # pragma: no cover - not POSIX
+        yield True
         return
+    import numba
+
+    cache = numba.config.CACHE_DIR or str(Path(__file__).resolve().parents[1] / "kernels")
+    key = hashlib.sha256(os.path.abspath(cache).encode()).hexdigest()[:16]
+    path = Path(tempfile.gettempdir()) / f"sins-compile-{key}-{group}.lock"
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError:  # no lock to be had: compile as if alone
+        yield True
+        return
+    locked = False
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
+            locked = True
+        except BlockingIOError:  # another process holds it
+            pass
+        except OSError:  # no locking on this file system: compile as if alone
+            wait = True
+        try:
+            yield locked or wait
+        finally:
+            if locked:
+                fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
+def _warm_world():
+    from sins_cli.model.world import World
+
+    return World(10.0, 10.0, np.array([1.0, 1.0]), np.array([9.0, 9.0]), np.array([5.0]), np.array([5.0]),
+                 np.array([1.0]))
+
+
+def _warm_navigate() -> None:
+    """The control loop: each system kind, with incremental and exhaustive retrieval, on a small
+    world with one obstacle (one compiled kernel serves them all)."""
     from sins_cli.kernels.records import BANDIT, RANDOM, SINS, STATIC
     from sins_cli.kernels.rng import seed_state
     from sins_cli.model.library import new_library
     from sins_cli.model.simulate import build_kernel, simulate_world
-    from sins_cli.model.world import World
 
-    world = World(10.0, 10.0, np.array([1.0, 1.0]), np.array([9.0, 9.0]), np.array([5.0]), np.array([5.0]),
-                  np.array([1.0]))
+    world = _warm_world()
     for kind in (STATIC, RANDOM, SINS):
         for incremental in (False, True):
             kernel = build_kernel(_WARM_UP_SETTINGS)
@@ -203,8 +282,26 @@ def warm_up() -> None:
     kernel[0].bandit_bins = 1
     simulate_world(world, kernel, seed_state(np.random.SeedSequence(1)), new_library(3, 3),
                    peer=(np.ones((1, 4)), np.ones((2, 1, 2))))
-    _WARM = True
 
+
+def _warm_worlds() -> None:
+    from sins_cli.model.packed import warm_up_worlds
+
+    warm_up_worlds(_WARM_UP_WORLD)
+
+
+def _warm_shortest() -> None:
+    from sins_cli.model.packed import warm_up_shortest
+
+    warm_up_shortest(_warm_world())
+
+
+_WARM_UP = {"navigate": _warm_navigate, "shortest": _warm_shortest, "worlds": _warm_worlds}
+
+# the world settings of warm_up: a small world with a few obstacles
+_WARM_UP_WORLD = {"width": 20.0, "height": 20.0, "start_goal_distance": 15.0, "border": 1.0,
+                  "clutter_definition": "occupied_over_free", "start_goal_clearance": 1.0, "radius_min": 1.0,
+                  "radius_max": 2.0, "max_attempts": 100, "allow_overlap": True}
 
 # a small, self-contained settings dict for warm_up (every switch on, so every branch compiles)
 _WARM_UP_SETTINGS = {
@@ -228,7 +325,7 @@ def run_task(task: Task) -> TaskResult:
     from sins_cli.model.simulate import run_columns
     from sins_cli.model.world import world_from_dict
 
-    warm_up()
+    warm_up(task_groups(task.settings))
     t0 = time.perf_counter()
     settings = task.settings
     sins = settings["sins"]
