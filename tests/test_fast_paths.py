@@ -64,6 +64,20 @@ def test_pythons_hypot():
     assert G.py_hypot.py_func(3.0, 4.0) == 5.0 and math.isinf(G.py_hypot(math.inf, 1.0))
 
 
+@pytest.mark.parametrize("n", [0, 1, 2, 19, 20, 21, 64, 1000])
+def test_stable_order_is_a_stable_argsort(n):
+    """``shortest.stable_order`` (the shortest path's sort) is numpy's and numba's stable argsort,
+    ties and NaNs (last) included, jitted and as Python."""
+    from sins_cli.kernels.shortest import stable_order
+
+    rng = np.random.default_rng(n)
+    key = rng.integers(-3, 4, n) * 8.0 + rng.choice([-1.0, 0.0, 0.5, -0.0], n)
+    key[rng.random(n) < 0.1] = np.nan
+    want = np.argsort(key, kind="mergesort")
+    assert np.array_equal(stable_order(key), want)
+    assert np.array_equal(stable_order.py_func(key), want)
+
+
 @pytest.mark.parametrize("clutter,overlap", [(0.15, True), (0.5, True), (0.5, False), (0.0, True)])
 def test_packed_worlds_are_generate_worlds(clutter, overlap):
     settings = settings_for("static15", f"world.allow_overlap={str(overlap).lower()}")

@@ -13,7 +13,7 @@ from numba import njit
 
 from sins_cli.kernels.clock import monotonic_ns
 from sins_cli.kernels.control import navigate
-from sins_cli.kernels.shortest import shortest_distance
+from sins_cli.kernels.shortest import shortest_path
 
 
 @njit(cache=True)
@@ -48,9 +48,11 @@ def navigate_worlds(first, last, which, offsets, obs_x, obs_y, obs_r, scenes, se
 
 @njit(cache=True)
 def shortest_worlds(offsets, obs_x, obs_y, obs_r, starts, goals, width, height, out):
-    """``shortest_distance`` of every packed world into ``out``."""
+    """``shortest.shortest_distance`` of every packed world into ``out`` (its ``shortest_path``'s
+    length, called directly: one compiled layer fewer)."""
     for i in range(out.shape[0]):
         a = offsets[i]
         b = offsets[i + 1]
-        out[i] = shortest_distance(obs_x[a:b], obs_y[a:b], obs_r[a:b], starts[i, 0], starts[i, 1], goals[i, 0],
-                                   goals[i, 1], width, height)
+        d, _ = shortest_path(obs_x[a:b], obs_y[a:b], obs_r[a:b], starts[i, 0], starts[i, 1], goals[i, 0],
+                             goals[i, 1], width, height)
+        out[i] = d

@@ -115,8 +115,9 @@ def blocked_intervals_sparse(obs_x, obs_y, obs_r, width, height):
         if total + k > starts.shape[0]:
             starts = grown(starts, 2 * (total + k))
             widths = grown(widths, 2 * (total + k))
-        starts[total:total + k] = s_buf[:k]
-        widths[total:total + k] = w_buf[:k]
+        for q in range(k):  # loops, not slice assignments: these compile in a fraction of the time
+            starts[total + q] = s_buf[q]
+            widths[total + q] = w_buf[q]
         total += k
         offsets[i + 1] = total
     return offsets, starts, widths, full
@@ -126,7 +127,8 @@ def blocked_intervals_sparse(obs_x, obs_y, obs_r, width, height):
 def grown(a, capacity):
     """A copy of the 1-D array ``a`` with room for ``capacity`` entries (the first len(a) kept)."""
     out = np.zeros(capacity, dtype=a.dtype)
-    out[: a.shape[0]] = a
+    for i in range(a.shape[0]):
+        out[i] = a[i]
     return out
 
 

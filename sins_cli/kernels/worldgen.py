@@ -193,7 +193,8 @@ def generate_worlds(pcg_states, width, height, distance, border, target, clearan
 @njit(cache=True)
 def _grown(a, used, size):
     out = np.empty(size)
-    out[:used] = a[:used]
+    for i in range(used):  # a loop, not a slice assignment: it compiles in a fraction of the time
+        out[i] = a[i]
     return out
 
 

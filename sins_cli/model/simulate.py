@@ -31,8 +31,9 @@ from sins_cli.model.world import World, generate_world
 TRACE_COLUMNS = ("x", "y", *PARAM_NAMES, "case", "position")
 
 
-# the ``peer`` of every kind but the bandit's, made once
-_NO_PEER = S.no_peer()
+# the ``peer`` of every kind but the bandit's, made once (``control.no_peer``'s arrays, made by numpy:
+# importing this module compiles nothing)
+_NO_PEER = (np.zeros((0, S.N_OUTPUTS)), np.zeros((0, 0, 2)))
 _NO_TRACE = np.zeros((1, 6))
 _ZERO = np.zeros(1, dtype=np.int64)
 
