@@ -59,8 +59,8 @@ def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOut
     from sins_cli.run import stages  # imported after the first line: the kernels take a while
 
     outcome = RunOutcome()
-    for stage, sov, _tasks in plans:
-        outcome.summaries.append(stages.run_stage(stage, sov, quiet=q))
+    for stage, sov, tasks in plans:  # the tasks plan_run planned for these very overrides
+        outcome.summaries.append(stages.run_stage(stage, sov, quiet=q, tasks=tasks))
         if not q:
             log(outcome.summaries[-1].line())
     if single:

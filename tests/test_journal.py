@@ -63,3 +63,26 @@ def test_a_stage_killed_between_rewrites_resumes_without_rerunning_what_it_finis
     assert (summary.ran, summary.skipped) == (3, 3)
     assert not journal.journal_path(root).exists()
     assert len(store.load_manifest(tmp_path, "single")["tasks"]) == 6
+
+
+def test_a_stage_with_nothing_to_run_leaves_its_manifest_as_it_was(tmp_path):
+    from sins_cli.run.stages import run_stage
+
+    args = SMALL + [f"results_dir={tmp_path}"]
+    run_stage("single", args, quiet=True)
+    path = store.experiment_dir(tmp_path, "single") / store.MANIFEST
+    before = path.read_bytes()
+    again = run_stage("single", args + ["quiet=false"], quiet=True)  # a setting outside the hash
+    assert (again.ran, again.skipped) == (0, 6)
+    assert path.read_bytes() == before  # provenance included: it says when the results were made
+    fewer = run_stage("single", SMALL[:-3] + ["replications=5", "worlds=3", f"results_dir={tmp_path}"], quiet=True)
+    assert fewer.ran == 0 and path.read_bytes() != before  # a changed plan is written down
+
+
+def test_a_shared_composition_is_the_cached_one_and_a_plain_one_is_a_copy():
+    from sins_cli.config import compose_config
+
+    a = compose_config(["experiment=set1"], shared=True)
+    assert compose_config(["experiment=set1"], shared=True) is a
+    b = compose_config(["experiment=set1"])
+    assert b is not a and b == a

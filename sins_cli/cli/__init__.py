@@ -15,7 +15,7 @@ from pathlib import Path
 
 import typer
 
-from sins_cli.cli.errors import OneLineGroup, guard, overrides_of, stop_on_signals
+from sins_cli.cli.errors import OneLineGroup, guard, overrides_of, planning_status, stop_on_signals
 
 EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 
@@ -61,11 +61,17 @@ def run(ctx: typer.Context,
     worlds=200`; `sins run -m experiment=set1 sins.max_cases=10,20`. Finished tasks are skipped on a rerun
     (`overwrite=true` recomputes); results go to results_dir (default results/).
     """
-    from pipelines import run as pipeline
-
     t0 = time.perf_counter()
     overrides = overrides_of(ctx)
-    outcomes = pipeline.multirun(overrides, quiet, _log) if multirun else [pipeline.run(overrides, quiet, log=_log)]
+    quiet_run = quiet or any(o.replace(" ", "").lower() in ("quiet=true", "quiet=1", "quiet=yes") for o in overrides)
+    with planning_status(quiet_run) as planned:
+        def log(line: str) -> None:
+            planned()
+            _log(line)
+
+        from pipelines import run as pipeline
+
+        outcomes = pipeline.multirun(overrides, quiet, log) if multirun else [pipeline.run(overrides, quiet, log=log)]
     for outcome in outcomes:
         if outcome.table is not None:
             print_table(outcome.table, title=outcome.title)

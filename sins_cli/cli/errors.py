@@ -6,6 +6,7 @@ and exits 2, having written nothing; Ctrl-C prints one line and exits 130.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import functools
 import os
@@ -194,3 +195,21 @@ def overrides_of(ctx: typer.Context) -> list[str]:
         if "=" not in a:
             raise ConfigError(f"{label(a)}: not a key=value override")
     return args
+
+
+@contextlib.contextmanager
+def planning_status(quiet: bool):
+    """On a terminal, a transient status line from the first moment of a run until its first log
+    line (planning composes and checks everything first, which takes seconds); it is erased before
+    anything else prints, so a refused run still shows one line. Yields the function that ends it."""
+    if quiet or not sys.stderr.isatty():
+        yield lambda: None
+        return
+    from rich.console import Console
+
+    status = Console(stderr=True).status("sins: composing the configuration and planning the run ...")
+    status.start()
+    try:
+        yield status.stop
+    finally:
+        status.stop()

@@ -284,9 +284,13 @@ def _compose_raw(overrides: list[str]) -> DictConfig:
 _CACHE: dict[tuple, DictConfig] = {}
 
 
-def compose_config(overrides: list[str] | None = None) -> DictConfig:
+def compose_config(overrides: list[str] | None = None, shared: bool = False) -> DictConfig:
     """Compose the config from ``conf/`` with Hydra overrides and check it all
-    (values and input files); raises ConfigError('<key>: <what is wrong>')."""
+    (values and input files); raises ConfigError('<key>: <what is wrong>').
+
+    Each call returns a config of its own, unless ``shared``: then the cached composition
+    itself, for a caller that only reads it (a plan composes dozens; the copy was most of
+    their cost). A config with a world file is always a copy (its checks may set its size)."""
     overrides = list(overrides or [])
     key = tuple(overrides)
     cfg = _CACHE.get(key)
@@ -303,7 +307,8 @@ def compose_config(overrides: list[str] | None = None) -> DictConfig:
         if len(_CACHE) > 256:
             _CACHE.clear()
         _CACHE[key] = cfg
-    cfg = copy.deepcopy(cfg)
+    if not shared or cfg.world.file is not None:
+        cfg = copy.deepcopy(cfg)
     check_inputs(cfg, explicit=_explicit_keys(overrides))
     return cfg
 

@@ -9,6 +9,7 @@ rows the moment it finishes (``sins_cli.run.store``). It knows nothing of numba.
 from __future__ import annotations
 
 import contextlib
+import json
 import sys
 import time
 from dataclasses import dataclass
@@ -129,12 +130,18 @@ def _expected_files(task) -> dict:
     return out
 
 
-def run_stage(experiment: str, overrides: list[str], quiet: bool | None = None) -> StageSummary:
-    """Run (or resume) every task of ``experiment``; returns a summary."""
+def _without_provenance(manifest: dict) -> str:
+    return json.dumps({k: v for k, v in manifest.items() if k != "provenance"}, sort_keys=True, default=str)
+
+
+def run_stage(experiment: str, overrides: list[str], quiet: bool | None = None, tasks: list | None = None) -> StageSummary:
+    """Run (or resume) every task of ``experiment``; returns a summary. ``tasks``: the plan's tasks for
+    these overrides when the caller has them already (``plan_run``), else they are planned here."""
     overrides = [o for o in overrides if not o.startswith("experiment=")] + [f"experiment={experiment}"]
     cfg = compose_config(overrides)
     store.check_writable(cfg.results_dir)
-    return run_planned(cfg, plan_tasks(cfg, overrides), cfg.quiet if quiet is None else quiet)
+    return run_planned(cfg, plan_tasks(cfg, overrides) if tasks is None else tasks,
+                       cfg.quiet if quiet is None else quiet)
 
 
 def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
@@ -144,6 +151,8 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     experiment = cfg.experiment.name
     store.check_writable(cfg.results_dir)
     manifest = store.load_manifest(cfg.results_dir, experiment)
+    old_prov = manifest.get("provenance")
+    as_read = _without_provenance(manifest)
     prov = store.provenance(settings_of(cfg), int(cfg.seed))
     manifest["provenance"] = prov
     done = manifest["tasks"]
@@ -160,6 +169,13 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
             del done[t.task_id]
     todo = [t for t in tasks if cfg.overwrite or done.get(t.task_id, {}).get("config_hash") != t.config_hash]
     worlds = sum(t.n_worlds for t in todo)
+    root = store.experiment_dir(cfg.results_dir, experiment)
+    if (not todo and old_prov is not None and _without_provenance(manifest) == as_read
+            and not journal.journal_path(root).exists()):
+        # nothing to run and nothing to forget: the manifest stays as it is, provenance included (it
+        # says where the results came from), so a report of unchanged results is reused (D53)
+        manifest["provenance"] = old_prov
+        return StageSummary(experiment, len(tasks), 0, len(tasks), 0, time.perf_counter() - t0, str(root))
     progress = _Progress(experiment, len(todo), worlds, quiet)
     by_id = {t.task_id: t for t in todo}
     store.save_manifest(cfg.results_dir, experiment, manifest)

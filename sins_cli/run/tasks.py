@@ -115,9 +115,9 @@ def grid_points(cfg, overrides: list[str]) -> list[dict]:
         if cfg.systems[sysname].kind == "sins" and keys:
             for values in itertools.product(*[list(exp.sins_grid[k]) for k in keys]):
                 extra = [f"{k}={v}" for k, v in zip(keys, values)]
-                points.append(settings_of(compose_config(base + extra)))
+                points.append(settings_of(compose_config(base + extra, shared=True)))
         else:
-            points.append(settings_of(compose_config(base)) if name != "selected" else settings_of(cfg))
+            points.append(settings_of(compose_config(base, shared=True)) if name != "selected" else settings_of(cfg))
     return points
 
 
