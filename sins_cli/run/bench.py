@@ -8,7 +8,9 @@ in the same run. ``retrieval_us`` times retrieve_best_case alone on the library
 SINS learned there (a new random association and one changed case per call).
 The jit speedup compares the same small workload with numba
 disabled (``NUMBA_DISABLE_JIT=1``, in a subprocess). Compile time is measured in
-a subprocess with an empty kernel cache, apart from every run time.
+a subprocess with an empty kernel cache, apart from every run time: one process compiling every
+kernel (``compile_s``), and two starting together on one empty cache, as a cold run's two
+workers do (``compile_2_workers_s``).
 """
 
 from __future__ import annotations
@@ -112,6 +114,22 @@ print(time.perf_counter() - t0)
 """
 
 
+def _compile_workers(n: int = 2) -> float:
+    """Wall time of ``n`` processes that start ``warm_up`` together on one empty kernel cache,
+    as a cold run's pool workers do (they compile different kernel groups at once)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", _COMPILE], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True, env=env) for _ in range(n)]
+        errors = [p.communicate(timeout=1800)[1] for p in procs]
+        wall = time.perf_counter() - t0
+    for p, err in zip(procs, errors):
+        if p.returncode != 0:
+            raise RuntimeError(err.strip().splitlines()[-1] if err.strip() else "compile subprocess failed")
+    return wall
+
+
 def _subprocess_json(code: str, args: list[str], env_extra: dict) -> str:
     env = dict(os.environ, **env_extra)
     res = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env, timeout=1800)
@@ -174,6 +192,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     result: dict = {"quick": quick, "worlds_per_measure": worlds}
     with tempfile.TemporaryDirectory() as cache:
         result["compile_s"] = float(_subprocess_json(_COMPILE, [], {"NUMBA_CACHE_DIR": cache}))
+    result["compile_2_workers_s"] = _compile_workers(2)
     t0 = time.perf_counter()
     from sins_cli.run.tasks import warm_up
 
