@@ -20,7 +20,7 @@ import pytest
 from sins_cli.run import tasks
 
 # kernels that legitimately serve two element types (float and int arrays)
-TWO_DTYPES = {"shortest._grown_rows", "visibility.grown"}
+TWO_DTYPES = {"arrays.grown_rows", "visibility.grown"}
 
 _SIGNATURES = textwrap.dedent("""
     import importlib, json, pkgutil, sys

@@ -66,9 +66,9 @@ def test_pythons_hypot():
 
 @pytest.mark.parametrize("n", [0, 1, 2, 19, 20, 21, 64, 1000])
 def test_stable_order_is_a_stable_argsort(n):
-    """``shortest.stable_order`` (the shortest path's sort) is numpy's and numba's stable argsort,
+    """``arrays.stable_order`` (the shortest path's sort) is numpy's and numba's stable argsort,
     ties and NaNs (last) included, jitted and as Python."""
-    from sins_cli.kernels.shortest import stable_order
+    from sins_cli.kernels.arrays import stable_order
 
     rng = np.random.default_rng(n)
     key = rng.integers(-3, 4, n) * 8.0 + rng.choice([-1.0, 0.0, 0.5, -0.0], n)

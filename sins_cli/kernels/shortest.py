@@ -50,6 +50,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sins_cli.kernels.arrays import grown_rows, stable_order
 from sins_cli.kernels.visibility import (  # noqa: F401 - the geometry, re-exported for tests and callers
     ANGLE_TOL,
     DIST_TOL,
@@ -130,59 +131,6 @@ def _heap_pop(keys, items, size):
 
 
 @njit(cache=True)
-def _grown_rows(a, capacity):
-    """A copy of the 2-D array ``a`` with room for ``capacity`` rows (the first len(a) kept)."""
-    out = np.zeros((capacity, a.shape[1]), dtype=a.dtype)
-    for i in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            out[i, j] = a[i, j]
-    return out
-
-
-@njit(cache=True)
-def stable_order(key):
-    """``np.argsort(key, kind="mergesort")`` (NaN last, as numba's): a bottom-up merge sort.
-    A stable sort by one strict weak order has one result, whatever the algorithm; this one
-    compiles in a fraction of numba's sort's time."""
-    n = key.shape[0]
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        order[i] = i
-    tmp = np.empty(n, dtype=np.int64)
-    width = 1
-    while width < n:
-        lo = 0
-        while lo < n:
-            mid = min(lo + width, n)
-            hi = min(lo + 2 * width, n)
-            i = lo
-            j = mid
-            k = lo
-            while i < mid and j < hi:
-                a = key[order[j]]
-                b = key[order[i]]
-                if a < b or (math.isnan(b) and not math.isnan(a)):  # the right one strictly first
-                    tmp[k] = order[j]
-                    j += 1
-                else:
-                    tmp[k] = order[i]
-                    i += 1
-                k += 1
-            while i < mid:
-                tmp[k] = order[i]
-                i += 1
-                k += 1
-            while j < hi:
-                tmp[k] = order[j]
-                j += 1
-                k += 1
-            lo = hi
-        order, tmp = tmp, order
-        width *= 2
-    return order
-
-
-@njit(cache=True)
 def _keep_free(seg, segc, ns, obs_x, obs_y, obs_r, width, height, offsets, starts, widths, full,
                node_f, node_c, nn, edge_i, edge_w, ne):
     """Add the free ones of the ``ns`` candidate segments ``seg`` (ax, ay, ta, bx, by, tb) on
@@ -205,10 +153,10 @@ def _keep_free(seg, segc, ns, obs_x, obs_y, obs_r, width, height, offsets, start
                             obs_r):
             continue
         if nn + 2 > node_c.shape[0]:
-            node_f = _grown_rows(node_f, 2 * (nn + 2))
+            node_f = grown_rows(node_f, 2 * (nn + 2))
             node_c = grown(node_c, 2 * (nn + 2))
         if ne == edge_w.shape[0]:
-            edge_i = _grown_rows(edge_i, 2 * ne)
+            edge_i = grown_rows(edge_i, 2 * ne)
             edge_w = grown(edge_w, 2 * ne)
         for end in range(2):
             c = segc[s, end]
@@ -372,7 +320,7 @@ def shortest_path(obs_x, obs_y, obs_r, sx, sy, gx, gy, width, height):
                 span = wrap_angle(node_t[b] - node_t[a])
                 if arc_free_in(node_t[a], span, starts, widths, offsets[c], offsets[c + 1], full[c]):
                     if ne == edge_w.shape[0]:
-                        edge_i = _grown_rows(edge_i, 2 * ne)
+                        edge_i = grown_rows(edge_i, 2 * ne)
                         edge_w = grown(edge_w, 2 * ne)
                     edge_i[ne, 0] = a
                     edge_i[ne, 1] = b

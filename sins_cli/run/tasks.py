@@ -227,12 +227,20 @@ def _compile_lock(group: str, wait: bool):
         return
     import numba
 
-    cache = numba.config.CACHE_DIR or str(Path(__file__).resolve().parents[1] / "kernels")
+    # in the kernel cache itself (numba's __pycache__ next to the kernels without NUMBA_CACHE_DIR),
+    # else in the temporary directory, named after the cache
+    cache = numba.config.CACHE_DIR or str(Path(__file__).resolve().parents[1] / "kernels" / "__pycache__")
     key = hashlib.sha256(os.path.abspath(cache).encode()).hexdigest()[:16]
-    path = Path(tempfile.gettempdir()) / f"sins-compile-{key}-{group}.lock"
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-    except OSError:  # no lock to be had: compile as if alone
+    fd = None
+    for path in (Path(cache) / f"sins-compile-{group}.lock",
+                 Path(tempfile.gettempdir()) / f"sins-compile-{key}-{group}.lock"):
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+            break
+        except OSError:
+            continue
+    if fd is None:  # no lock to be had: compile as if alone
         yield True
         return
     locked = False
