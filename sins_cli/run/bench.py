@@ -167,10 +167,12 @@ def _pipeline(extra: list[str]) -> dict:
         sets_s = sum(float(m["s"]) for m in stages)
         worlds = sum(int(m["worlds"]) for m in stages)
         noop, _ = _wall(grid + where + extra)
-        report, _ = _wall(where + extra, command="report")
+        report, _ = _wall(where + extra, command="report")  # unchanged results: the report is reused (D53)
+        rebuild, _ = _wall(where + extra + ["overwrite=true"], command="report")  # drawn again from the results
     out["paper_wall_s"] = warm
     out["paper_sets_s"] = sets_s
     out["paper_report_s"] = report
+    out["paper_report_rebuild_s"] = rebuild
     out["rerun_noop_s"] = noop
     out["cold_extra_s"] = cold - warm
     out["worlds_per_s_pipeline"] = worlds / sets_s if sets_s > 0 else 0.0
