@@ -33,7 +33,8 @@ from sins_cli.model.simulate import PARAM_NAMES
 from sins_cli.report.claims_section import claims_section, tolerances_section
 from sins_cli.report.curves import fig6, fig9, fig10, fig_cumulative, fig_library_growth, fig_set2
 from sins_cli.report.document import Document, prose
-from sins_cli.report.results import Results, load_results, paper_tables, safe_name, write_csv  # noqa: F401
+from sins_cli.report.results import (Results, load_results, open_report, paper_tables, safe_name,  # noqa: F401
+                                     write_csv)
 from sins_cli.report.parallel import Pending
 from sins_cli.report.sample_runs import sample_figure_jobs
 from sins_cli.report.tables import (final_estimators, final_table_section, paper_table, paper_table_section,
@@ -47,11 +48,7 @@ FIGURE_GROUPS = {"set1": "Experiment set 1 (Figures 2, 5, 6)", "set2": "Experime
 
 def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
     """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results; returns report.md."""
-    res = load_results(results_dir, experiments)
-    out = Path(reports_dir) / name
-    figures, tables = out / "figures", out / "tables"
-    figures.mkdir(parents=True, exist_ok=True)
-    tables.mkdir(parents=True, exist_ok=True)
+    res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
     doc = Document(f"SINS re-implementation: report {name}")
     with Pending(*figure_jobs(res, figures)) as drawn:  # the figures are drawn by two workers meanwhile (D53)
         doc.p(prose("paper_intro"))

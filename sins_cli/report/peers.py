@@ -23,7 +23,7 @@ from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band, save_both
 from sins_cli.report.document import Document, prose
 from sins_cli.report.figures import plt
-from sins_cli.report.results import load_results, safe_name, write_csv
+from sins_cli.report.results import open_report, safe_name, write_csv
 from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task_tables
 
 TITLES = {"peers_set1": "set-1 worlds", "peers_unseen_c30": "unseen: 30% clutter",
@@ -44,11 +44,7 @@ def _max_step(manifest: dict) -> float:
 
 def build_peers_report(results_dir, experiments, name, reports_dir="reports") -> Path:
     """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results; returns report.md."""
-    res = load_results(results_dir, experiments)
-    out = Path(reports_dir) / name
-    figures, tables = out / "figures", out / "tables"
-    figures.mkdir(parents=True, exist_ok=True)
-    tables.mkdir(parents=True, exist_ok=True)
+    res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
     sets = []  # (world set, experiment, sequence, rows, replication table, estimators)
     for e in res.present():
         df = with_reference(res.frames[e], _max_step(res.manifests[e]))

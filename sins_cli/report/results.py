@@ -85,6 +85,16 @@ def missing_line(experiment: str, manifest: dict) -> str | None:
     return f"warning: {experiment}: {len(missing)} of {planned} tasks missing ({shown}); the report shows what is there"
 
 
+def open_report(results_dir, experiments, reports_dir, name) -> tuple[Results, Path, Path, Path]:
+    """A report's results and its directories: (results, reports/<name>, its figures/, its tables/)."""
+    res = load_results(results_dir, experiments)
+    out = Path(reports_dir) / name
+    figures, tables = out / "figures", out / "tables"
+    figures.mkdir(parents=True, exist_ok=True)
+    tables.mkdir(parents=True, exist_ok=True)
+    return res, out, figures, tables
+
+
 def paper_tables() -> pd.DataFrame:
     """The paper's Tables 2 and 3 (long form: table, clutter, estimator, one column per system)."""
     text = (resources.files("sins_cli") / "data" / "paper_tables.csv").read_text()
