@@ -36,7 +36,10 @@ def _interrupt(tmp_path, executor, group: bool, seed: int):
         proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     if proc.returncode == 0:
-        pytest.skip("the run had finished before the signal")
+        # the disposition of SIGINT this process passes to its children: SIG_IGN here would mean the run
+        # never saw the signal (an ignored signal stays ignored across exec)
+        pytest.skip(f"the run had finished before the signal (SIGINT here: {signal.getsignal(signal.SIGINT)!r}, "
+                    f"{tasks_done(results)} tasks done)")
     assert "Traceback" not in out
     return proc.returncode, err.strip().splitlines(), tasks_done(results), results
 
