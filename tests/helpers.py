@@ -198,9 +198,14 @@ def start_sins_run(args, results):
     """``sins run ARGS`` in a subprocess, in its own process group (as a shell job is)."""
     import subprocess
 
+    import signal
+
+    # as a shell starts a job: SIGINT at its default, whatever this test process has it at (an ignored
+    # signal stays ignored across exec, and the run would never see Ctrl-C)
     return subprocess.Popen([str(SINS), "run", *args, f"results_dir={results}",
                              f"reports_dir={results.parent / 'reports'}"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def tasks_done(results) -> int:
