@@ -47,6 +47,11 @@ systems:
   sins: {kind: sins}
   # peers of SINS (README, "Peers")
   lm: {kind: lm}
+  # Learning Momentum started each world from staticH's parameters, SINS's start: the start apart from the method
+  lm_staticH: {kind: lm, lm: {start: {obstacle_gain: "${systems.staticH.obstacle_gain}",
+                                      goal_gain: "${systems.staticH.goal_gain}",
+                                      noise_gain: "${systems.staticH.noise_gain}",
+                                      noise_persistence: "${systems.staticH.noise_persistence}"}}}
   bandit: {kind: bandit}
   # the bandit without context: what the contextual bandit gains from perceiving the situation
   bandit_nocontext: {kind: bandit, bandit: {bins: 1}}

@@ -5,7 +5,7 @@ experiment:
   sequences:
     c30: [{clutter: 0.3, worlds: "${worlds}"}]
   # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer)
-  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext, sins_twin]
+  systems: [static15, static50, staticH, random, sins, lm, lm_staticH, bandit, bandit_nocontext, sins_twin]
   sins_grid: {}
   world_stream: beyond-unseen-c30
   stages: []

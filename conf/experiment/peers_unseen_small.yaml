@@ -7,7 +7,7 @@ experiment:
     c15: [{clutter: 0.15, worlds: "${worlds}"}]
     c50: [{clutter: 0.5, worlds: "${worlds}"}]
   # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer)
-  systems: [static15, static50, staticH, random, sins, lm, bandit, bandit_nocontext, sins_twin]
+  systems: [static15, static50, staticH, random, sins, lm, lm_staticH, bandit, bandit_nocontext, sins_twin]
   sins_grid: {}
   world_stream: beyond-unseen-small
   stages: []

@@ -37,8 +37,8 @@ from sins_cli.analysis.verdicts import BETTER, NA, UNCLEAR, WORSE, direction_ver
 from sins_cli.analysis.worlds import SINS_POINT
 
 # the systems of a peers report, in the order shown (others follow by name)
-ORDER = ("sins", "lm", "bandit", "bandit_nocontext", "static15", "static50", "staticH", "random")
-PEERS = ("lm", "bandit", "bandit_nocontext")
+ORDER = ("sins", "lm", "lm_staticH", "bandit", "bandit_nocontext", "static15", "static50", "staticH", "random")
+PEERS = ("lm", "lm_staticH", "bandit", "bandit_nocontext")
 # +1: higher is better
 DIRECTION = {"percent_solved": 1, "avg_steps": -1, "avg_distance": -1, "avg_actual_optimal": -1,
              "avg_virtual_collisions": -1, "avg_time_ms": -1, BARN: 1}

@@ -20,7 +20,7 @@ from functools import lru_cache
 
 from sins_cli.config.errors import ConfigError, show, suggest
 from sins_cli.config.schema import (GRID_KEYS, MAX_OBSTACLES, MIN_DIRECTIONS, PARAM_NAMES, SinsConfig,
-                                    SinsSettings, BanditSettings, required)
+                                    SinsSettings, BanditSettings, MomentumSettings, required)
 
 
 def _is_int(v) -> bool:
@@ -194,14 +194,22 @@ def check_sins_setting(name: str, v, key: str) -> None:
 
 def check_system(v, key: str) -> None:
     """A system spec: its kind decides its keys (a static system has the four parameters; a SINS
-    variant may pin sins.* settings, e.g. a frozen learner)."""
+    variant may pin sins.* settings, e.g. a frozen learner; a peer variant its own lm.* or bandit.*)."""
     if not isinstance(v, dict):
         raise ConfigError(f"{key}: must be a mapping with a kind, got {show(v)}")
     kind = v.get("kind")
     if kind not in ("static", "random", "sins", "lm", "bandit"):
         raise ConfigError(f"{key}.kind: must be static, random or sins, or a peer: lm or bandit, got {show(kind)}")
-    allowed = {"kind", *PARAM_NAMES} if kind == "static" else {"kind", kind} if kind in ("sins", "bandit") else {"kind"}
+    allowed = {"kind", *PARAM_NAMES} if kind == "static" else {"kind", kind} if kind != "random" else {"kind"}
     _unknown(v, allowed, key, f"key for a {kind} system")
+    if kind == "lm" and v.get("lm") is not None:  # a Learning Momentum variant's own lm.* settings (e.g. its start)
+        pinned = v["lm"]
+        if not isinstance(pinned, dict):
+            raise ConfigError(f"{key}.lm: must be a mapping of lm settings, got {show(pinned)}")
+        _unknown(pinned, hints(MomentumSettings), f"{key}.lm", "lm setting")
+        meta = {f.name: dict(f.metadata) for f in dataclasses.fields(MomentumSettings)}
+        for k, x in pinned.items():
+            check_value(hints(MomentumSettings)[k], meta[k], x, f"{key}.lm.{k}")
     if kind == "bandit" and v.get("bandit") is not None:  # a bandit variant's own bandit.* settings
         pinned = v["bandit"]
         if not isinstance(pinned, dict):

@@ -364,6 +364,7 @@ def settings_of(cfg) -> dict:
     # a SINS variant's own sins settings win over the shared ones (and over an experiment's grid)
     data["sins"].update(data["system"].get("sins") or {})
     data["bandit"].update(data["system"].get("bandit") or {})  # and a bandit variant's own bandit settings
+    data["lm"].update(data["system"].get("lm") or {})  # and a Learning Momentum variant's own lm settings
     if data["world"].get("file"):
         data["world"]["file_sha256"] = file_digest(data["world"]["file"], "world.file")
     if data["world"].get("suite"):
