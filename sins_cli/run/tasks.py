@@ -30,7 +30,7 @@ except ImportError:  # pragma: no cover - not POSIX: no compile locks
 
 # settings that do not change a task's results
 _NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "replications", "experiment", "trace",
-                "estimators")
+                "estimators", "claims", "robustness")
 
 
 @dataclass
@@ -122,7 +122,12 @@ def grid_points(cfg, overrides: list[str]) -> list[dict]:
 
 
 def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
-    """Every task of the experiment ``cfg.experiment`` (one per point x sequence x replication)."""
+    """Every task of the experiment ``cfg.experiment`` (one per point x sequence x replication; the timing
+    run, experiment=timing: one per sequence, ``sins_cli.run.timing``)."""
+    if [o.split("=", 1)[1] for o in overrides if o.startswith("experiment=")][-1:] == ["timing"]:
+        from sins_cli.run.timing import plan_timing
+
+        return plan_timing(cfg, overrides)
     exp = cfg.experiment
     stream = exp.world_stream or exp.name
     points = grid_points(cfg, overrides)
@@ -328,7 +333,12 @@ _WARM_UP_SETTINGS = {
 
 
 def run_task(task: Task) -> TaskResult:
-    """Run one task: its system through its world sequence, one replication."""
+    """Run one task: its system through its world sequence, one replication (a timing task: every
+    system of its experiment, ``sins_cli.run.timing``)."""
+    if task.settings["system"]["kind"] == "timing":
+        from sins_cli.run.timing import run_timing
+
+        return run_timing(task)
     from sins_cli.model.library import library_arrays, library_of_arrays
     from sins_cli.model.simulate import run_columns
     from sins_cli.model.world import world_from_dict
