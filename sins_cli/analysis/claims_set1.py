@@ -1,5 +1,7 @@
 """The claims of experiment set 1 (Tables 2-3, Figure 6, sections 3.2-3.3): C1-C5 and C10-C12.
 
+C10 (time per world) reads the timing run (experiment ``timing``, D65) when the report has it.
+
 Each ``claim_cN(data)`` returns the claim's comparisons (``sins_cli.analysis.comparisons``)
 on set 1's rows; its combining rule (``all_of`` unless stated) is in the registry,
 ``sins_cli.analysis.claims``. The margins are in ``sins_cli.analysis.tolerances``.
@@ -13,7 +15,8 @@ from sins_cli.analysis.comparisons import Comparison, compare
 from sins_cli.analysis.tolerances import (COLLISION_SLACK, FAR_BETTER_SOLVED_PP, FAR_BETTER_STEPS_RATIO,
                                           SOLVED_MARGIN_PP, STEPS_COMPARABLE)
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, all_of, any_of
-from sins_cli.analysis.worlds import BASELINES, STATICS, sequence_of, set1, world_matrix
+from sins_cli.analysis.worlds import (BASELINES, STATICS, NotRun, need_points, sequence_of, set1, sins_points,
+                                      world_matrix)
 
 
 def claim_c1(data: dict) -> list[Comparison]:
@@ -88,15 +91,50 @@ def claim_c5(data: dict) -> list[Comparison]:
     return out
 
 
-def claim_c10(data: dict) -> list[Comparison]:
-    """C10 (Tables 2-3, section 3.3): SINS takes more time per world than each static system."""
+# C10 reads the timing run (experiment ``timing``, D65): the CPU time of each world's control loop, every
+# set-1 system in one process, each world run several times (run.timing.REPEATS); a world's time is its fastest repeat
+TIMING_ROLE = "timing"
+TIMING_COLUMN = "cpu_ms"
+WALL_COLUMN = "time_ms"
+
+
+def c10_rows(data: dict) -> tuple[str, pd.DataFrame, str, str]:
+    """(role, rows, SINS point, time column) of C10: the timing run's rows and CPU time when the report
+    has them, else set 1's rows and their wall time (D65). The controls substitute in these rows."""
+    df = data.get(TIMING_ROLE)
+    if df is not None and len(df) > 0:
+        pts = sins_points(df)
+        if not pts:
+            raise NotRun("the timing run has no SINS point")
+        need_points(df, TIMING_ROLE, STATICS)
+        return TIMING_ROLE, df, pts[0], TIMING_COLUMN
     df, sins = set1(data)
+    return "set1", df, sins, WALL_COLUMN
+
+
+def fastest_repeat(df: pd.DataFrame, column: str = TIMING_COLUMN) -> pd.DataFrame:
+    """One row per (point, sequence, replication, world): the world's fastest repeat of ``column``."""
+    keys = ["point", "sequence", "replication", "world_index"]
+    return df.groupby(keys, sort=True, observed=True).agg(**{column: (column, "min"), "clutter": ("clutter", "first")}
+                                                          ).reset_index()
+
+
+def claim_c10(data: dict) -> list[Comparison]:
+    """C10 (Tables 2-3, section 3.3): SINS takes more time per world than each static system.
+
+    From the timing run (D65): per clutter, the ratio of mean CPU times per world (each world's fastest
+    of its repeats), SINS / each static system, bootstrapped over the timing run's replications. Without
+    the timing run: set 1's wall times, labelled so (they move with the machine's load)."""
+    role, df, sins, column = c10_rows(data)
+    what = "CPU time (timing run)" if role == TIMING_ROLE else "wall time (set 1; no timing run)"
+    if role == TIMING_ROLE:
+        df = fastest_repeat(df, column)
     out = []
     for clutter in (0.15, 0.5):
         seq = sequence_of(df, clutter)
-        mine = world_matrix(df, seq, sins, "time_ms")
+        mine = world_matrix(df, seq, sins, column)
         for other in STATICS:
-            out.append(compare(f"{seq} time, sins / {other}", mine, world_matrix(df, seq, other, "time_ms"), "ratio",
+            out.append(compare(f"{seq} {what}, sins / {other}", mine, world_matrix(df, seq, other, column), "ratio",
                                "above", 1.0, "ratio"))
     return out
 
