@@ -149,6 +149,12 @@ estimators:
   # a virtual collision fails the world in the BARN score, as a collision ends a BARN trial
   barn_collision_fails: true
 
+# how the claims' verdicts are decided (D56)
+claims:
+  # the interval that decides: auto = the rule of D56 on the measured false-difference rates of the
+  # percentile bootstrap, BCa and Student's t; or name one of percentile, bca, t
+  interval: auto
+
 # per-step traces (position and parameters) for these world indices, as Parquet
 trace:
   worlds: []

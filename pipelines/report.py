@@ -21,12 +21,15 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
             from sins_cli.report.peers import build_peers_report as builder
         else:
             from sins_cli.report.paper import build_report as builder
-        return builder(results_dir, experiments, name, reports_dir=reports_dir)
+        if kind == "peers":
+            return builder(results_dir, experiments, name, reports_dir=reports_dir)
+        return builder(results_dir, experiments, name, reports_dir=reports_dir, interval=str(cfg.claims.interval))
 
     from sins_cli.report.cache import cached_report  # rebuilt only when its inputs or outputs changed (D53)
 
     return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
-                             settings={"report": kind, "estimators": dict(cfg.estimators)},
+                             settings={"report": kind, "estimators": dict(cfg.estimators),
+                                       "claims": dict(cfg.claims)},
                              fresh=bool(cfg.overwrite)))
 
 

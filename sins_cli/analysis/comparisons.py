@@ -7,13 +7,14 @@ by ``sins_cli.analysis.verdicts.verdict`` (sections 3.2-3.4 state every claim th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 
 from sins_cli.analysis import formatting
 from sins_cli.analysis.bootstrap import paired_bootstrap
+from sins_cli.analysis.intervals import METHODS, intervals
 from sins_cli.analysis.verdicts import criterion, verdict
 from sins_cli.analysis.worlds import aligned
 
@@ -31,6 +32,33 @@ class Comparison:
     verdict: str
     unit: str
     kind: str = "pp"  # how to print it: pp, ratio, pct, steps, worlds, n
+    # every method's interval over replications, (method, lo, hi) in METHODS' order (empty with one
+    # replication: the worlds' percentile bootstrap is the only interval), and the method lo/hi/verdict are of
+    intervals: tuple = ()
+    method: str = "percentile"
+    # the per-replication values compared (a, b; b None for a mean): the simulated nulls are built from them
+    values: tuple = ()
+
+    def interval(self, method: str) -> tuple[float, float]:
+        """(lo, hi) of one method (the decided interval when that method was not computed)."""
+        for m, lo, hi in self.intervals:
+            if m == method:
+                return lo, hi
+        return self.lo, self.hi
+
+
+def decided_by(c: Comparison, method: str) -> Comparison:
+    """The comparison with its interval and verdict from ``method`` (unchanged without intervals over
+    replications, or when it is already that method's)."""
+    if not c.intervals or method == c.method:
+        return c
+    if method not in METHODS:
+        raise ValueError(f"method: one of {', '.join(METHODS)}, got {method!r}")
+    from sins_cli.analysis.verdicts import margin_of
+
+    lo, hi = c.interval(method)
+    margin, side = margin_of(c.criterion)
+    return replace(c, lo=lo, hi=hi, verdict=verdict(lo, hi, margin, side), method=method)
 
 
 def describe(c: Comparison) -> str:
@@ -47,7 +75,22 @@ def compare(label: str, a: pd.DataFrame, b: pd.DataFrame | None, statistic: str,
     x, y = aligned(a, a if b is None else b)
     est, lo, hi, unit = paired_bootstrap(x, None if b is None else y, statistic, label)
     return Comparison(label, statistic, est, lo, hi, criterion(margin, test), verdict(lo, hi, margin, test), unit,
-                      kind)
+                      kind, *_over_replications(x, None if b is None else y, statistic, label))
+
+
+def _over_replications(x, y, statistic: str, label: str) -> tuple:
+    """(intervals, method, values) of replications x worlds matrices (nothing with one replication)."""
+    x = np.asarray(x, float)
+    if x.ndim == 1:
+        ma, mb = x, (None if y is None else np.asarray(y, float))
+    else:
+        if x.shape[0] < 2:
+            return (), "percentile", ()
+        ma, mb = x.mean(axis=1), (None if y is None else np.asarray(y, float).mean(axis=1))
+    if len(ma) < 2:
+        return (), "percentile", ()
+    got = intervals(ma, mb, statistic, label)
+    return tuple((m, *got[m]) for m in METHODS), "percentile", (ma, mb)
 
 
 def replication_compare(label: str, values, statistic: str, test: str, margin: float, kind: str) -> Comparison:
@@ -58,4 +101,4 @@ def replication_compare(label: str, values, statistic: str, test: str, margin: f
     if len(v) < 2:
         unit = "needs >= 2 replications (world order cannot be resampled)"
     return Comparison(label, statistic, est, lo, hi, criterion(margin, test), verdict(lo, hi, margin, test), unit,
-                      kind)
+                      kind, *_over_replications(v, None, "mean", label))

@@ -205,6 +205,14 @@ class EstimatorsConfig:
 
 
 @dataclass
+class ClaimsConfig:
+    """How the claims' verdicts are decided (sections 3.2-3.4, D56)."""
+
+    interval: str = key("the interval that decides every claim's verdict: auto = D56's rule on the measured "
+                        "false-difference rates; percentile, bca or t names one", choices=("auto", "percentile", "bca", "t"))
+
+
+@dataclass
 class TraceConfig:
     """Per-step traces (position and parameters), stored as Parquet."""
 
@@ -337,6 +345,7 @@ class SinsConfig:
     lm: MomentumSettings = part(MomentumSettings, "Learning Momentum, a peer of SINS (D45)")
     bandit: BanditSettings = part(BanditSettings, "a contextual bandit, a peer of SINS (D46)")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
+    claims: ClaimsConfig = part(ClaimsConfig, "how the claims are decided")
     trace: TraceConfig = part(TraceConfig, "per-step traces")
     world: WorldConfig = part(WorldConfig, "random worlds, section 3.1")
     robot: RobotConfig = part(RobotConfig, "the robot, section 2.2")

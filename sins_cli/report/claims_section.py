@@ -15,24 +15,34 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.analysis import claims as C
+from sins_cli.analysis import deciding as D
 from sins_cli.analysis import controls as K
 from sins_cli.analysis import evidence as E
 from sins_cli.analysis import tolerances
 from sins_cli.analysis.bootstrap import BOOTSTRAP_RESAMPLES, CONFIDENCE, FEW_REPLICATIONS
 from sins_cli.analysis.comparisons import describe
+from sins_cli.analysis.intervals import AUTO, LABELS, METHODS, RATE_BOUND
 from sins_cli.analysis.verdicts import HOLDS, PLURAL, VERDICTS, verdict_counts
 from sins_cli.report.document import Document, prose
 from sins_cli.report.forest import fig_claims_forest
 from sins_cli.report.results import Results, write_csv
 
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
-                      "verdict"]
+                      "verdict", "method"] + [f"{m}_{end}" for m in METHODS for end in ("lo", "hi")]
 
 
-def claims_section(doc: Document, res: Results, tables: Path, figures: Path | None = None) -> list:
+def evaluate_decided(data: dict, interval: str = AUTO) -> tuple[list, D.Decision]:
+    """The claims with the verdicts of the interval D56's rule picks (or ``interval`` names), and the decision."""
+    first = C.evaluate(data)
+    decision = D.decide(first, data, interval)
+    return C.decided(first, decision.method, data), decision
+
+
+def claims_section(doc: Document, res: Results, tables: Path, figures: Path | None = None,
+                   interval: str = AUTO) -> list:
     """The claims at a glance (a forest plot in ``figures``, one line per claim), then the claims table
     (one row per claim), its comparisons, the controls and the verdict summary."""
-    claims = C.evaluate(res.by_role())
+    claims, decision = evaluate_decided(res.by_role(), interval)
     doc.h(2, "Claims")
     if figures is not None:
         f = fig_claims_forest(claims, figures)
@@ -56,6 +66,7 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
     notes = [f"{c.id}: {c.note}" for c in claims if c.note and c.comparisons]
     if notes:
         doc.ul(notes)
+    intervals_section(doc, decision, tables)
     found = controls_section(doc, res, tables)
     why_section(doc, claims, found, res)
     write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
@@ -63,10 +74,32 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
               tables / "claims.csv")
     write_csv(pd.DataFrame([{"claim": c.id, "comparison": comp.label, "statistic": comp.statistic,
                              "estimate": comp.estimate, "ci_lo": comp.lo, "ci_hi": comp.hi,
-                             "criterion": comp.criterion, "unit": comp.unit, "verdict": comp.verdict}
+                             "criterion": comp.criterion, "unit": comp.unit, "verdict": comp.verdict,
+                             "method": comp.method if comp.intervals else "percentile (worlds)",
+                             **{f"{m}_{end}": comp.interval(m)[i] if comp.intervals else float("nan")
+                                for m in METHODS for i, end in enumerate(("lo", "hi"))}}
                             for c in claims for comp in c.comparisons], columns=COMPARISON_COLUMNS),
               tables / "claim_comparisons.csv")
     return claims
+
+
+def intervals_section(doc: Document, decision: D.Decision, tables: Path) -> None:
+    """Each interval method's measured false-difference rate, and which decides (D56)."""
+    doc.h(3, "Which interval decides")
+    rates = decision.rates
+    per = rates["nulls"] // rates["comparisons"] if rates.get("comparisons") else 0
+    doc.p(prose("paper_intervals", comparisons=rates.get("comparisons", 0), per_comparison=per,
+                nulls=rates.get("nulls", 0), bound=f"{RATE_BOUND:.1%}",
+                twin_n=0 if decision.twin is None else len(decision.twin)))
+    t = decision.rows()
+    rows = [[r.label, pct(r.null_rate), f"{r.twin_differences} of {r.twin_comparisons}"
+             if r.twin_comparisons else "not run", "**yes**" if r.decides else ""] for r in t.itertuples()]
+    doc.table(["interval", "false-difference rate, simulated nulls", "twin: comparisons with a difference",
+               "decides"], rows, right={1, 2})
+    doc.p(f"**Decided by {LABELS[decision.method]}**: {decision.why}.")
+    write_csv(t, tables / "interval_rates.csv")
+    if decision.twin is not None:
+        write_csv(decision.twin, tables / "twin_comparisons.csv")
 
 
 def controls_section(doc: Document, res: Results, tables: Path) -> list:
@@ -88,6 +121,10 @@ def why_section(doc: Document, claims: list, found: list, res: Results) -> None:
     doc.h(3, "Why the claims that do not hold do not")
     doc.p(prose("paper_why"))
     doc.ul([f"**{cid}** ({verdict}): " + " ".join(lines) for cid, verdict, lines in items])
+
+
+def pct(x: float) -> str:
+    return "n/a" if x != x else f"{x:.1%}"
 
 
 def verdict_summary(claims: list, res: Results) -> str:

@@ -33,7 +33,7 @@ from sins_cli.model.simulate import PARAM_NAMES
 from sins_cli.report.claims_section import claims_section, tolerances_section
 from sins_cli.report.curves import fig6, fig9, fig10, fig_cumulative, fig_library_growth, fig_set2
 from sins_cli.report.document import Document, prose
-from sins_cli.report.results import (Results, load_results, open_report, paper_tables, safe_name,  # noqa: F401
+from sins_cli.report.results import (Results, load_results, open_report, paper_tables, role_of, safe_name,  # noqa: F401
                                      write_csv)
 from sins_cli.report.parallel import Pending
 from sins_cli.report.sample_runs import sample_figure_jobs
@@ -46,7 +46,7 @@ FIGURE_GROUPS = {"set1": "Experiment set 1 (Figures 2, 5, 6)", "set2": "Experime
                  "set3": "Experiment set 3 (Figure 9)", "set4": "Experiment set 4 (Figure 10)"}
 
 
-def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
+def build_report(results_dir, experiments, name, reports_dir="reports", interval: str = "auto") -> Path:
     """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results; returns report.md."""
     res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
     doc = Document(f"SINS re-implementation: report {name}")
@@ -55,12 +55,12 @@ def build_report(results_dir, experiments, name, reports_dir="reports") -> Path:
         doc.h(2, "Provenance")
         provenance_section(doc, res)
         write_task_tables(res, tables)
-        claims_section(doc, res, tables, figures)
+        claims_section(doc, res, tables, figures, interval)
         tables_section(doc, res, tables)
         finals = {e: final_estimators(res.frames[e]) for e in res.present()}
         figures_section(doc, drawn.results())
     doc.h(2, "Final estimators of every experiment")
-    for e in res.experiments:
+    for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
         if e in finals:
             write_csv(finals[e], tables / f"final_{safe_name(e)}.csv")
             final_table_section(doc, e, finals[e])
