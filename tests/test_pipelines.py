@@ -69,7 +69,8 @@ def test_task_count_matches_the_paper_grid(experiment, sequences, points, replic
 
 def test_paper_runs_the_four_sets_and_set4_is_one_sequence_of_both_clutters():
     cfg = compose_config([])
-    assert list(cfg.experiment.stages) == ["set1", "set2", "set3", "set4"]
+    stages = list(cfg.experiment.stages)
+    assert stages[:4] == ["set1", "set2", "set3", "set4"] and "timing" in stages[4:]  # the timing run after set 4
     ov = ["experiment=set4", "worlds=7"]
     t = plan_tasks(compose_config(ov), ov)[0]
     assert t.segments == [{"clutter": 0.15, "worlds": 7}, {"clutter": 0.5, "worlds": 7}] and t.n_worlds == 14
