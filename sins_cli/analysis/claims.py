@@ -33,12 +33,16 @@ from sins_cli.analysis.claims_set1 import (C12_AT_LEAST, C12_ESTIMATORS, c5_verd
                                            claim_c4, claim_c5, claim_c10, claim_c11, claim_c12)
 from sins_cli.analysis.claims_set2 import best_max_size, claim_c6, claim_c7
 from sins_cli.analysis.claims_set3_set4 import claim_c8, claim_c9
-from sins_cli.analysis.comparisons import describe
+from sins_cli.analysis.comparisons import decided_by, describe
 from sins_cli.analysis.tolerances import (COLLISION_SLACK, FAR_BETTER_SOLVED_PP, FAR_BETTER_STEPS_RATIO,
                                           LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_GAIN, LEARN_TOLERANCE,
                                           NO_LATER_GAIN, SOLVED_MARGIN_PP, STEPS_COMPARABLE, SWITCH_SOLVED_PCT)
 from sins_cli.analysis.verdicts import NOT_RUN, all_of
 from sins_cli.analysis.worlds import NotRun, sequence_of
+
+
+# how a claim's note names the interval that decided it (D56)
+OVER = {"percentile": "bootstrap over", "bca": "BCa bootstrap over", "t": "Student's t over"}
 
 
 @dataclass
@@ -110,15 +114,29 @@ CLAIMS = (
 )
 
 
-def evaluate_claim(cid: str, data: dict) -> Claim:
-    """One claim (by id), tested on ``data``."""
+def evaluate_claim(cid: str, data: dict, method: str = "percentile") -> Claim:
+    """One claim (by id), tested on ``data``, its verdicts from ``method``'s intervals (D56)."""
     for entry in CLAIMS:
         if entry[0] == cid:
-            return _evaluate(entry, data)
+            return _evaluate(entry, data, method)
     raise KeyError(cid)
 
 
-def _evaluate(entry, data: dict) -> Claim:
+def decided(claims: list, method: str, data: dict) -> list:
+    """The claims with every comparison's interval and verdict from ``method`` (their bootstrap is not
+    recomputed: every comparison carries all methods' intervals)."""
+    entries = {e[0]: e for e in CLAIMS}
+    out = []
+    for c in claims:
+        if not c.comparisons:
+            out.append(c)
+            continue
+        fresh = Claim(c.id, c.text, c.experiment, c.quantity, c.test)
+        out.append(_finish(entries[c.id], fresh, c.comparisons, method, data))
+    return out
+
+
+def _evaluate(entry, data: dict, method: str = "percentile") -> Claim:
     cid, exp, text, quantity, test, fn, combine = entry
     claim = Claim(cid, text, exp, quantity, test)
     try:
@@ -127,11 +145,17 @@ def _evaluate(entry, data: dict) -> Claim:
         claim.verdict = NOT_RUN
         claim.note = str(exc)
         return claim
+    return _finish(entry, claim, parts, method, data)
+
+
+def _finish(entry, claim: Claim, parts: list, method: str, data: dict) -> Claim:
+    cid, combine = entry[0], entry[6]
+    parts = [decided_by(c, method) for c in parts]
     claim.comparisons = parts
     claim.verdict = combine([c.verdict for c in parts])
     claim.ours = "; ".join(describe(c) for c in parts)
     units = sorted({c.unit for c in parts})
-    claim.note = "bootstrap over " + ", ".join(units)
+    claim.note = OVER.get(method, "bootstrap over") + " " + ", ".join(units)
     if cid == "C12":
         per = c12_estimator_verdicts([c.verdict for c in parts])
         claim.note += "; per estimator: " + ", ".join(f"{n} {v}" for (n, _), v in zip(C12_ESTIMATORS, per))
@@ -145,8 +169,9 @@ def _evaluate(entry, data: dict) -> Claim:
     return claim
 
 
-def evaluate(data: dict) -> list[Claim]:
-    """Every claim, tested on ``data`` (experiment name -> result rows; missing or empty = not run)."""
-    return [_evaluate(entry, data) for entry in CLAIMS]
+def evaluate(data: dict, method: str = "percentile") -> list[Claim]:
+    """Every claim, tested on ``data`` (experiment name -> result rows; missing or empty = not run), its
+    verdicts from ``method``'s intervals (D56: ``sins_cli.analysis.deciding`` picks it)."""
+    return [_evaluate(entry, data, method) for entry in CLAIMS]
 
 
