@@ -12,9 +12,17 @@ the true shortest path (``shortest_distance``) at full speed (``with_reference``
 
 Controls (``controls``), known answers the test must give before it decides anything:
 
-- ``self``: every system against itself gives no clear difference in every estimator;
-- ``worse`` / ``better``: SINS against a copy of itself made worse (better) by a constant in
-  every replication must come out better (worse): the direction of each estimator is right;
+- the *direction controls* (``HAND_CONTROLS``, D60), written by hand per estimator and blind to
+  ``DIRECTION``: SINS's real per-replication values in the world set against a copy of them moved
+  by a known amount in a known direction (one more virtual collision per world, 5 points fewer
+  worlds solved, 1.2 x the steps, ..., and their mirrors). Each states literally the verdict its
+  copy must get against SINS (``worse`` for a copy made worse), and the copy is judged by the
+  comparison under test (``compare_values``, which reads ``DIRECTION``), so a wrong direction of
+  any estimator fails its controls. A control is made only where its copy differs from SINS in
+  every replication (a clipped shift that leaves a replication unchanged is no known answer);
+- ``self (passes by construction)``, not evidence: every system against itself, a difference of
+  exactly 0, which no direction can turn into a difference; kept as a check of the plumbing and
+  counted apart from the controls that could fail (``can_fail`` False);
 - ``twin`` (a calibration at the real number of replications): SINS against ``sins_twin``,
   SINS again on the same worlds with its own random stream, a system that differs from SINS in
   nothing but chance; the share of its comparisons that report a difference is the test's
@@ -127,52 +135,81 @@ def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, b
     return pd.DataFrame(rows)
 
 
+# The direction controls, written by hand and blind to DIRECTION (D60): (estimator, control, the copy of SINS's
+# per-replication values, the verdict that copy must get against SINS). The copy is judged by compare_values.
+HAND_CONTROLS = (
+    ("avg_virtual_collisions", "one more virtual collision per world", lambda a: a + 1.0, "worse"),
+    ("avg_virtual_collisions", "one fewer virtual collision per world (clipped at 0)",
+     lambda a: np.maximum(a - 1.0, 0.0), "better"),
+    ("percent_solved", "5 points fewer worlds solved (clipped at 0)", lambda a: np.maximum(a - 5.0, 0.0), "worse"),
+    ("percent_solved", "5 points more worlds solved (clipped at 100)", lambda a: np.minimum(a + 5.0, 100.0),
+     "better"),
+    ("avg_steps", "1.2 x the steps", lambda a: a * 1.2, "worse"),
+    ("avg_steps", "the steps / 1.2", lambda a: a / 1.2, "better"),
+    ("avg_distance", "1.2 x the distance", lambda a: a * 1.2, "worse"),
+    ("avg_distance", "the distance / 1.2", lambda a: a / 1.2, "better"),
+    ("avg_actual_optimal", "1.2 x actual/optimal", lambda a: a * 1.2, "worse"),
+    ("avg_actual_optimal", "actual/optimal / 1.2", lambda a: a / 1.2, "better"),
+    ("avg_time_ms", "1.2 x the time per world", lambda a: a * 1.2, "worse"),
+    ("avg_time_ms", "the time per world / 1.2", lambda a: a / 1.2, "better"),
+    ("barn_score", "a BARN score 0.05 lower (clipped at 0)", lambda a: np.maximum(a - 0.05, 0.0), "worse"),
+)
+SELF = "self (passes by construction)"  # a system against itself: a difference of exactly 0
+
+
 def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins",
              method: str = "bootstrap") -> pd.DataFrame:
     """The known-answer controls of the comparison on this world set (module docstring)."""
     systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
     rows = []
 
-    def add(control, system, e, a, b, expected):
+    def add(control, system, e, a, b, expected, can_fail):
         c = compare_values(a, b, e, f"peers control {control} {world_set} {e} {system}", method)
         rows.append({"world_set": world_set, "control": control, "system": system, "estimator": e,
                      "expected": expected, "method": method, "verdict": c["verdict"], "lo": c["lo"], "hi": c["hi"],
                      "t_lo": c["t_lo"], "t_hi": c["t_hi"],
-                     "passed": c["verdict"] == expected})
+                     "passed": c["verdict"] == expected, "can_fail": can_fail})
 
     for s in systems:
         for e in estimators:
             v = _values(reps, sequence, s, e)
             if len(v) and not v.isna().any():
-                add("self", s, e, v, v, UNCLEAR)
+                add(SELF, s, e, v, v, UNCLEAR, False)
     if base in systems:
         for e in estimators:
             a = _values(reps, sequence, base, e)
             if a.isna().any() or len(a) == 0:
                 continue
-            delta = max(float(a.abs().max()), 1.0)  # more than any replication's own spread
-            add("worse", base, e, a, a - DIRECTION[e] * delta, BETTER)
-            add("better", base, e, a, a + DIRECTION[e] * delta, WORSE)
+            for estimator, control, copy_of, expected in HAND_CONTROLS:
+                if estimator != e:
+                    continue
+                copy = pd.Series(copy_of(a.to_numpy(float)), index=a.index)
+                if (copy.to_numpy() != a.to_numpy(float)).all():  # a real shift in every replication
+                    add(control, base, e, copy, a, expected, True)
             twin = TWINS.get(base)
             if twin and twin in set(reps.loc[reps["sequence"] == sequence, "system"]):
-                add("twin", base, e, a, _values(reps, sequence, twin, e), UNCLEAR)
+                add("twin", base, e, a, _values(reps, sequence, twin, e), UNCLEAR, False)
     return pd.DataFrame(rows)
 
 
 def control_summary(table: pd.DataFrame) -> dict:
-    """Pass/fail counts of the controls that must pass, and the calibration's false-difference rate."""
+    """Pass/fail counts of the controls that must pass (all, and those that could fail), and the
+    calibration's false-difference rate."""
     if table.empty:
-        return {"passed": 0, "total": 0, "twin_differences": 0, "twin_total": 0, "twin_rate": float("nan"),
+        return {"passed": 0, "total": 0, "could_fail": 0, "could_fail_passed": 0, "by_construction": 0,
+                "twin_differences": 0, "twin_total": 0, "twin_rate": float("nan"),
                 "twin_differences_t": 0, "twin_rate_t": float("nan")}
     must = table[table["control"] != "twin"]
+    real = must[must["can_fail"].astype(bool)]
     cal = table[table["control"] == "twin"]
     boot = [direction_verdict(r.lo, r.hi, DIRECTION[r.estimator]) for r in cal.itertuples()]
     t = [direction_verdict(r.t_lo, r.t_hi, DIRECTION[r.estimator]) for r in cal.itertuples()]
     diff, diff_t = sum(v in (BETTER, WORSE) for v in boot), sum(v in (BETTER, WORSE) for v in t)
     n = len(cal)
-    return {"passed": int(must["passed"].sum()), "total": int(len(must)), "twin_differences": diff,
-            "twin_total": n, "twin_rate": diff / n if n else float("nan"), "twin_differences_t": diff_t,
-            "twin_rate_t": diff_t / n if n else float("nan")}
+    return {"passed": int(must["passed"].sum()), "total": int(len(must)), "could_fail": int(len(real)),
+            "could_fail_passed": int(real["passed"].sum()), "by_construction": int(len(must) - len(real)),
+            "twin_differences": diff, "twin_total": n, "twin_rate": diff / n if n else float("nan"),
+            "twin_differences_t": diff_t, "twin_rate_t": diff_t / n if n else float("nan")}
 
 
 def choose_method(twin_rate: float) -> str:

@@ -28,7 +28,8 @@ from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task
 
 TITLES = {"peers_set1": "set-1 worlds", "peers_unseen_c30": "unseen: 30% clutter",
           "peers_unseen_large": "unseen: large world", "peers_unseen_small": "unseen: small obstacles"}
-PEER_COLORS = {**COLORS, "lm": "tab:purple", "bandit": "tab:brown", "bandit_nocontext": "tab:pink"}
+PEER_COLORS = {**COLORS, "lm": "tab:purple", "lm_staticH": "tab:olive", "bandit": "tab:brown",
+               "bandit_nocontext": "tab:pink"}
 SHORT_ALL = {**SHORT, BARN: "BARN score"}
 DECIMALS = {**formatting.DECIMALS, BARN: 3}
 
@@ -126,10 +127,12 @@ def controls_section(doc: Document, ctrl: pd.DataFrame, method: str) -> None:
     decides = (f"the claims' bootstrap decides (its rate is at most {TWIN_RATE_MAX:.0%})" if method == "bootstrap"
                else f"the bootstrap's rate is above {TWIN_RATE_MAX:.0%}, so the Student-t interval of the paired "
                     "differences decides below; the bootstrap's CI stays in `tables/comparisons.csv`")
-    doc.p(prose("peers_controls", passed=s["passed"], total=s["total"], diff=s["twin_differences"],
+    doc.p(prose("peers_controls", could_fail=s["could_fail"], could_fail_passed=s["could_fail_passed"],
+                by_construction=s["by_construction"], self_passed=s["passed"] - s["could_fail_passed"],
+                passed=s["passed"], total=s["total"], diff=s["twin_differences"],
                 n=s["twin_total"], rate=_pct(s["twin_rate"]), diff_t=s["twin_differences_t"],
                 rate_t=_pct(s["twin_rate_t"]), decides=decides) + _twin_time_note(ctrl))
-    failed = ctrl[(ctrl["control"] != "twin") & ~ctrl["passed"]]
+    failed = ctrl[(ctrl["control"] != "twin") & ~ctrl["passed"].astype(bool)]
     if len(failed):
         doc.p("Failed controls (the comparisons below are not to be trusted until these pass):")
         doc.table(["world set", "control", "system", "estimator", "expected", "verdict"],
