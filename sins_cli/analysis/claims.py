@@ -31,11 +31,11 @@ from dataclasses import dataclass, field
 from sins_cli.analysis.claims_set1 import (C12_AT_LEAST, C12_ESTIMATORS, c5_verdict, c11_verdict,
                                            c12_estimator_verdicts, c12_verdict, claim_c1, claim_c2, claim_c3,
                                            claim_c4, claim_c5, claim_c10, claim_c11, claim_c12)
-from sins_cli.analysis.claims_set2 import best_max_size, claim_c6, claim_c7
+from sins_cli.analysis.claims_set2 import best_max_size, c6_reference, claim_c6, claim_c7
 from sins_cli.analysis.claims_set3_set4 import claim_c8, claim_c9
 from sins_cli.analysis.comparisons import decided_by, describe
 from sins_cli.analysis.tolerances import (COLLISION_SLACK, FAR_BETTER_SOLVED_PP, FAR_BETTER_STEPS_RATIO,
-                                          LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_GAIN, LEARN_TOLERANCE,
+                                          LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_FIRST, LEARN_GAIN, LEARN_TOLERANCE,
                                           NO_LATER_GAIN, SOLVED_MARGIN_PP, STEPS_COMPARABLE, SWITCH_SOLVED_PCT)
 from sins_cli.analysis.verdicts import NOT_RUN, all_of
 from sins_cli.analysis.worlds import NotRun, sequence_of
@@ -81,11 +81,13 @@ CLAIMS = (
      f"{FAR_BETTER_STEPS_RATIO:g}; both clutters", claim_c5, c5_verdict),
     ("C6", "set2", "With 10-20 cases SINS learns within about 40 worlds; 30-40 cases learn slower with no later "
      "gain.",
-     f"ratios of median steps per replication: start (worlds 0-{LEARN_EARLY - 1}) / settled (world "
-     f"{LEARN_ABOUT_WORLDS} on); worlds {LEARN_ABOUT_WORLDS}-119 / 120-199; excess of the first "
-     f"{LEARN_ABOUT_WORLDS} worlds and final level, (30-40) / (10-20) cases",
+     f"gain over the frozen learner (its steps / the group's, per world; the median of a window) per replication: "
+     f"worlds {LEARN_ABOUT_WORLDS} on; their last / first half; early share of the settled gain, worlds "
+     f"0-{LEARN_FIRST - 1}, {LEARN_FIRST}-{LEARN_EARLY - 1}, {LEARN_EARLY}-{LEARN_ABOUT_WORLDS - 1}; final gain, "
+     f"(30-40) / (10-20) cases",
      f"10-20 cases learn: CI lower bound > {1 + LEARN_GAIN:g}; settled: CI upper bound < {1 + LEARN_TOLERANCE:g}; "
-     f"30-40 slower: CI lower bound > 1; final level ratio CI lower bound > {1 - NO_LATER_GAIN:g}; both clutters",
+     f"30-40 slower: early share ratio CI upper bound < 1; no later gain: final gain ratio CI upper bound < "
+     f"{1 + NO_LATER_GAIN:g}; both clutters",
      claim_c6, all_of),
     ("C7", "set2", "Max-size 5 is best at 15% clutter, max-size 15 best at 50%.",
      "average steps per max_size (averaged over max_cases), target minus each other size",
@@ -159,6 +161,9 @@ def _finish(entry, claim: Claim, parts: list, method: str, data: dict) -> Claim:
     if cid == "C12":
         per = c12_estimator_verdicts([c.verdict for c in parts])
         claim.note += "; per estimator: " + ", ".join(f"{n} {v}" for (n, _), v in zip(C12_ESTIMATORS, per))
+    if cid == "C6":
+        ref = c6_reference(data["set2"])
+        claim.note += f"; reference: {ref}" + ("" if ref != "staticH" else " (no sins_frozen point: its parameters)")
     if cid == "C7":
         notes = []
         for clutter in (0.15, 0.5):

@@ -1,8 +1,10 @@
 """The claims of experiment set 2 (Figures 7-8, section 3.4): C6 (learning speed) and C7 (max-size).
 
-C6 reads learning curves: the steps per world, averaged over the grid points of a group
-of max-cases, compared between windows of worlds by their medians per replication and
-bootstrapped over replications (world order matters, so worlds are never resampled).
+C6 reads learning curves against the frozen learner (``sins_frozen``, SINS with learning off, on
+the same worlds of each replication; decision D62): the gain of a world is the frozen learner's
+steps / the group's steps, the gain of a window of worlds is the median of its worlds' gains, and
+every statistic is one value per replication, bootstrapped over replications (world order matters,
+so worlds are never resampled).
 """
 
 from __future__ import annotations
@@ -11,84 +13,93 @@ import numpy as np
 import pandas as pd
 
 from sins_cli.analysis.comparisons import Comparison, compare, replication_compare
-from sins_cli.analysis.tolerances import (LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_GAIN, LEARN_TOLERANCE,
+from sins_cli.analysis.tolerances import (LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_FIRST, LEARN_GAIN, LEARN_TOLERANCE,
                                           NO_LATER_GAIN)
-from sins_cli.analysis.worlds import NotRun, aligned, need, sequence_of, sins_grid, world_matrix
+from sins_cli.analysis.worlds import NotRun, aligned, frozen_points, need, sequence_of, sins_grid, world_matrix
+
+EARLY = ("first", "early", "before40")  # the windows before world 40, in order
 
 
 def _median(m: np.ndarray, start: int, stop: int) -> np.ndarray:
-    """Per replication, the median steps of worlds start .. stop-1 (robust to the unsolved worlds'
+    """Per replication, the median of worlds start .. stop-1 (robust to the unsolved worlds'
     1000-step outliers, which percent solved counts separately)."""
     return np.median(np.asarray(m, float)[..., start:stop], axis=-1)
 
 
 def learn_windows(n: int) -> dict:
-    """The windows of a learning curve of n worlds: start, settled (from world 40), and the settled
-    part's two halves (n = 200: 0-19, 40-199, 40-119, 120-199)."""
+    """The windows of a learning curve of n worlds (n = 200: 0-4, 5-19, 20-39, 40-199 and its halves
+    40-119, 120-199; the start 0-19 and the first 40 worlds of D37's statistics)."""
     if n < 2 * LEARN_ABOUT_WORLDS:
         raise NotRun(f"set2 has fewer than {2 * LEARN_ABOUT_WORLDS} worlds")
     half = (LEARN_ABOUT_WORLDS + n) // 2
-    return {"start": (0, LEARN_EARLY), "first40": (0, LEARN_ABOUT_WORLDS), "settled": (LEARN_ABOUT_WORLDS, n),
-            "mid": (LEARN_ABOUT_WORLDS, half), "late": (half, n)}
+    return {"first": (0, LEARN_FIRST), "early": (LEARN_FIRST, LEARN_EARLY), "before40": (LEARN_EARLY,
+            LEARN_ABOUT_WORLDS), "settled": (LEARN_ABOUT_WORLDS, n), "mid": (LEARN_ABOUT_WORLDS, half),
+            "late": (half, n), "start": (0, LEARN_EARLY), "first40": (0, LEARN_ABOUT_WORLDS)}
 
 
+def window_gain(gain: np.ndarray, window: str) -> np.ndarray:
+    """Per replication: the median of the per-world gains (reference / learner steps) of a window."""
+    return _median(gain, *learn_windows(gain.shape[-1])[window])
+
+
+def early_share(gain: np.ndarray) -> np.ndarray:
+    """Per replication: the settled gain reached over worlds 0-39, averaged over worlds,
+    (5 g(0-4) + 15 g(5-19) + 20 g(20-39)) / (40 g(40-199)); 1 = settled from world 0."""
+    w = learn_windows(gain.shape[-1])
+    total = sum((w[k][1] - w[k][0]) * window_gain(gain, k) for k in EARLY)
+    return total / (LEARN_ABOUT_WORLDS * window_gain(gain, "settled"))
+
+
+# D37's statistics of one curve alone (no reference): kept to show what they read
 def learning_gain(m: np.ndarray) -> np.ndarray:
-    """Per replication: median steps of the start / of the settled worlds (> 1: fewer steps later)."""
-    w = learn_windows(m.shape[-1])
-    return _median(m, *w["start"]) / _median(m, *w["settled"])
+    """Per replication: median steps of worlds 0-19 / of worlds 40 on."""
+    return _median(m, *learn_windows(m.shape[-1])["start"]) / _median(m, *learn_windows(m.shape[-1])["settled"])
 
 
 def later_gain(m: np.ndarray) -> np.ndarray:
-    """Per replication: median steps of worlds 40-119 / 120-199 (> 1: still improving after world 40)."""
+    """Per replication: median steps of worlds 40-119 / 120-199."""
     w = learn_windows(m.shape[-1])
     return _median(m, *w["mid"]) / _median(m, *w["late"])
 
 
 def start_excess(m: np.ndarray) -> np.ndarray:
-    """Per replication: median steps of the first 40 worlds / of the settled worlds (the slower a
-    learner, the more of its first 40 worlds are still above its settled level)."""
+    """Per replication: median steps of the first 40 worlds / of worlds 40 on."""
     w = learn_windows(m.shape[-1])
     return _median(m, *w["first40"]) / _median(m, *w["settled"])
-
-
-def final_level(m: np.ndarray) -> np.ndarray:
-    """Per replication: median steps of the last half of the settled worlds (120-199)."""
-    return _median(m, *learn_windows(m.shape[-1])["late"])
 
 
 def _span(w) -> str:
     return f"{w[0]}-{w[1] - 1}"
 
 
-def check_learns(label: str, m: np.ndarray) -> Comparison:
-    """'learns': the start takes clearly more steps than the settled worlds (CI lower bound > 1.1)."""
-    w = learn_windows(m.shape[-1])
-    return replication_compare(f"{label} learns: median steps, worlds {_span(w['start'])} / {_span(w['settled'])}",
-                               learning_gain(m), "ratio", "above", 1.0 + LEARN_GAIN, "ratio")
+def check_learns(label: str, gain: np.ndarray) -> Comparison:
+    """'learns': the settled worlds' gain over the frozen learner is clearly above 1 (CI lower bound > 1.1)."""
+    w = learn_windows(gain.shape[-1])
+    return replication_compare(f"{label} learns: gain over frozen, worlds {_span(w['settled'])}",
+                               window_gain(gain, "settled"), "ratio", "above", 1.0 + LEARN_GAIN, "ratio")
 
 
-def check_settled(label: str, m: np.ndarray) -> Comparison:
-    """'within about 40 worlds': no appreciable further gain after world 40 (CI upper bound < 1.1)."""
-    w = learn_windows(m.shape[-1])
-    return replication_compare(f"{label} settled by world {LEARN_ABOUT_WORLDS}: median steps, worlds "
-                               f"{_span(w['mid'])} / {_span(w['late'])}", later_gain(m), "ratio", "below",
-                               1.0 + LEARN_TOLERANCE, "ratio")
+def check_settled(label: str, gain: np.ndarray) -> Comparison:
+    """'within about 40 worlds': no later window improves on world 40's gain (CI upper bound < 1.1)."""
+    w = learn_windows(gain.shape[-1])
+    return replication_compare(f"{label} settled by world {LEARN_ABOUT_WORLDS}: gain over frozen, worlds "
+                               f"{_span(w['late'])} / {_span(w['mid'])}", window_gain(gain, "late") /
+                               window_gain(gain, "mid"), "ratio", "below", 1.0 + LEARN_TOLERANCE, "ratio")
 
 
 def check_slower(label: str, slow: np.ndarray, fast: np.ndarray) -> Comparison:
-    """'learn slower': more excess over the first 40 worlds than the fast group (ratio CI lower bound > 1)."""
-    w = learn_windows(fast.shape[-1])
-    return replication_compare(f"{label} learn slower: excess of worlds {_span(w['first40'])} over "
-                               f"{_span(w['settled'])}, (30-40) / (10-20) cases", start_excess(slow) /
-                               start_excess(fast), "ratio", "above", 1.0, "ratio")
+    """'learn slower': the slow group's early share of its settled gain is lower (ratio CI upper bound < 1)."""
+    return replication_compare(f"{label} 30-40 cases learn slower: early share of the settled gain, worlds "
+                               f"0-{LEARN_ABOUT_WORLDS - 1}, (30-40) / (10-20) cases", early_share(slow) /
+                               early_share(fast), "ratio", "below", 1.0, "ratio")
 
 
 def check_no_later_gain(label: str, slow: np.ndarray, fast: np.ndarray) -> Comparison:
-    """'no later gain': the slow group's final level is not clearly better (ratio CI lower bound > 0.9)."""
+    """'no later gain': the slow group ends with a gain not clearly above the fast group's (CI upper bound < 1.1)."""
     w = learn_windows(fast.shape[-1])
-    return replication_compare(f"{label} final median steps (worlds {_span(w['late'])}), (30-40) / (10-20) cases",
-                               final_level(slow) / final_level(fast), "ratio", "above", 1.0 - NO_LATER_GAIN,
-                               "ratio")
+    return replication_compare(f"{label} no later gain: gain over frozen, worlds {_span(w['late'])}, (30-40) / "
+                               f"(10-20) cases", window_gain(slow, "late") / window_gain(fast, "late"), "ratio",
+                               "below", 1.0 + NO_LATER_GAIN, "ratio")
 
 
 def c6_groups(df: pd.DataFrame) -> tuple[list, list]:
@@ -101,22 +112,39 @@ def c6_groups(df: pd.DataFrame) -> tuple[list, list]:
     return fast, slow
 
 
+def c6_reference(df: pd.DataFrame) -> str:
+    """The frozen learner's point, else staticH (the frozen learner keeps staticH's parameters, D38)."""
+    frozen = frozen_points(df)
+    if frozen:
+        return frozen[0]
+    if not (df["point"] == "staticH").any():
+        raise NotRun("set2 lacks sins_frozen and staticH")
+    return "staticH"
+
+
+def c6_gains(df: pd.DataFrame, seq: str, points) -> np.ndarray:
+    """Replications x worlds: the reference's steps / the points' mean steps, world by world."""
+    ref, mine = aligned(world_matrix(df, seq, c6_reference(df), "steps"), world_matrix(df, seq, points, "steps"))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(mine > 0, ref / np.where(mine > 0, mine, 1.0), np.nan)
+
+
 def claim_c6(data: dict) -> list[Comparison]:
     """C6 (set 2, Figs 7-8): 10-20 cases learn within about 40 worlds; 30-40 learn slower, no later gain.
 
-    Learning curves are the steps per world averaged over the grid points of a
-    group (max_cases in {10, 20} or {30, 40}, every max_size); each statistic is
-    a ratio of window medians per replication, bootstrapped over replications.
-    Per clutter: the fast group learns and is settled by world 40, the slow group
-    has the larger excess over its first 40 worlds and a final level not clearly
-    below the fast group's.
+    Per clutter (D62), with gains over the frozen learner: the 10-20 cases learn (gain of worlds
+    40 on > 1.1) and are settled by world 40 (gain of the last half of worlds 40 on / of the first
+    half < 1.1); the 30-40 cases reach a lower share of their settled gain over worlds 0-39 and end
+    with a gain not 10% above the 10-20 cases'.
     """
     df = need(data, "set2")
     fast, slow = c6_groups(df)
     out = []
     for clutter in (0.15, 0.5):
         seq = sequence_of(df, clutter)
-        a, b = aligned(world_matrix(df, seq, fast, "steps"), world_matrix(df, seq, slow, "steps"))
+        a, b = c6_gains(df, seq, fast), c6_gains(df, seq, slow)
+        n = min(a.shape[1], b.shape[1])
+        a, b = a[:, :n], b[:, :n]
         out += [check_learns(f"{seq} 10-20 cases", a), check_settled(f"{seq} 10-20 cases", a),
                 check_slower(seq, b, a), check_no_later_gain(seq, b, a)]
     return out

@@ -14,6 +14,7 @@ SOLVED_MARGIN_PP = 2.0
 STEPS_COMPARABLE = 0.10
 FAR_BETTER_SOLVED_PP = 5.0
 FAR_BETTER_STEPS_RATIO = 0.80
+LEARN_FIRST = 5
 LEARN_EARLY = 20
 LEARN_ABOUT_WORLDS = 40
 LEARN_GAIN = 0.10
@@ -32,11 +33,14 @@ REASONS = {
     "STEPS_COMPARABLE": "'comparable steps' = at most 10% more steps (Table 2: sins 68.9 vs static15 69.1)",
     "FAR_BETTER_SOLVED_PP": "'far better' in solved worlds = more than 5 points (Table 3: sins 100 vs staticH 82)",
     "FAR_BETTER_STEPS_RATIO": "'far better' in steps = at least 20% fewer (Table 2: 68.9 vs 108.5 steps, 36% fewer)",
-    "LEARN_EARLY": "C6: the start of a learning curve = worlds 0-19 (a tenth of the paper's 200 worlds)",
-    "LEARN_ABOUT_WORLDS": "C6: the paper's 'about 40 worlds' (section 3.4): the settled level is worlds 40 to the end",
-    "LEARN_GAIN": "C6 'learns' = the median start world takes over 10% more steps than the median settled world",
-    "LEARN_TOLERANCE": "C6 'within about 40 worlds' = worlds 40-119 at most 10% above 120-199 (no further gain)",
-    "NO_LATER_GAIN": "C6 'no later gain' = 30-40 cases end (worlds 120-199) with at most 10% fewer steps than 10-20",
+    "LEARN_FIRST": "C6: the first window of a learning curve, worlds 0-4 (a learner settling in 2-4 worlds shows here)",
+    "LEARN_EARLY": "C6: the second window, worlds 5-19, and the third, 20-39 (D62)",
+    "LEARN_ABOUT_WORLDS": "C6: the paper's 'about 40 worlds' (section 3.4): the settled gain is worlds 40 to the end",
+    "LEARN_GAIN": "C6 'learns' = the settled worlds take at least 10% fewer steps than the frozen learner "
+                  "(C1's 'comparable' is 10%: the gain is more than comparable)",
+    "LEARN_TOLERANCE": "C6 'within about 40 worlds' = the gain of worlds 120-199 at most 10% above 40-119's "
+                       "(no later window improves on world 40's)",
+    "NO_LATER_GAIN": "C6 'no later gain' = 30-40 cases end (worlds 120-199) with a gain at most 10% above 10-20's",
     "COLLISION_SLACK": "C12 'as good' in collisions = at most 10% more plus 0.1 per world (1 in 10 worlds): "
                        "a system with almost none is as good as one with none",
     "SWITCH_SOLVED_PCT": "'continued to solve 100%' = at least 97% (6 failures in 200 worlds)",
