@@ -23,35 +23,54 @@ REPS, N = 4, 200
 
 
 def _curve(kind: str, rng, n=N) -> np.ndarray:
-    """Steps per world, replications x worlds: flat noise, or a learner decaying to 100 steps."""
+    """Steps per world, replications x worlds: flat noise, or a learner falling from 3x to 100 steps."""
     noise = rng.lognormal(0.0, 0.25, size=(REPS, n))
     i = np.arange(n)
-    level = {"flat": 100.0 + 0 * i, "fast": 100.0 * (1 + 2.0 * np.exp(-i / 6.0)),
-             "slow": 100.0 * (1 + 2.0 * np.exp(-i / 25.0)), "late": 100.0 * (1 + 1.0 * np.exp(-i / 120.0))}[kind]
+    level = {"flat": 100.0 + 0 * i, "fast": 100.0 * (1 + 2.0 * np.exp(-i / 1.0)),
+             "slow": 100.0 * (1 + 2.0 * np.exp(-i / 10.0)), "late": 100.0 * (1 + 2.0 * np.exp(-i / 80.0))}[kind]
     return level * noise
 
 
-def test_learning_test_rejects_a_flat_noisy_curve_and_detects_a_decaying_one():
+def _gain(kind: str, rng, frozen=150.0) -> np.ndarray:
+    """Per-world gains over a frozen learner at a flat 150 steps (its own noise)."""
+    return frozen * rng.lognormal(0.0, 0.1, size=(REPS, N)) / _curve(kind, rng)
+
+
+def test_learning_test_against_the_frozen_learner():
     rng = np.random.default_rng(11)
-    flat, fast = _curve("flat", rng), _curve("fast", rng)
-    assert L.check_learns("flat", flat).verdict != "holds"
-    assert L.check_learns("fast", fast).verdict == "holds"
+    fast, flat = _gain("fast", rng), _gain("flat", rng, frozen=100.0)
+    assert L.check_learns("fast", fast).verdict == "holds"  # settled at 100 steps against 150: a gain of 1.5
+    assert L.check_learns("flat", flat).verdict == "does not hold"  # the frozen learner's own level
     assert L.check_settled("fast", fast).verdict == "holds"
+    assert L.check_settled("flat", flat).verdict == "holds"  # a flat curve gains nothing after world 40
     # a curve still falling after world 40 is not "settled by world 40"
-    assert L.check_settled("late", _curve("late", rng)).verdict == "does not hold"
+    assert L.check_settled("late", _gain("late", rng, frozen=200.0)).verdict == "does not hold"
+    # a learner that settles within 2 worlds learns: D37's own-curve ratio could not see it (about 1.0)
+    assert abs(float(np.mean(L.learning_gain(_curve("fast", rng)))) - 1.0) < 0.1
     # one replication: world order cannot be resampled
     assert L.check_learns("one", fast[:1]).verdict == "inconclusive"
 
 
 def test_slower_and_no_later_gain():
     rng = np.random.default_rng(12)
-    fast, slow = _curve("fast", rng), _curve("slow", rng)
+    fast, slow = _gain("fast", rng), _gain("slow", rng)
     assert L.check_slower("x", slow, fast).verdict == "holds"
+    assert L.check_slower("x", fast, slow).verdict == "does not hold"
     assert L.check_slower("x", fast, fast).verdict == "does not hold"  # identical: ratio exactly 1
     assert L.check_no_later_gain("x", slow, fast).verdict == "holds"
-    assert L.check_no_later_gain("x", 0.5 * fast, fast).verdict == "does not hold"
+    assert L.check_no_later_gain("x", 2.0 * fast, fast).verdict == "does not hold"
     with pytest.raises(W.NotRun):
-        L.learning_gain(fast[:, :60])
+        L.learn_windows(60)
+
+
+def test_early_share_of_a_step_learner():
+    """Gain 1 before world k, 2 from k: the share of the settled gain over worlds 0-39, by hand."""
+    for k, share in ((0, 1.0), (2, 1.0), (10, (5 * 1 + 15 * 2 + 20 * 2) / 80), (30, (5 + 15 + 20 * 1.5) / 80)):
+        g = np.where(np.arange(N) < k, 1.0, 2.0)[None, :].repeat(2, axis=0)
+        assert np.allclose(L.early_share(g), share), k
+    g = np.where(np.arange(N) < 30, 1.0, 2.0)[None, :].repeat(2, axis=0)
+    assert L.window_gain(g, "before40").tolist() == [1.5, 1.5]  # 10 worlds at 1, 10 at 2: the median on the step
+    assert L.window_gain(g, "settled").tolist() == [2.0, 2.0]
 
 
 def _set1_frame(levels: dict, worlds=30, reps=3) -> pd.DataFrame:
@@ -119,19 +138,23 @@ def test_frozen_point_is_not_a_grid_point(data):
 def test_every_claim_passes_its_controls_on_synthetic_results(data):
     found = K.run_controls(data)
     t = K.table(found)
-    assert list(t.columns[:4]) == ["claim", "control", "expected", "verdict"]
+    assert list(t.columns) == ["claim", "control", "expected", "verdict", "passed", "shift_se", "detection_rate"]
     assert set(t["claim"]) == {f"C{i}" for i in range(1, 13)}
     assert set(t["expected"]) <= {"holds", "does not hold", "not holds"}
-    for row in t.itertuples():
+    # the synthetic rows solve a fixed share of worlds in every replication: no noise to size a shift by
+    unsized = t["control"].str.startswith("shifted by standard errors (") & (t["verdict"] == "not run")
+    for row in t[~unsized].itertuples():
         if row.expected == "not holds":
             assert row.verdict in ("does not hold", "inconclusive"), row
         else:
             assert row.verdict == row.expected, row
-    assert (t["passed"] == "yes").all()
-    # each claim has a control that must not hold
+    assert (t[~unsized]["passed"] == "yes").all()
+    # each claim has a control that must hold and one that must not
     for cid in t["claim"].unique():
-        assert (t[t["claim"] == cid]["expected"] != "holds").any(), cid
-    assert "passed all their controls; none failed" in K.summary(found)
+        mine = t[(t["claim"] == cid) & ~unsized]
+        assert (mine["expected"] == "holds").any() and (mine["expected"] != "holds").any(), cid
+    # with 3 replications the redrawn-replication rates are not measured
+    assert t["detection_rate"].isna().all()
 
 
 def test_a_broken_test_fails_its_control(data, monkeypatch):
@@ -139,6 +162,6 @@ def test_a_broken_test_fails_its_control(data, monkeypatch):
     always = lambda label, m: Comparison(label + " learns", "ratio", 2.0, 2.0, 2.0, "", "holds", "", "ratio")  # noqa
     monkeypatch.setattr(L, "check_learns", always)
     c6 = K.run_controls(data, ["C6"])
-    found = [c for c in c6 if "learning test" in c.control]
+    found = [c for c in c6 if c.control.startswith("learns") and c.expected != "holds"]
     assert found and all(c.passed == "no" for c in found)
     assert "C6 failed at least one" in K.summary(c6)

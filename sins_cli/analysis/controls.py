@@ -23,11 +23,13 @@ import pandas as pd
 
 from sins_cli.analysis import claims as C
 from sins_cli.analysis import worlds as W
+from sins_cli.analysis.claims_set1 import c10_rows
 from sins_cli.analysis.claims_set2 import c6_groups
-from sins_cli.analysis.tolerances import LEARN_EARLY
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN, all_of
 
 NOT_HOLDS = "not holds"
+DETECT_AT_LEAST = 0.90  # D64: a 3-SE shift is detected in at least 90% of redrawn replications
+FALSE_AT_MOST = 0.075   # D64 (D56's bound): a zero shift says holds in at most 7.5% of them
 EXPECTED = (HOLDS, FAILS, NOT_HOLDS)
 
 
@@ -37,6 +39,9 @@ class Control:
     control: str
     expected: str
     verdict: str = NOT_RUN
+    shift_se: float = float("nan")        # noisy shifted controls (D63): the shift, in standard errors
+    detection_rate: float = float("nan")  # and the share of redrawn replications whose test says holds (D64)
+    gated: bool = True                    # whether the rate must meet its bound (D64), or is only reported
 
     @property
     def passed(self) -> str:
@@ -44,6 +49,9 @@ class Control:
             return "not run"
         ok = (self.verdict in (FAILS, INCONCLUSIVE)) if self.expected == NOT_HOLDS else \
             self.verdict == self.expected
+        if self.gated and self.detection_rate == self.detection_rate:  # a gated rate must meet its bound (D64)
+            ok = ok and (self.detection_rate >= DETECT_AT_LEAST if self.expected == HOLDS else
+                         self.detection_rate <= FALSE_AT_MOST)
         return "yes" if ok else "no"
 
 
@@ -58,12 +66,21 @@ def _rows(df: pd.DataFrame, point: str) -> pd.DataFrame:
 
 def replace(df: pd.DataFrame, target: str, rows: pd.DataFrame) -> pd.DataFrame:
     """df with target's rows replaced by ``rows`` relabelled as target (its system name kept)."""
-    rows = rows.copy()
-    rows["point"] = target
-    if "system" in df.columns:
-        own = df.loc[df["point"] == target, "system"]
-        rows["system"] = own.iloc[0] if len(own) else target
-    return pd.concat([df[df["point"] != target], rows], ignore_index=True)
+    return replace_all(df, {target: rows})
+
+
+def replace_all(df: pd.DataFrame, new: dict) -> pd.DataFrame:
+    """df with each target point's rows replaced by new[target] relabelled as it (its system name kept),
+    in one copy of the frame."""
+    point = df["point"].to_numpy(object)
+    parts = [df[~np.isin(point, list(new))]]
+    for target, rows in new.items():
+        rows = rows.assign(point=target)
+        if "system" in df.columns:
+            own = df["system"].to_numpy(object)[point == target]
+            rows["system"] = own[0] if len(own) else target
+        parts.append(rows)
+    return pd.concat(parts, ignore_index=True)
 
 
 def scale(column: str, factor: float):
@@ -95,9 +112,8 @@ def chain(*fns):
 def copy_to(df: pd.DataFrame, targets, source: str, fn=None) -> pd.DataFrame:
     """Every target point := the source point's rows (transformed by fn)."""
     src = _rows(df, source)
-    for t in ([targets] if isinstance(targets, str) else targets):
-        df = replace(df, t, fn(src) if fn else src)
-    return df
+    src = fn(src) if fn else src
+    return replace_all(df, {t: src for t in ([targets] if isinstance(targets, str) else targets)})
 
 
 def _with(data: dict, role: str, df: pd.DataFrame) -> dict:
@@ -109,13 +125,12 @@ def _with(data: dict, role: str, df: pd.DataFrame) -> dict:
 # --- verdicts --------------------------------------------------------------------------------------------
 
 def claim_verdict(cid: str):
-    return lambda data: C.evaluate_claim(cid, data).verdict
+    return lambda claim: claim.verdict
 
 
 def part_verdict(cid: str, *words):
     """The verdict of the claim's comparisons whose label contains every word (all of them must hold)."""
-    def f(data):
-        claim = C.evaluate_claim(cid, data)
+    def f(claim):
         if claim.verdict == NOT_RUN:
             return NOT_RUN
         parts = [c.verdict for c in claim.comparisons if all(w in c.label for w in words)]
@@ -147,14 +162,21 @@ def _every_system_static15(extra=None):
     return build
 
 
-def _set1_time_twice_slowest(data):
-    """SINS := static15's rows with time 2 x the slowest static system's on each world."""
-    df, sins = W.set1(data)
+def _c10(fn):
+    """C10's rows (the timing run's, else set 1's: ``claims_set1.c10_rows``) with fn(rows, sins, column)."""
+    def build(data):
+        role, df, sins, column = c10_rows(data)
+        return _with(data, role, fn(df, sins, column))
+    return build
+
+
+def _time_twice_slowest(df, sins, column):
+    """SINS := static15's rows with time 2 x the slowest static system's on each world (every repeat)."""
     keys = ["sequence", "replication", "world_index"]
-    slowest = pd.concat([_rows(df, s)[keys + ["time_ms"]] for s in W.STATICS]).groupby(keys)["time_ms"].max()
+    slowest = pd.concat([_rows(df, s)[keys + [column]] for s in W.STATICS]).groupby(keys)[column].max()
     src = _rows(df, "static15").copy()
-    src["time_ms"] = 2.0 * slowest.reindex(pd.MultiIndex.from_frame(src[keys])).to_numpy()
-    return _with(data, "set1", replace(df, sins, src))
+    src[column] = 2.0 * slowest.reindex(pd.MultiIndex.from_frame(src[keys])).to_numpy()
+    return replace(df, sins, src)
 
 
 def _c6(fn):
@@ -165,31 +187,52 @@ def _c6(fn):
     return build
 
 
-def _spliced(df, fast, slow):
-    """A known learner: staticH's rows for worlds 0-19 (SINS's starting parameters), then static15's."""
-    early = LEARN_EARLY
-    h, s15 = _rows(df, "staticH"), _rows(df, "static15")
-    rows = pd.concat([h[h["world_index"] < early], s15[s15["world_index"] >= early]], ignore_index=True)
-    for p in fast:
-        df = replace(df, p, rows)
-    return df
+# C6's known learners (D62): staticH's rows (the frozen learner's parameters, D38) with steps x m(world)
+LEARNED = 0.7  # the settled level: 30% fewer steps than staticH, a gain of 1 / 0.7 = 1.43 over it
+LEARNERS = {
+    "settles at world 2": lambda w, n: np.where(w < 2, 1.0, LEARNED),
+    "settles at world 30": lambda w, n: np.where(w < 30, 1.0, LEARNED),
+    "never learns": lambda w, n: np.ones_like(w),
+    "keeps improving to the last world": lambda w, n: 1.0 - 0.5 * w / np.maximum(n - 1, 1),
+}
 
 
-def _decaying(r):
-    """static15's steps with a known decaying excess: x(1 + 2 exp(-world / 10)), +4% at world 40."""
-    return r.assign(steps=r["steps"].astype(float) * (1.0 + 2.0 * np.exp(-r["world_index"].to_numpy(float) / 10.0)))
+def learner(rows: pd.DataFrame, name: str) -> pd.DataFrame:
+    """A known learning curve built on real rows: their steps x m(world index within its sequence)."""
+    w = rows["world_index"].to_numpy(float)
+    n = rows.groupby("sequence")["world_index"].transform("max").to_numpy(float) + 1
+    return rows.assign(steps=rows["steps"].astype(float) * LEARNERS[name](w, n))
 
 
-def _slow_from_fast(fn=None):
-    """Each 30-40-cases point := the 10-20-cases point of the same max_size and rank (fn applied)."""
+def _c6_pair(fast_name: str, slow_name: str):
+    """10-20 cases := a known learner on staticH's rows, 30-40 cases := another."""
     def f(df, fast, slow):
-        grid = W.sins_grid(df)
-        for s in slow:
-            mc, ms, ci = grid[s]
-            twin = next(p for p in fast if grid[p][1:] == (ms, ci) and (grid[p][0] == 10) == (mc == 30))
-            df = replace(df, s, fn(_rows(df, twin)) if fn else _rows(df, twin))
-        return df
-    return f
+        base = _rows(df, "staticH")
+        rows = {k: learner(base, k) for k in {fast_name, slow_name}}
+        return replace_all(df, {**{p: rows[fast_name] for p in fast}, **{p: rows[slow_name] for p in slow}})
+    return _c6(f)
+
+
+# C6's parts (label words) and the known learner pairings: (10-20, 30-40) -> expected per part
+C6_PARTS = (("learns", ("10-20 cases learns",)), ("settled by world 40", ("settled by world",)),
+            ("30-40 learn slower", ("learn slower",)), ("no later gain", ("no later gain",)))
+C6_PAIRS = (
+    ("settles at world 2", "settles at world 30", (HOLDS, HOLDS, HOLDS, HOLDS)),
+    ("settles at world 30", "settles at world 2", (HOLDS, HOLDS, FAILS, HOLDS)),
+    ("never learns", "never learns", (FAILS, HOLDS, FAILS, HOLDS)),
+    ("keeps improving to the last world", "settles at world 2", (HOLDS, FAILS, FAILS, HOLDS)),
+    ("settles at world 2", "keeps improving to the last world", (HOLDS, HOLDS, HOLDS, FAILS)),
+)
+
+
+def _c6_controls():
+    out = []
+    for fast_name, slow_name, expected in C6_PAIRS:
+        build = _c6_pair(fast_name, slow_name)
+        for (part, words), exp in zip(C6_PARTS, expected):
+            out.append(("C6", f"{part}: 10-20 cases {fast_name}, 30-40 cases {slow_name} (staticH's rows x a known "
+                        "curve)", exp, build, part_verdict("C6", *words)))
+    return tuple(out)
 
 
 def _c7(target_factor=None):
@@ -199,9 +242,8 @@ def _c7(target_factor=None):
         df = W.need(data, "set2")
         grid = W.sins_grid(df)
         smallest = min(g[1] for g in grid.values())
-        for p, (mc, ms, ci) in grid.items():
-            if ms != smallest:
-                df = replace(df, p, _rows(df, next(q for q, g in grid.items() if g == (mc, smallest, ci))))
+        df = replace_all(df, {p: _rows(df, next(q for q, g in grid.items() if g == (mc, smallest, ci)))
+                              for p, (mc, ms, ci) in grid.items() if ms != smallest})
         if target_factor is not None:
             for clutter, target in ((0.15, 5), (0.5, 15)):
                 seq = W.sequence_of(df, clutter)
@@ -261,26 +303,14 @@ CONTROLS = (
     ("C4", "random := staticH", FAILS, _sins1(lambda df, s: copy_to(df, "random", "staticH")),
      claim_verdict("C4")),
     ("C4", "sins := random", FAILS, _sins1(lambda df, s: copy_to(df, s, "random")), claim_verdict("C4")),
+    ("C4", "sins := staticH; random := staticH with every world solved and 1.2x distance", HOLDS,
+     _sins1(lambda df, s: copy_to(copy_to(df, s, "staticH"), "random", "staticH",
+                                  chain(setv("solved", True), scale("distance", 1.2)))), claim_verdict("C4")),
     ("C5", "sins := staticH", FAILS, _sins1(lambda df, s: copy_to(df, s, "staticH")), claim_verdict("C5")),
     ("C5", "sins := staticH with 0.5x steps", HOLDS,
      _sins1(lambda df, s: copy_to(df, s, "staticH", scale("steps", 0.5))), claim_verdict("C5")),
-    ("C6", "learning test, 10-20 cases := static15", NOT_HOLDS,
-     _c6(lambda df, f, s: copy_to(df, f, "static15")), part_verdict("C6", "10-20 cases learns")),
-    ("C6", "learning test, 10-20 cases := static50", NOT_HOLDS,
-     _c6(lambda df, f, s: copy_to(df, f, "static50")), part_verdict("C6", "10-20 cases learns")),
-    ("C6", "learning test, 10-20 cases := sins_frozen (sins.learning=false)", NOT_HOLDS,
-     _c6(lambda df, f, s: copy_to(df, f, (W.frozen_points(df) or ["sins_frozen (missing)"])[0])),
-     part_verdict("C6", "10-20 cases learns")),
-    ("C6", "learns and settled by 40, 10-20 cases := staticH worlds 0-19 then static15", HOLDS,
-     _c6(_spliced), part_verdict("C6", "10-20 cases")),
-    ("C6", "learns and settled by 40, 10-20 cases := static15 x (1 + 2 exp(-world/10))", HOLDS,
-     _c6(lambda df, f, s: copy_to(df, f, "static15", _decaying)), part_verdict("C6", "10-20 cases")),
-    ("C6", "learn slower, 30-40 cases := the 10-20 cases' rows", FAILS,
-     _c6(_slow_from_fast()), part_verdict("C6", "learn slower")),
-    ("C6", "no later gain, 30-40 cases := the 10-20 cases' rows", HOLDS,
-     _c6(_slow_from_fast()), part_verdict("C6", "final median steps")),
-    ("C6", "no later gain, 30-40 cases := the 10-20 cases' rows with 0.8x steps", FAILS,
-     _c6(_slow_from_fast(scale("steps", 0.8))), part_verdict("C6", "final median steps")),
+    ("C6", "learns, 10-20 cases := sins_frozen (its gain is exactly 1)", FAILS,
+     _c6(lambda df, f, s: copy_to(df, f, (W.frozen_points(df) or ["staticH"])[0])), part_verdict("C6", "learns")),
     ("C7", "every max-size := the smallest max-size's rows", FAILS, _c7(), claim_verdict("C7")),
     ("C7", "every max-size := the smallest's rows; the target size with 0.8x steps", HOLDS, _c7(0.8),
      claim_verdict("C7")),
@@ -291,8 +321,8 @@ CONTROLS = (
      _c9(lambda sw: fail_every(10, sw)), claim_verdict("C9")),
     ("C9", "every sins config := static50 with every world solved", HOLDS,
      _c9(lambda sw: setv("solved", True)), claim_verdict("C9")),
-    ("C10", "sins := static15", FAILS, _sins1(lambda df, s: copy_to(df, s, "static15")), claim_verdict("C10")),
-    ("C10", "sins := static15 with time 2x the slowest static's on each world", HOLDS, _set1_time_twice_slowest,
+    ("C10", "sins := static15", FAILS, _c10(lambda df, s, col: copy_to(df, s, "static15")), claim_verdict("C10")),
+    ("C10", "sins := static15 with time 2x the slowest static's on each world", HOLDS, _c10(_time_twice_slowest),
      claim_verdict("C10")),
     ("C11", "sins := random", FAILS, _sins1(lambda df, s: copy_to(df, s, "random")), claim_verdict("C11")),
     ("C11", "sins := random with 0.8x steps", HOLDS,
@@ -303,29 +333,59 @@ CONTROLS = (
      _every_system_static15(scale("time_ms", 1.5)), claim_verdict("C12")),
     ("C12", "every system := static15; sins with 1.5x steps and distance (four of six)", FAILS,
      _every_system_static15(chain(scale("steps", 1.5), scale("distance", 1.5))), claim_verdict("C12")),
-)
+) + _c6_controls()
 
 
-def run_controls(data: dict, claims=None) -> list[Control]:
+def run_controls(data: dict, claims=None, method: str = "percentile") -> list[Control]:
     """Every control (or those of the given claim ids), on ``data`` (role -> result rows, as for
-    ``claims.evaluate``)."""
-    out = []
+    ``claims.evaluate``), the verdicts from ``method``'s intervals; then the noisy shifted controls
+    (``controls_noisy``). Each built data set is tested once, however many of its parts are read."""
+    from sins_cli.analysis import controls_noisy
+
+    data = {role: plain(df, role) for role, df in data.items()}
+    out, built, tested = [], {}, {}
     for cid, text, expected, build, verdict in CONTROLS:
         if claims is not None and cid not in claims:
             continue
         c = Control(cid, text, expected)
         try:
-            c.verdict = verdict(build(data))
+            if id(build) not in built:
+                built[id(build)] = build(data)
+            got = built[id(build)]
+            key = (id(build), cid)
+            if key not in tested:
+                tested[key] = C.evaluate_claim(cid, got, method)
+            c.verdict = verdict(tested[key])
         except W.NotRun:
             c.verdict = NOT_RUN
         out.append(c)
-    return out
+    return out + controls_noisy.shifted_controls(data, claims, method)
+
+
+# the columns the claims of sets 1-4 read (the controls copy only these)
+READ = ("experiment", "system", "point", "sequence", "replication", "clutter", "world_index", "solved", "steps",
+        "distance", "actual_optimal_ratio", "virtual_collisions", "time_ms", "max_cases", "max_size",
+        "control_interval")
+
+
+def plain(df: pd.DataFrame, role: str = "") -> pd.DataFrame:
+    """The same rows, sets 1-4 cut to the columns their claims read, text columns as plain objects: the
+    controls copy and re-read a frame hundreds of times, and Arrow-backed text makes that many times slower."""
+    if df is None:
+        return df
+    if role in ("set1", "set2", "set3", "set4"):
+        df = df[[c for c in df.columns if c in READ]]
+    text = [c for c in df.columns if isinstance(df[c].dtype, pd.StringDtype)]
+    return df.astype({c: object for c in text}) if text else df
+
+
+COLUMNS = ["claim", "control", "expected", "verdict", "passed", "shift_se", "detection_rate"]
 
 
 def table(controls: list[Control]) -> pd.DataFrame:
     return pd.DataFrame([{"claim": c.claim, "control": c.control, "expected": c.expected, "verdict": c.verdict,
-                          "passed": c.passed} for c in controls], columns=["claim", "control", "expected", "verdict",
-                                                                            "passed"])
+                          "passed": c.passed, "shift_se": c.shift_se, "detection_rate": c.detection_rate}
+                         for c in controls], columns=COLUMNS)
 
 
 def summary(controls: list[Control]) -> str:
