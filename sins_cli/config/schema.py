@@ -78,6 +78,8 @@ class SystemSpec:
                                          None)
     bandit: Optional[Dict[str, Any]] = key("a bandit variant's own bandit.* settings, which win over the shared "
                                            "ones", None)
+    lm: Optional[Dict[str, Any]] = key("a Learning Momentum variant's own lm.* settings (e.g. its start), which win "
+                                       "over the shared ones", None)
 
 
 @dataclass
