@@ -10,11 +10,12 @@ with the order of the systems rotated by one each repeat, and records the CPU ti
 thread around each world's control loop (``kernels.cputime.navigate_timed``) beside its wall
 time. Each system keeps its own state (SINS's case library, the system streams) through a
 replication's worlds exactly as in set 1, so a world's outcome equals set 1's row of it, in
-every repeat: the rows are deterministic in everything but ``cpu_ms`` and ``wall_ms``.
+every repeat: the rows are deterministic in everything but the times (``cpu_ms``, the same in
+``time_ms``, and ``wall_ms``).
 
-One row per (system point, replication, world, repeat). The task goes through the ordinary
-store (Parquet, manifest, resume) on any executor; whichever process runs it does all of its
-timing, so the systems it compares share that process's conditions.
+One row per (system point, replication, world, repeat), with set 1's estimator columns. The task
+goes through the ordinary store (Parquet, manifest, resume) on any executor; whichever process runs
+it does all of its timing, so the systems it compares share that process's conditions.
 """
 
 from __future__ import annotations
@@ -40,8 +41,11 @@ KIND = "timing"            # the system kind of a timing task (it runs every sys
 REPLICATIONS = 5           # replications of the world stream timed (replications 0 .. 4), whatever `replications`
 REPEATS = 5                # runs of every world by every system; the order of the systems rotates per repeat
 VERSION = 1                # of this protocol, in the config hash
+# the six estimators' columns are there as in every experiment's rows (the report's final tables read
+# them); time_ms is the CPU time here, cpu_ms beside it says so, wall_ms is the same world's wall time
 COLUMNS = ("point", "sequence", "config_hash", "replication", "world_index", "world_seed", "clutter", "repeat",
-           "order", "solved", "steps", "virtual_collisions", "cpu_ms", "wall_ms")
+           "order", "solved", "steps", "distance", "optimal_distance", "actual_optimal_ratio", "virtual_collisions",
+           "time_ms", "cpu_ms", "wall_ms")
 
 _NO_PEER = (np.zeros((0, N_OUTPUTS)), np.zeros((0, 0, 2)))
 _NO_TRACE = np.zeros((1, 6))
@@ -49,6 +53,15 @@ _NO_TRACE = np.zeros((1, 6))
 
 def is_timing(task) -> bool:
     return task.settings["system"]["kind"] == KIND
+
+
+def timing_hash(points: dict, segs: list, sequence: str, stream: str) -> str:
+    """The config hash of a timing task: every system point's hashed settings, its worlds and its stream."""
+    from sins_cli.run.tasks import _hashed_settings
+
+    return config_hash({"timing": VERSION, "replications": REPLICATIONS, "repeats": REPEATS, "segments": segs,
+                        "sequence": sequence, "stream": stream,
+                        "points": {name: _hashed_settings(s) for name, s in points.items()}})
 
 
 def plan_timing(cfg, overrides: list[str]) -> list:
@@ -66,9 +79,7 @@ def plan_timing(cfg, overrides: list[str]) -> list:
     tasks = []
     for seq_label, segments in exp.sequences.items():
         segs = [{"clutter": float(s["clutter"]), "worlds": int(s["worlds"])} for s in segments]
-        h = config_hash({"timing": VERSION, "replications": REPLICATIONS, "repeats": REPEATS, "segments": segs,
-                         "sequence": seq_label, "stream": stream,
-                         "points": {name: _hashed_settings(s) for name, s in points.items()}})
+        h = timing_hash(points, segs, str(seq_label), stream)
         settings = copy.deepcopy(next(iter(points.values())))
         settings["system"] = {"name": TIMING, "kind": KIND}
         settings["world"]["shortest_path"] = False  # not timed, not needed
@@ -144,6 +155,9 @@ def _rows(parts: dict, point: int, rep: int, repeat: int, position: int, packed,
                          ("world_index", np.arange(n, dtype=np.int64)), ("world_seed", packed.world_seeds.copy()),
                          ("clutter", packed.clutter[packed.which]), ("repeat", np.full(n, repeat, dtype=np.int64)),
                          ("order", np.full(n, position, dtype=np.int64)), ("solved", o["solved"].copy()),
-                         ("steps", o["steps"].copy()), ("virtual_collisions", o["collisions"].copy()),
+                         ("steps", o["steps"].copy()), ("distance", o["distance"].copy()),
+                         ("optimal_distance", packed.optimal[packed.which]),
+                         ("actual_optimal_ratio", o["distance"] / packed.optimal[packed.which]),
+                         ("virtual_collisions", o["collisions"].copy()), ("time_ms", s["cpu"] / 1e6),
                          ("cpu_ms", s["cpu"] / 1e6), ("wall_ms", s["wall"] / 1e6)):
         parts[name].append(values)
