@@ -129,7 +129,8 @@ def frozen_line(seq: str, learners: float, frozen: float, frozen_name: str, rati
 def switch_lines(level: float, static50: float, after: list) -> list[str]:
     """C9: SINS's level at 50% clutter in set 1 (no switch) beside its level after set 4's switch;
     ``after``: (point, percent solved after the switch, Comparison of after - set 1's level)."""
-    text = f"In set 1's worlds of 50% clutter alone, with no switch, SINS solves {level:.1f}% (static50 {static50:.1f}%)"
+    text = (f"In set 1's worlds of 50% clutter alone, with no switch, SINS solves {level:.1f}% "
+            f"(static50 {static50:.1f}%)")
     if not after:
         return [text + "."]
     text += (f"; after set 4's switch to 50% its configurations solve {min(a for _, a, _ in after):.1f}-"
