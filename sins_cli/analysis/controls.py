@@ -389,7 +389,10 @@ def table(controls: list[Control]) -> pd.DataFrame:
 
 
 def summary(controls: list[Control]) -> str:
-    """One sentence: which claims' tests passed all their controls, which failed one, which were not run."""
+    """Which claims' tests passed all their controls, which failed one, which were not run; then the
+    pooled detection rates of the shifted controls (D64)."""
+    pool = [c for c in controls if c.claim == "pooled"]
+    controls = [c for c in controls if c.claim != "pooled"]
     ids = [c.claim for c in controls]
     order = list(dict.fromkeys(ids))
     failed = [k for k in order if any(c.passed == "no" for c in controls if c.claim == k)]
@@ -398,5 +401,10 @@ def summary(controls: list[Control]) -> str:
     text = f"The tests of {', '.join(passed) or 'no claim'} passed all their controls"
     text += f"; {', '.join(failed)} failed at least one" if failed else "; none failed a control"
     if unrun:
-        text += f"; {', '.join(unrun)} had controls that could not run (missing results)"
-    return text + "."
+        text += f"; {', '.join(unrun)} had controls that could not run (missing results, or no noise to size a shift)"
+    text += "."
+    for c in pool:
+        bound = f"at least {DETECT_AT_LEAST:.0%}" if c.expected == HOLDS else f"at most {FALSE_AT_MOST:.1%}"
+        text += (f" Shifted {c.shift_se:+g} SE, the tests said holds in {c.detection_rate:.1%} of redrawn replication "
+                 f"sets (bound: {bound}; {'met' if c.passed == 'yes' else 'not met'}).")
+    return text

@@ -29,13 +29,14 @@ from sins_cli.analysis import worlds as W
 from sins_cli.analysis.claims_set1 import TIMING_ROLE, c10_rows, fastest_repeat
 from sins_cli.analysis.bootstrap import CONFIDENCE, FEW_REPLICATIONS, resample, statistic
 from sins_cli.analysis.controls import FAILS, HOLDS, NOT_HOLDS, NOT_RUN, Control
-from sins_cli.analysis.verdicts import margin_of, verdict
+from sins_cli.analysis.verdicts import all_of, any_of, margin_of, verdict
 
 DRAWS = 200
 # k standard errors beyond the margin, on the claim's side -> the expected verdict
 LEVELS = ((3.0, HOLDS), (0.0, NOT_HOLDS), (-3.0, FAILS))
-RATED = (4.0, 3.0, 0.0)  # the levels whose detection rates are measured
-GATED = (4.0, 0.0)       # ... and must meet their bounds (D64: 3 SE's expected rate is 0.90 itself, reported only)
+RATED = (4.0, 3.0, 0.0)  # the levels whose detection rates are measured, per comparison
+GATED = (4.0,)           # ... whose rate must meet its bound one comparison at a time (D64)
+POOLED = "pooled"        # the claim id of the rates pooled over every comparison: 3 SE and 0 SE are gated there
 
 
 @dataclass(frozen=True)
@@ -254,6 +255,20 @@ def _claim_controls(cid: str, specs: list, data: dict, method: str) -> list[Cont
     return out
 
 
+def pooled(controls: list[Control]) -> list[Control]:
+    """The 3-SE and zero-shift rates pooled over every comparison's draws (D64, as D56 pools its nulls):
+    3 SE detected in at least 90%, a zero shift in at most 7.5%; the verdict: all comparisons hold at 3 SE,
+    any holds at 0."""
+    out = []
+    for k, expected, combine in ((3.0, HOLDS, all_of), (0.0, NOT_HOLDS, any_of)):
+        mine = [c for c in controls if c.shift_se == k and c.detection_rate == c.detection_rate]
+        if mine:
+            out.append(Control(POOLED, f"every comparison shifted to {k:+g} SE from its margin, the rate pooled over "
+                               f"{len(mine)} comparisons x {DRAWS} draws", expected,
+                               combine([c.verdict for c in mine]), k, float(np.mean([c.detection_rate for c in mine]))))
+    return out
+
+
 def shifted_controls(data: dict, claims=None, method: str = "percentile") -> list[Control]:
     """The shifted controls of every claim in SPECS (or of the given ids); a claim whose rows are
     missing, or whose comparisons have no noise to size a shift, gets one control 'not run'."""
@@ -265,4 +280,4 @@ def shifted_controls(data: dict, claims=None, method: str = "percentile") -> lis
             out += _claim_controls(cid, fn(data), data, method)
         except W.NotRun as exc:
             out.append(Control(cid, f"shifted by standard errors ({exc})", HOLDS, NOT_RUN))
-    return out
+    return out + pooled(out)
