@@ -8,6 +8,7 @@ defaults:
   - system: sins
   - experiment: paper
   - executor: local
+  - robustness: default
 
 # root seed; every world, system stream and replication is spawned from it
 seed: 0

@@ -29,8 +29,17 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
 
     return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
                              settings={"report": kind, "estimators": dict(cfg.estimators),
-                                       "claims": dict(cfg.claims)},
+                                       "claims": dict(cfg.claims), "robustness": _robustness_digest(cfg)},
                              fresh=bool(cfg.overwrite)))
+
+
+def _robustness_digest(cfg) -> str | None:
+    """The robustness grid's summary (its bytes' sha256), which the paper report's column reads."""
+    import hashlib
+    from pathlib import Path
+
+    path = Path(cfg.results_dir) / "robustness" / "summary.parquet"
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
 
 
 def _groups() -> set[str]:

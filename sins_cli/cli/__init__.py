@@ -204,6 +204,19 @@ def beyond(ctx: typer.Context):
 
 @app.command(context_settings=EXTRA)
 @guard
+def robustness(ctx: typer.Context,
+               quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress lines, only the report's path.")):
+    """The claims under other root seeds and under each open reading of the paper (conf/robustness/):
+    the whole paper again per condition, resumable, reusing what conditions share; writes
+    reports/robustness/report.md and the paper report's robustness column. Run a subset with
+    `robustness.conditions=[seed-1,explore_range_case]`."""
+    from pipelines import robustness as pipeline
+
+    typer.echo(pipeline.run(overrides_of(ctx), quiet=quiet))
+
+
+@app.command(context_settings=EXTRA)
+@guard
 def bench(ctx: typer.Context, quick: bool = typer.Option(False, help="A short workload (under a minute)."),
           out: Path = typer.Option(Path("bench.json"), help="Where to write bench.json.")):
     """Benchmark the kernels and the pipeline; prints a table and writes bench.json."""

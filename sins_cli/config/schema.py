@@ -34,7 +34,7 @@ MAX_ATTEMPTS = 10_000_000  # world.max_attempts
 MAX_WORKERS = 1_024        # executor.workers
 MIN_DIRECTIONS = 0.05      # fraction of directions in which start and goal must fit
 GRID_KEYS = ("sins.max_cases", "sins.max_size", "sins.control_interval")
-GROUPS = ("world", "robot", "system", "experiment", "executor")
+GROUPS = ("world", "robot", "system", "experiment", "executor", "robustness")
 
 
 def key(doc: str, default=MISSING, **check):
@@ -215,6 +215,23 @@ class ClaimsConfig:
 
 
 @dataclass
+class RobustnessConfig:
+    """The robustness grid (``sins robustness``): the paper's sets under other root seeds and, one at a
+    time, the other readings of what the paper leaves open (``conf/robustness/``)."""
+
+    seeds: List[int] = key("root seeds the paper's sets run under (the report's own seed among them is its "
+                           "baseline)", what="a list of root seeds", item={"lo": 0})
+    readings: Dict[str, List[str]] = key("open readings: name -> the overrides of that reading, each run alone "
+                                         "from the defaults on the report's seed", what="a mapping of reading "
+                                         "name -> list of overrides", any_keys=True,
+                                         item={"what": "a list of overrides", "nonempty": True,
+                                               "item": {"scalar": True}})
+    conditions: Optional[List[str]] = key("the conditions to run (seed-<S> for a root seed, or a reading's "
+                                          "name); null runs every one", what="a list of condition names",
+                                          item={"kind": "name"})
+
+
+@dataclass
 class TraceConfig:
     """Per-step traces (position and parameters), stored as Parquet."""
 
@@ -348,6 +365,7 @@ class SinsConfig:
     bandit: BanditSettings = part(BanditSettings, "a contextual bandit, a peer of SINS (D46)")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
     claims: ClaimsConfig = part(ClaimsConfig, "how the claims are decided")
+    robustness: RobustnessConfig = part(RobustnessConfig, "the robustness grid")
     trace: TraceConfig = part(TraceConfig, "per-step traces")
     world: WorldConfig = part(WorldConfig, "random worlds, section 3.1")
     robot: RobotConfig = part(RobotConfig, "the robot, section 2.2")

@@ -26,6 +26,7 @@ from sins_cli.analysis.verdicts import HOLDS, PLURAL, VERDICTS, verdict_counts
 from sins_cli.report.document import Document, prose
 from sins_cli.report.forest import fig_claims_forest
 from sins_cli.report.results import Results, write_csv
+from sins_cli.report.robustness import robustness_column
 
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
                       "verdict", "method"] + [f"{m}_{end}" for m in METHODS for end in ("lo", "hi")]
@@ -48,6 +49,9 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
         f = fig_claims_forest(claims, figures)
         doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
     doc.p(verdict_summary(claims, res))
+    robust = robustness_column(res.results_dir, claims)
+    doc.table(["claim", "verdict", "robustness (across root seeds and readings, reports/robustness)"],
+              [[c.id, f"**{c.verdict}**", robust[c.id]] for c in claims])
     doc.ul(verdict_lines(claims))
     doc.p(prose("paper_claims", resamples=BOOTSTRAP_RESAMPLES, confidence=f"{CONFIDENCE:.0%}"))
     rows = [[c.id, c.text, c.experiment, c.quantity, c.test, c.ours or c.note, f"**{c.verdict}**"]
@@ -70,7 +74,8 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
     found = controls_section(doc, res, tables)
     why_section(doc, claims, found, res)
     write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
-                             "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note} for c in claims]),
+                             "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note,
+                             "robustness": robust[c.id]} for c in claims]),
               tables / "claims.csv")
     write_csv(pd.DataFrame([{"claim": c.id, "comparison": comp.label, "statistic": comp.statistic,
                              "estimate": comp.estimate, "ci_lo": comp.lo, "ci_hi": comp.hi,

@@ -66,15 +66,52 @@ def worker_map(workers: int) -> Iterator[Callable]:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+# a pool kept across run_local calls inside ``shared_pool()`` (a run of many stages starts its workers once)
+_SHARED: dict = {}
+
+
+@contextlib.contextmanager
+def shared_pool() -> Iterator[None]:
+    """Within the block, ``run_local`` keeps its process pool from one call to the next, so a run of many
+    stages (the robustness grid) spawns and warms its workers once. The pool is shut down when the block
+    ends, however it ends; an interrupted or failed call shuts it down at once. Results do not depend on
+    it: every task is self-contained."""
+    _SHARED["on"] = True
+    try:
+        yield
+    finally:
+        _SHARED.pop("on", None)
+        _drop_shared()
+
+
+def _drop_shared() -> None:
+    got = _SHARED.pop("pool", None)
+    if got is not None:
+        got[1].shutdown(wait=True, cancel_futures=True)
+
+
+def _local_pool(n: int, needed: set):
+    """(pool, whether this call owns it): the shared pool inside ``shared_pool()``, else a fresh one."""
+    if not _SHARED.get("on"):
+        return _pool(n, tuple(g for g in WARM_GROUPS if g in needed)), True
+    got = _SHARED.get("pool")
+    if got is None or got[0] != n:
+        _drop_shared()
+        _SHARED["pool"] = (n, _pool(n, WARM_GROUPS))
+    return _SHARED["pool"][1], False
+
+
 def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
     from concurrent.futures import FIRST_COMPLETED, wait
 
     n = min(_workers(workers), max(1, len(tasks)))
+    if _SHARED.get("on"):
+        n = _workers(workers)  # the same pool for every call, whatever its number of tasks
     if n == 1:
         yield from run_serial(tasks)
         return
     needed = {g for t in tasks for g in task_groups(t.settings)}
-    pool = _pool(n, tuple(g for g in WARM_GROUPS if g in needed))
+    pool, own = _local_pool(n, needed)
     pending = set()
     queue = list(tasks)
     # workers are spawned by the first submissions: they inherit an ignored SIGINT (through
@@ -85,6 +122,7 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
             pending.add(pool.submit(run_task, queue.pop(0)))
     finally:
         signal.signal(signal.SIGINT, old_handler)
+    finished = False
     try:
         # keep a bounded number of tasks in flight so an interrupt leaves little half-done
         while queue or pending:
@@ -93,8 +131,12 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
                 yield fut.result()
+        finished = True
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+        elif not finished:  # interrupted or failed: the shared pool goes too
+            _drop_shared()
 
 
 def run_dask(tasks: list[Task], workers: int, address: str | None, timeout: float = 10.0) -> Iterator[TaskResult]:

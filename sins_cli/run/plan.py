@@ -87,8 +87,21 @@ def stage_overrides(stage: str, overrides: list[str], suffix: str) -> list[str]:
     their own names (set1__max_cases-10) and keep their own world streams."""
     out = [o for o in overrides if not o.startswith("experiment=")]
     if suffix:
-        out += [f"experiment.name={stage}{suffix}", f"experiment.world_stream={stage}"]
+        out += [f"experiment.name={stage}{suffix}", f"experiment.world_stream={declared_stream(stage)}"]
     return out
+
+
+def declared_stream(stage: str) -> str:
+    """The world seed stream a stage's own file declares (set1_twin: set1's), else the stage's name."""
+    from omegaconf import OmegaConf
+
+    from sins_cli.config.compose import conf_dir
+
+    path = conf_dir() / "experiment" / f"{stage}.yaml"
+    if not path.is_file():
+        return stage
+    stream = OmegaConf.select(OmegaConf.load(path), "experiment.world_stream", default=None)
+    return str(stream) if stream else stage
 
 
 def plan_run(overrides: list[str], suffix: str = ""):

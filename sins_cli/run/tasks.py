@@ -103,6 +103,12 @@ def _hashed_settings(settings: dict) -> dict:
     return data
 
 
+def task_hash(settings: dict, segments: list, replication: int, sequence: str, stream: str, trace: list) -> str:
+    """The config hash of one task: everything that can change its rows, and nothing else."""
+    return config_hash({"settings": _hashed_settings(settings), "segments": segments, "replication": replication,
+                        "sequence": sequence, "stream": stream, "trace": list(trace)})
+
+
 def grid_points(cfg, overrides: list[str]) -> list[dict]:
     """The settings of every system point of an experiment (not yet per sequence)."""
     exp = cfg.experiment
@@ -139,9 +145,7 @@ def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
         for settings in points:
             point = _point_name(settings)
             for rep in range(int(cfg.replications)):
-                h = config_hash({"settings": _hashed_settings(settings), "segments": segs, "replication": rep,
-                                 "sequence": seq_label, "stream": stream,
-                                 "trace": list(cfg.trace.worlds)})
+                h = task_hash(settings, segs, rep, str(seq_label), stream, list(cfg.trace.worlds))
                 tasks.append(Task(exp.name, stream, str(seq_label), segs, point, settings["system"]["name"], rep,
                                   settings, h, list(cfg.trace.worlds), _inputs(settings, loaded)))
     return tasks

@@ -1,0 +1,34 @@
+# The robustness grid (`sins robustness`, docs/robustness.md): experiment sets 1-4 at the report's
+# replications under other root seeds, and under each open reading alone, from the defaults on the
+# report's seed. Add a reading with one line: `name: [key=value, ...]`.
+# root seeds (the report's own, `seed`, is the baseline; each other one is a condition seed-<S>)
+seeds: [0, 1, 2, 3]
+readings:
+  # D29: explore's random value between the case's own min and max, as printed
+  explore_range_case: [sins.explore_range=case]
+  # D13: a good outcome's net speed, around the chosen 0.7 (the grid brackets it)
+  good_motion_0.2: [sins.good_motion=0.2]
+  good_motion_0.35: [sins.good_motion=0.35]
+  good_motion_0.5: [sins.good_motion=0.5]
+  good_motion_0.85: [sins.good_motion=0.85]
+  good_motion_1.0: [sins.good_motion=1.0]
+  # D8: rho's velocity term as printed, beta * v / v_max
+  rho_velocity_literal: [sins.rho_velocity=literal]
+  # D31: a full library replaces its least used case
+  replacement_least_used: [sins.replacement=least_used]
+  # D11: reinforce aligns C(p_best + 1) with E(0)
+  reinforce_align_next: [sins.reinforce_align=next]
+  # D10: reinforce weights by age in the environment history
+  reinforce_weights_recency: [sins.reinforce_weights=recency]
+  # D30: three uses before a poor match creates a case
+  create_min_uses_3: [sins.create_min_uses=3]
+  # D16: clutter read as the covered share of the whole world
+  clutter_over_total: [world.clutter_definition=occupied_over_total]
+  # D16: obstacles may not overlap
+  no_overlap: [world.allow_overlap=false]
+  # D32: actual/optimal averaged over the solved worlds only (changes no row)
+  ratio_over_solved: [estimators.ratio_over=solved]
+  # D28: a virtual collision counted up to the sphere of influence's edge (margin 0.1 + sphere 4.0)
+  collision_at_sphere_edge: [robot.collision_distance=4.1]
+# the conditions to run: null runs every seed and reading; e.g. [seed-1, explore_range_case]
+conditions: null

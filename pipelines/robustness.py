@@ -1,0 +1,143 @@
+"""Robustness: the paper's claims under other root seeds and under each open reading (``sins robustness``).
+
+Every condition (``sins_cli.run.robustness``) is the whole paper (the stages of ``experiment=paper``)
+with one change from the report's own run, the baseline, whose results are the paper report's own
+(``sins run``'s; run here when missing). Everything is planned and checked before anything runs; one
+plan line says what will run. A task another condition (or the baseline) has already finished with the
+same config hash is linked from there, not run again (``sins_cli.run.reuse``, D57). Every stage is
+resumable and runs on any executor; the local pool is started once for the whole grid.
+
+Then the claims C1-C12 are tested under every condition with the interval the baseline's rule chose
+(D56), the verdict grid goes to ``results/robustness/`` (Parquet) and ``reports/robustness/``, and the
+paper report is redrawn with its robustness column.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from sins_cli.config import ConfigError, compose_config
+from sins_cli.run.lock import results_lock
+from sins_cli.run.plan import Estimate, check_room, estimate, plan_run
+from sins_cli.run.store import check_writable
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def plan(overrides: list[str]):
+    """(cfg, conditions, {condition: [(stage, experiment, tasks)]}): composed and checked, nothing run."""
+    from sins_cli.run import robustness as R
+
+    own = [o for o in overrides if not o.startswith("experiment=")]
+    if any(o.startswith("experiment=") and o != "experiment=paper" for o in overrides):
+        raise ConfigError("experiment: the robustness grid runs the whole paper (experiment=paper)")
+    cfg, plans = plan_run(own)
+    conditions = R.conditions_of(cfg)
+    base = R.base_leaves(own)
+    derived = {}
+    for cond in conditions:
+        if cond.kind == R.BASELINE:
+            derived[cond.name] = [(stage, tasks[0].experiment if tasks else stage, tasks) for stage, _s, tasks in plans]
+        else:
+            derived[cond.name] = R.derive(cond, plans, R.check_reading(cond, own, base))
+    return cfg, conditions, derived
+
+
+def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
+    """What the grid will do: conditions, tasks, worlds, how many are done or reused, and the time."""
+    seeds = sum(1 for c in conditions if c.kind == "seed")
+    readings = sum(1 for c in conditions if c.kind == "reading")
+    stage_plans = [("", [], tasks) for c in conditions for _s, _e, tasks in derived[c.name]]
+    est = estimate(cfg, stage_plans)  # the tasks not finished in their own experiment
+    total = sum(len(t) for _s, _e, t in stage_plans)
+    worlds = sum(x.n_worlds for _s, _e, t in stage_plans for x in t)
+    seen = set(index)
+    run_tasks = run_worlds = 0
+    for _s, _e, tasks in stage_plans:
+        for t in tasks:
+            if t.config_hash not in seen:
+                seen.add(t.config_hash)
+                run_tasks += 1
+                run_worlds += t.n_worlds
+    workers = 1 if cfg.executor.name == "serial" else (int(cfg.executor.workers) or __import__("os").cpu_count() or 1)
+    from sins_cli.run.plan import WORLDS_PER_S
+
+    seconds = run_worlds / (WORLDS_PER_S * workers)
+    line = (f"[robustness] {len(conditions)} conditions (the baseline, {seeds} other root seeds, {readings} readings): "
+            f"{total:,} tasks, {worlds:,} worlds; {total - est.tasks:,} already done, {est.tasks - run_tasks:,} "
+            f"reused from another condition, {run_tasks:,} to run ({run_worlds:,} worlds, about {seconds:.0f} s "
+            f"on {workers} worker{'s' if workers != 1 else ''})")
+    return line, Estimate(est.tasks, est.worlds, est.bytes, seconds)
+
+
+def run(overrides: list[str], quiet: bool = False, log=_stderr) -> str:
+    """Run (or resume) the robustness grid, then its report; returns the report's path."""
+    cfg, conditions, derived = plan(overrides)
+    q = quiet or bool(cfg.quiet)
+    check_writable(cfg.results_dir)
+    check_writable(cfg.reports_dir, "reports_dir")
+    from sins_cli.run import reuse
+
+    experiments = [e for c in conditions for _s, e, _t in derived[c.name]]
+    index = reuse.finished_index(cfg.results_dir, experiments)
+    line, est = plan_line(cfg, conditions, derived, index)
+    check_room(cfg, est)
+    if not q:
+        log(line)
+    with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
+        return _run_locked(cfg, overrides, conditions, derived, index, q, log)
+
+
+def _stage_cfg(cfg, experiment: str, tasks: list):
+    """The stage's config for ``run_planned``: the run's settings with the stage's experiment and, for its
+    provenance, the condition's resolved settings (those of its first task)."""
+    from omegaconf import OmegaConf
+
+    c = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    OmegaConf.update(c, "experiment.name", experiment, merge=False)
+    if tasks:
+        OmegaConf.update(c, "seed", int(tasks[0].settings["seed"]), merge=False)
+    return c
+
+
+def _run_locked(cfg, overrides, conditions, derived, index, quiet, log) -> str:
+    from sins_cli.run import reuse
+    from sins_cli.run.executors import shared_pool
+    from sins_cli.run.stages import run_planned
+
+    t0 = time.perf_counter()
+    with shared_pool():
+        for cond in conditions:
+            tc = time.perf_counter()
+            ran = reused = worlds = 0
+            for _stage, experiment, tasks in derived[cond.name]:
+                reused += reuse.adopt_shared(cfg.results_dir, tasks, index)
+                summary = run_planned(_stage_cfg(cfg, experiment, tasks), tasks, True)
+                ran += summary.ran
+                worlds += summary.worlds
+                reuse.add_to_index(index, cfg.results_dir, experiment)
+            if not quiet:
+                log(f"[robustness] {cond.name}: {sum(len(t) for _s, _e, t in derived[cond.name]):,} tasks ({ran:,} run, "
+                    f"{reused:,} reused), {worlds:,} worlds run, {time.perf_counter() - tc:.1f} s")
+    from pipelines import report as report_stage
+    from sins_cli.report.robustness import build_robustness
+
+    path = build_robustness(cfg, overrides, conditions, derived)
+    if not quiet:
+        log(f"[robustness] {path} ({time.perf_counter() - t0:.1f} s)")
+    # the paper report's verdict summary gains the robustness column
+    stages = [e for _s, e, _t in derived[conditions[0].name]]
+    paper = report_stage.run([o for o in overrides if not o.startswith("robustness.")], experiments=stages,
+                             name="paper")
+    if not quiet:
+        log(f"[report] {paper}")
+    return str(path)
+
+
+def check(overrides: list[str]) -> None:
+    """Compose and check the grid without running it (for tests and ``--plan``)."""
+    compose_config([o for o in overrides if not o.startswith("experiment=")])
+    plan(overrides)

@@ -1,0 +1,103 @@
+"""The robustness grid's verdicts: claims x conditions, and what each claim's verdict depends on.
+
+Input: one row per (condition, claim) with the verdict (``verdict_rows``) and one per comparison
+(``comparison_rows``), from the claims tested under every condition. ``summary`` gives per claim the
+baseline's verdict, how many seeds and readings it holds on, and its robustness label:
+
+- **robust**: the same verdict on every seed and every reading;
+- **seed-sensitive**: another verdict on at least one other root seed (then a reading's different verdict
+  may be chance too: the readings run on the report's seed only);
+- **reading-sensitive**: the same on every seed, another verdict under at least one reading (named).
+
+``flips`` lists, for every condition whose verdict of a claim differs from the baseline's, the
+comparisons whose verdict moved, with both estimates and intervals.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from sins_cli.analysis.verdicts import HOLDS, NOT_RUN
+
+ROBUST, SEED, READING, NO_GRID = "robust", "seed-sensitive", "reading-sensitive", "no robustness results"
+VERDICT_COLUMNS = ["condition", "kind", "claim", "verdict"]
+COMPARISON_COLUMNS = ["condition", "kind", "claim", "comparison", "estimate", "lo", "hi", "verdict"]
+
+
+def verdict_rows(condition: str, kind: str, claims: list) -> list[dict]:
+    return [{"condition": condition, "kind": kind, "claim": c.id, "verdict": c.verdict} for c in claims]
+
+
+def comparison_rows(condition: str, kind: str, claims: list) -> list[dict]:
+    return [{"condition": condition, "kind": kind, "claim": c.id, "comparison": comp.label,
+             "estimate": float(comp.estimate), "lo": float(comp.lo), "hi": float(comp.hi), "verdict": comp.verdict}
+            for c in claims for comp in c.comparisons]
+
+
+def summary(verdicts: pd.DataFrame) -> pd.DataFrame:
+    """One row per claim: baseline verdict, holds on k of n seeds (baseline included), in j of m readings,
+    how many conditions give another verdict, the label and the readings that flip it."""
+    rows = []
+    claims = list(dict.fromkeys(verdicts["claim"]))
+    for cid in claims:
+        v = verdicts[verdicts["claim"] == cid]
+        base = v[v["kind"] == "baseline"]["verdict"]
+        base = str(base.iloc[0]) if len(base) else NOT_RUN
+        seeds = v[v["kind"].isin(["baseline", "seed"])]
+        readings = v[v["kind"] == "reading"]
+        seed_flips = seeds[seeds["verdict"] != base]["condition"].tolist()
+        reading_flips = readings[readings["verdict"] != base]["condition"].tolist()
+        if seed_flips:
+            label = SEED
+        elif reading_flips:
+            label = READING
+        else:
+            label = ROBUST
+        rows.append({"claim": cid, "baseline": base,
+                     "seeds_holds": int((seeds["verdict"] == HOLDS).sum()), "seeds": len(seeds),
+                     "readings_holds": int((readings["verdict"] == HOLDS).sum()), "readings": len(readings),
+                     "seed_flips": ", ".join(seed_flips), "reading_flips": ", ".join(reading_flips),
+                     "robustness": label, "column": column_text(label, seed_flips, reading_flips)})
+    return pd.DataFrame(rows)
+
+
+def column_text(label: str, seed_flips: list, reading_flips: list) -> str:
+    """The paper report's robustness column for one claim."""
+    if label == ROBUST:
+        return ROBUST
+    if label == SEED:
+        extra = f"; readings too: {', '.join(reading_flips)}" if reading_flips else ""
+        return f"{SEED} ({', '.join(seed_flips)}){extra}"
+    return f"{READING} ({', '.join(reading_flips)})"
+
+
+def flips(verdicts: pd.DataFrame, comparisons: pd.DataFrame) -> pd.DataFrame:
+    """Per (claim, condition) whose verdict differs from the baseline's: the comparisons whose verdict
+    moved, the baseline's and the condition's estimate and interval."""
+    base_v = verdicts[verdicts["kind"] == "baseline"].set_index("claim")["verdict"]
+    base_c = comparisons[comparisons["kind"] == "baseline"].set_index(["claim", "comparison"])
+    rows = []
+    for r in verdicts[verdicts["kind"] != "baseline"].itertuples():
+        if r.claim not in base_v or r.verdict == base_v[r.claim]:
+            continue
+        mine = comparisons[(comparisons["condition"] == r.condition) & (comparisons["claim"] == r.claim)]
+        moved = 0
+        for c in mine.itertuples():
+            key = (r.claim, c.comparison)
+            if key not in base_c.index:
+                continue
+            b = base_c.loc[key]
+            if b["verdict"] == c.verdict:
+                continue
+            moved += 1
+            rows.append({"claim": r.claim, "condition": r.condition, "kind": r.kind, "baseline_verdict": base_v[r.claim],
+                         "verdict": r.verdict, "comparison": c.comparison, "baseline_estimate": float(b["estimate"]),
+                         "baseline_lo": float(b["lo"]), "baseline_hi": float(b["hi"]), "estimate": c.estimate,
+                         "lo": c.lo, "hi": c.hi, "comparison_verdict": c.verdict,
+                         "baseline_comparison_verdict": b["verdict"]})
+        if not moved:
+            rows.append({"claim": r.claim, "condition": r.condition, "kind": r.kind, "baseline_verdict": base_v[r.claim],
+                         "verdict": r.verdict, "comparison": "(not run under one of the two)"})
+    return pd.DataFrame(rows, columns=["claim", "condition", "kind", "baseline_verdict", "verdict", "comparison",
+                                       "baseline_estimate", "baseline_lo", "baseline_hi", "estimate", "lo", "hi",
+                                       "comparison_verdict", "baseline_comparison_verdict"])

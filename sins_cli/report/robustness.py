@@ -1,0 +1,187 @@
+"""The robustness report: the claims C1-C12 under every root seed and every open reading.
+
+``build_robustness`` tests the claims under each condition (from that condition's Parquet results
+alone, with the interval the baseline's D56 rule chose), writes the verdicts, the comparisons and the
+per-claim summary to ``results_dir/robustness/*.parquet``, then draws ``reports/robustness/`` from those
+files: ``report.md`` and ``report.html``, the grid figure (claims x conditions, coloured by verdict) and
+``tables/*.csv``. ``robustness_column`` gives the paper report its robustness column from the summary.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from sins_cli.analysis import claims as C
+from sins_cli.analysis import robustness as A
+from sins_cli.analysis.comparisons import decided_by  # noqa: F401  (the claims' intervals, as decided)
+from sins_cli.analysis.deciding import decide
+from sins_cli.analysis.estimators import use_estimators
+from sins_cli.analysis.intervals import LABELS
+from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN
+from sins_cli.model.files import write_table
+from sins_cli.report.document import Document, prose
+from sins_cli.report.curves import save_both
+from sins_cli.report.figures import plt
+from sins_cli.report.results import load_results, write_csv
+
+STORE = "robustness"  # results_dir/robustness/
+FILES = ("verdicts", "comparisons", "summary")
+COLOURS = {HOLDS: "#4c9a4c", FAILS: "#c8504b", INCONCLUSIVE: "#d9c36a", NOT_RUN: "#ffffff"}
+SHORT = {HOLDS: "H", FAILS: "N", INCONCLUSIVE: "?", NOT_RUN: "-"}
+
+
+def store_path(results_dir, name: str) -> Path:
+    return Path(results_dir) / STORE / f"{name}.parquet"
+
+
+def _estimators_of(cfg, cond) -> object:
+    """The condition's estimators section (a reading may change it: estimators.ratio_over)."""
+    from omegaconf import OmegaConf
+
+    sec = OmegaConf.create(OmegaConf.to_container(cfg.estimators, resolve=True))
+    for ov in cond.overrides:
+        key, _, value = ov.partition("=")
+        if key.startswith("estimators."):
+            OmegaConf.update(sec, key[len("estimators."):], OmegaConf.from_dotlist([f"v={value}"]).v, merge=False)
+    return sec
+
+
+def evaluate_conditions(cfg, conditions, derived) -> tuple[pd.DataFrame, pd.DataFrame, str]:
+    """Every condition's verdicts and comparisons, and the deciding method (the baseline's, D56)."""
+    verdicts, comps = [], []
+    method = None
+    for cond in conditions:
+        experiments = [e for _s, e, _t in derived[cond.name]]
+        data = load_results(cfg.results_dir, experiments).by_role()
+        use_estimators(_estimators_of(cfg, cond))
+        try:
+            claims = C.evaluate(data)
+            if method is None:  # the baseline comes first: its rule decides for every condition
+                method = decide(claims, data, str(cfg.claims.interval)).method
+            claims = C.decided(claims, method, data)
+        finally:
+            use_estimators(cfg.estimators)
+        verdicts += A.verdict_rows(cond.name, cond.kind, claims)
+        comps += A.comparison_rows(cond.name, cond.kind, claims)
+    return (pd.DataFrame(verdicts, columns=A.VERDICT_COLUMNS), pd.DataFrame(comps, columns=A.COMPARISON_COLUMNS),
+            method or "percentile")
+
+
+def write_store(results_dir, verdicts: pd.DataFrame, comps: pd.DataFrame, summary: pd.DataFrame, method: str) -> None:
+    meta = {b"sins": f'{{"kind": "robustness", "method": "{method}"}}'.encode()}
+    for name, df in zip(FILES, (verdicts, comps, summary)):
+        table = pa.Table.from_pandas(df, preserve_index=False)
+        write_table(table.replace_schema_metadata({**(table.schema.metadata or {}), **meta}),
+                    store_path(results_dir, name))
+
+
+def read_store(results_dir) -> dict | None:
+    """The robustness files (name -> frame, 'method' -> str), or None when any is missing."""
+    if not all(store_path(results_dir, n).is_file() for n in FILES):
+        return None
+    out = {n: pq.read_table(store_path(results_dir, n)).to_pandas() for n in FILES}
+    import json
+
+    md = pq.read_schema(store_path(results_dir, "verdicts")).metadata or {}
+    out["method"] = json.loads(md.get(b"sins", b"{}")).get("method", "percentile")
+    return out
+
+
+def robustness_column(results_dir, claims: list) -> dict:
+    """claim id -> the paper report's robustness column: the label from the robustness results, or why none."""
+    got = read_store(results_dir)
+    if got is None:
+        return {c.id: A.NO_GRID + " (run `sins robustness`)" for c in claims}
+    s = got["summary"].set_index("claim")
+    out = {}
+    for c in claims:
+        if c.id not in s.index:
+            out[c.id] = A.NO_GRID
+        elif s.loc[c.id, "baseline"] != c.verdict:
+            out[c.id] = f"stale: the robustness baseline says {s.loc[c.id, 'baseline']} (run `sins robustness`)"
+        else:
+            out[c.id] = str(s.loc[c.id, "column"])
+    return out
+
+
+def build_robustness(cfg, overrides, conditions, derived) -> Path:
+    """Test the claims under every condition, store the grid as Parquet, then draw the report from it."""
+    verdicts, comps, method = evaluate_conditions(cfg, conditions, derived)
+    summary = A.summary(verdicts)
+    write_store(cfg.results_dir, verdicts, comps, summary, method)
+    meta = {c.name: (c.kind, " ".join(c.overrides)) for c in conditions}
+    return draw_report(cfg.results_dir, Path(cfg.reports_dir) / "robustness", meta)
+
+
+def fig_grid(verdicts: pd.DataFrame, figures: Path, stem: str = "verdict_grid") -> str:
+    conds = list(dict.fromkeys(verdicts["condition"]))
+    claims = list(dict.fromkeys(verdicts["claim"]))
+    v = verdicts.set_index(["claim", "condition"])["verdict"]
+    grid = [[v.get((c, k), NOT_RUN) for k in conds] for c in claims]
+    fig, ax = plt.subplots(figsize=(1.2 + 0.42 * len(conds), 1.0 + 0.36 * len(claims)))
+    order = [HOLDS, INCONCLUSIVE, FAILS, NOT_RUN]
+    codes = np.array([[order.index(x) for x in row] for row in grid])
+    from matplotlib.colors import ListedColormap
+
+    ax.imshow(codes, cmap=ListedColormap([COLOURS[o] for o in order]), vmin=-0.5, vmax=3.5, aspect="auto")
+    for i, row in enumerate(grid):
+        for j, x in enumerate(row):
+            ax.text(j, i, SHORT[x], ha="center", va="center", fontsize=8)
+    ax.set_xticks(range(len(conds)), conds, rotation=70, ha="right", fontsize=8)
+    ax.set_yticks(range(len(claims)), claims, fontsize=8)
+    ax.set_xticks(np.arange(-0.5, len(conds)), minor=True)
+    ax.set_yticks(np.arange(-0.5, len(claims)), minor=True)
+    ax.grid(which="minor", color="white", linewidth=1.5)
+    ax.tick_params(which="minor", length=0)
+    ax.set_title("Verdicts: H holds, ? inconclusive, N does not hold", fontsize=9)
+    save_both(fig, figures, stem)
+    return stem
+
+
+def _fmt(x: float) -> str:
+    return "nan" if x != x else f"{x:.4g}"
+
+
+def draw_report(results_dir, out: Path, meta: dict) -> Path:
+    """reports/robustness/ from the robustness Parquet files alone."""
+    got = read_store(results_dir)
+    verdicts, comps, summary, method = got["verdicts"], got["comparisons"], got["summary"], got["method"]
+    figures, tables = out / "figures", out / "tables"
+    figures.mkdir(parents=True, exist_ok=True)
+    tables.mkdir(parents=True, exist_ok=True)
+    doc = Document("SINS re-implementation: how robust are the verdicts")
+    seeds = [c for c, (k, _o) in meta.items() if k in ("baseline", "seed")]
+    readings = [c for c, (k, _o) in meta.items() if k == "reading"]
+    doc.p(prose("robustness_intro", seeds=len(seeds), readings=len(readings), method=LABELS.get(method, method)))
+    stem = fig_grid(verdicts, figures)
+    doc.figure(f"figures/{stem}.png", "The claims (rows) under every condition (columns): the baseline (the "
+               "report's own results), each other root seed, each reading alone.", svg=f"figures/{stem}.svg")
+    doc.h(2, "Per claim")
+    doc.table(["claim", "baseline", "holds on seeds", "holds in readings", "robustness", "readings that change it"],
+              [[r.claim, r.baseline, f"{r.seeds_holds} of {r.seeds}", f"{r.readings_holds} of {r.readings}",
+                f"**{r.robustness}**" + (f" ({r.seed_flips})" if r.seed_flips else ""), r.reading_flips or "none"]
+               for r in summary.itertuples()])
+    fl = A.flips(verdicts, comps)
+    doc.h(2, "What moved")
+    doc.p(prose("robustness_flips"))
+    if len(fl):
+        doc.table(["claim", "condition", "verdict: baseline -> here", "comparison", "baseline [CI]", "here [CI]"],
+                  [[r.claim, r.condition, f"{r.baseline_verdict} -> {r.verdict}", r.comparison,
+                    f"{_fmt(r.baseline_estimate)} [{_fmt(r.baseline_lo)}, {_fmt(r.baseline_hi)}]",
+                    f"{_fmt(r.estimate)} [{_fmt(r.lo)}, {_fmt(r.hi)}]"] for r in fl.itertuples()])
+    else:
+        doc.p("No condition changes any claim's verdict.")
+    doc.h(2, "The conditions")
+    doc.table(["condition", "kind", "overrides"], [[c, k, f"`{o}`" if o else "(the report's own run)"]
+                                                  for c, (k, o) in meta.items()])
+    doc.p(prose("robustness_method"))
+    write_csv(verdicts, tables / "verdicts.csv")
+    write_csv(summary, tables / "summary.csv")
+    write_csv(fl, tables / "flips.csv")
+    write_csv(comps, tables / "comparisons.csv")
+    return doc.write(out)
