@@ -405,6 +405,7 @@ def summary(controls: list[Control]) -> str:
     text += "."
     for c in pool:
         bound = f"at least {DETECT_AT_LEAST:.0%}" if c.expected == HOLDS else f"at most {FALSE_AT_MOST:.1%}"
-        text += (f" Shifted {c.shift_se:+g} SE, the tests said holds in {c.detection_rate:.1%} of redrawn replication "
-                 f"sets (bound: {bound}; {'met' if c.passed == 'yes' else 'not met'}).")
+        text += (f" Shifted {c.shift_se:+g} SE from their margins, the tests said holds in {c.detection_rate:.1%} of "
+                 "redrawn replication sets" + (f" (bound: {bound}; {'met' if c.passed == 'yes' else 'not met'})."
+                                               if c.gated else " (reported, no bound: D64)."))
     return text

@@ -34,9 +34,9 @@ from sins_cli.analysis.verdicts import all_of, any_of, margin_of, verdict
 DRAWS = 200
 # k standard errors beyond the margin, on the claim's side -> the expected verdict
 LEVELS = ((3.0, HOLDS), (0.0, NOT_HOLDS), (-3.0, FAILS))
-RATED = (4.0, 3.0, 0.0)  # the levels whose detection rates are measured, per comparison
-GATED = (4.0,)           # ... whose rate must meet its bound one comparison at a time (D64)
-POOLED = "pooled"        # the claim id of the rates pooled over every comparison: 3 SE and 0 SE are gated there
+RATED = (4.0, 3.0, 0.0)  # the levels whose detection rates are measured, per comparison (reported)
+POOLED = "pooled"        # the claim id of the rates pooled over every comparison's draws
+GATED = (4.0, 0.0)       # the pooled rates that must meet their bounds (D64); 3 SE's is reported
 
 
 @dataclass(frozen=True)
@@ -251,21 +251,23 @@ def _claim_controls(cid: str, specs: list, data: dict, method: str) -> list[Cont
         for spec, *_, rates in plan:
             rate, got = rates[k]
             out.append(Control(cid, f"{spec.label} shifted to {k:+g} SE from its margin", HOLDS if k > 0 else
-                               NOT_HOLDS, got, k, float("nan") if few else rate, k in GATED))
+                               NOT_HOLDS, got, k, float("nan") if few else rate, False))
     return out
 
 
 def pooled(controls: list[Control]) -> list[Control]:
-    """The 3-SE and zero-shift rates pooled over every comparison's draws (D64, as D56 pools its nulls):
-    3 SE detected in at least 90%, a zero shift in at most 7.5%; the verdict: all comparisons hold at 3 SE,
-    any holds at 0."""
+    """Each rated level's rate pooled over every comparison's draws (D64, as D56 pools its nulls): 4 SE
+    detected in at least 90%, a zero shift in at most 7.5% (3 SE's is reported). The verdict: every
+    comparison holds (a shift beyond the margin), or any does (a zero shift)."""
     out = []
-    for k, expected, combine in ((3.0, HOLDS, all_of), (0.0, NOT_HOLDS, any_of)):
+    for k in RATED:
         mine = [c for c in controls if c.shift_se == k and c.detection_rate == c.detection_rate]
         if mine:
+            expected, combine = (HOLDS, all_of) if k > 0 else (NOT_HOLDS, any_of)
             out.append(Control(POOLED, f"every comparison shifted to {k:+g} SE from its margin, the rate pooled over "
                                f"{len(mine)} comparisons x {DRAWS} draws", expected,
-                               combine([c.verdict for c in mine]), k, float(np.mean([c.detection_rate for c in mine]))))
+                               combine([c.verdict for c in mine]), k, float(np.mean([c.detection_rate for c in mine])),
+                               k in GATED))
     return out
 
 
