@@ -116,3 +116,16 @@ def test_without_the_timing_run_c10_reads_set1s_wall_time_labelled_so(runs):
     assert all("wall time (set 1; no timing run)" in c.label for c in claim.comparisons)
     assert C.evaluate_claim("C10", {}).verdict == "not run"
 
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("executor", ["local", "dask"])
+def test_every_executor_gives_the_same_rows_but_the_times(tmp_path, executor, runs):
+    results, _first, _second = runs
+    own = tmp_path / "results"
+    run_stage("timing", _overrides(own)[:1] + [f"executor={executor}", "executor.workers=2", "quiet=true"] + SMALL,
+              quiet=True)
+    keys = ["point", "sequence", "replication", "world_index", "repeat"]
+    a, b = (store.read_metrics(r, "timing").drop(columns=TIMES + ["time_ms"]).sort_values(keys).reset_index(drop=True)
+            for r in (results, own))
+    assert a.equals(b)
