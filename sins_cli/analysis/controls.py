@@ -336,10 +336,11 @@ CONTROLS = (
 ) + _c6_controls()
 
 
-def run_controls(data: dict, claims=None, method: str = "percentile") -> list[Control]:
+def run_controls(data: dict, claims=None, method: str = "percentile", evaluated=None) -> list[Control]:
     """Every control (or those of the given claim ids), on ``data`` (role -> result rows, as for
     ``claims.evaluate``), the verdicts from ``method``'s intervals; then the noisy shifted controls
-    (``controls_noisy``). Each built data set is tested once, however many of its parts are read."""
+    (``controls_noisy``; ``evaluated``: the claims already tested on ``data`` with ``method``, by id).
+    Each built data set is tested once, however many of its parts are read."""
     from sins_cli.analysis import controls_noisy
 
     data = {role: plain(df, role) for role, df in data.items()}
@@ -359,7 +360,7 @@ def run_controls(data: dict, claims=None, method: str = "percentile") -> list[Co
         except W.NotRun:
             c.verdict = NOT_RUN
         out.append(c)
-    return out + controls_noisy.shifted_controls(data, claims, method)
+    return out + controls_noisy.shifted_controls(data, claims, method, evaluated)
 
 
 # the columns the claims of sets 1-4 read (the controls copy only these)

@@ -222,8 +222,9 @@ def detection_rates(label: str, ma, mb, stat: str, margin: float, side: str, amo
 
 # --- the controls ---------------------------------------------------------------------------------------
 
-def _claim_controls(cid: str, specs: list, data: dict, method: str) -> list[Control]:
-    real = {c.label: c for c in C.evaluate_claim(cid, data, method).comparisons}
+def _claim_controls(cid: str, specs: list, data: dict, method: str, claim=None) -> list[Control]:
+    claim = claim if claim is not None else C.evaluate_claim(cid, data, method)
+    real = {c.label: c for c in claim.comparisons}
     plan = []
     for spec in specs:
         comp = real.get(spec.label)
@@ -237,21 +238,23 @@ def _claim_controls(cid: str, specs: list, data: dict, method: str) -> list[Cont
         rates = detection_rates(spec.label, ma, mb, comp.statistic, margin, side,
                                 {k: shift_for(ma, mb, comp.statistic, margin, side, k, se) for k in RATED}, method)
         plan.append((spec, comp.statistic, margin, side, ma, mb, se, rates))
-    out = []
+    out, by = [], {}
     for k, expected in LEVELS:
         moved = dict(data)
         for role in {p[0].role for p in plan}:
             moved[role] = shifted(data[role], [(p[0], p[1], shift_for(*p[4:6], p[1], p[2], p[3], k, p[6]))
                                                for p in plan if p[0].role == role])
         claim = C.evaluate_claim(cid, moved, method)
+        by[k] = {c.label: c.verdict for c in claim.comparisons}
         out.append(Control(cid, f"every comparison shifted to {k:+g} SE from its margin (the other system's "
                            "real rows moved)", expected, claim.verdict, k))
     few = len(plan[0][4]) < FEW_REPLICATIONS  # too few replications to redraw: rates not measured
     for k in RATED:
         for spec, *_, rates in plan:
-            rate, got = rates[k]
-            out.append(Control(cid, f"{spec.label} shifted to {k:+g} SE from its margin", HOLDS if k > 0 else
-                               NOT_HOLDS, got, k, float("nan") if few else rate, False))
+            rate, got = rates[k]  # the verdict: the claim's test at the levels it was run at, else the rates' own
+            text = f"{spec.label} shifted to {k:+g} SE from its margin" + ("" if k in by else " (verdict of the rates)")
+            out.append(Control(cid, text, HOLDS if k > 0 else NOT_HOLDS, by[k].get(spec.label, NOT_RUN) if k in by
+                               else got, k, float("nan") if few else rate, False))
     return out
 
 
@@ -271,15 +274,16 @@ def pooled(controls: list[Control]) -> list[Control]:
     return out
 
 
-def shifted_controls(data: dict, claims=None, method: str = "percentile") -> list[Control]:
+def shifted_controls(data: dict, claims=None, method: str = "percentile", evaluated=None) -> list[Control]:
     """The shifted controls of every claim in SPECS (or of the given ids); a claim whose rows are
-    missing, or whose comparisons have no noise to size a shift, gets one control 'not run'."""
+    missing, or whose comparisons have no noise to size a shift, gets one control 'not run'.
+    ``evaluated``: claim id -> the claim already tested on ``data`` (not tested again)."""
     out = []
     for cid, fn in SPECS:
         if claims is not None and cid not in claims:
             continue
         try:
-            out += _claim_controls(cid, fn(data), data, method)
+            out += _claim_controls(cid, fn(data), data, method, (evaluated or {}).get(cid))
         except W.NotRun as exc:
             out.append(Control(cid, f"shifted by standard errors ({exc})", HOLDS, NOT_RUN))
     return out + pooled(out)

@@ -107,13 +107,20 @@ def intervals_section(doc: Document, decision: D.Decision, tables: Path) -> None
         write_csv(decision.twin, tables / "twin_comparisons.csv")
 
 
-def controls_section(doc: Document, res: Results, tables: Path) -> list:
-    """The claim tests on controls whose verdict is known by construction."""
-    found = K.run_controls(res.by_role())
+def controls_section(doc: Document, res: Results, tables: Path, method: str = "percentile",
+                     claims: list | None = None) -> list:
+    """The claim tests on controls whose verdict is known by construction (D41, D63, D64), their verdicts
+    from ``method``'s intervals (pass the one that decides the claims, D56, and the claims it decided:
+    the shifted controls then do not test them again)."""
+    evaluated = {c.id: c for c in claims or [] if c.comparisons and all(x.method == method for x in c.comparisons)}
+    found = K.run_controls(res.by_role(), method=method, evaluated=evaluated)
     doc.h(3, "Controls of the claim tests")
     doc.p(prose("paper_controls", summary=K.summary(found)))
     t = K.table(found)
-    doc.table(["claim", "control", "expected", "verdict", "passed"], t.to_numpy().tolist())
+    fmt = lambda x, f: "" if x != x else f.format(x)  # noqa: E731
+    doc.table(["claim", "control", "expected", "verdict", "passed", "shift (SE)", "detection rate"],
+              [[r.claim, r.control, r.expected, r.verdict, r.passed, fmt(r.shift_se, "{:+g}"),
+                fmt(r.detection_rate, "{:.1%}")] for r in t.itertuples()], right={5, 6})
     write_csv(t, tables / "null_controls.csv")
     return found
 
