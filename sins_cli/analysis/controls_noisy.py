@@ -2,19 +2,21 @@
 
 A noise-free control (a system against itself) tests a comparison only at a difference of exactly
 0. Here each two-system comparison of a claim is moved to a known distance from its margin, sized
-by its own noise (decisions D63, D64): the standard error over replications of the real paired
+by its own noise (decision D63): the standard error over replications of the real paired
 statistic (a difference: the per-replication differences; a ratio of means: the delta method,
 the values (a_i - R b_i) / mean(b)). The other system's rows get a constant added (a difference)
 or a factor (a ratio) so that the comparison's estimate lies ``k`` standard errors beyond the
-margin on the claim's side: k = 3 must hold, k = 0 (at the margin) and k = -1 (1 SE inside)
-must not hold, k = -3 must not hold and must say so (does not hold). Every comparison of a claim is
-shifted at once (their rows are disjoint), so the claim's own test and combining rule decide.
+margin on the claim's side: k = 3 must hold, k = 0 (at the margin) must not hold, k = -3 must say
+"does not hold". Every comparison of a claim is shifted at once (their rows are disjoint), so the
+claim's own test and combining rule decide; each comparison's verdict at 3 and 0 SE is a row too.
 
-Then, for k = 3 and k = 0, each comparison's **detection rate**: the replications are redrawn
-with replacement (``DRAWS`` draws, seeded) and the comparison's bootstrap is redone on each draw
-with the comparison's own resampling indices; the rate is the share of draws whose test says
-holds. A 3-SE shift must be detected in at least 90% of draws, a zero shift in at most 7.5%
-(D56's bound). The rates use the percentile bootstrap, vectorised over all draws at once.
+Then (D64), for k = 4, 3 and 0, each comparison's **detection rate**: its replications are redrawn
+with replacement (``DRAWS`` draws, seeded by its label) and re-tested with the deciding interval
+(the percentile bootstrap with the comparison's own resampling indices, or Student's t); the rate
+is the share of draws whose test says holds. Pooled over every comparison's draws, 4 SE must be
+detected in at least 90% and a zero shift in at most 7.5% (D56's bound); 3 SE's pooled rate and
+every comparison's rates are reported (one comparison's rate over 200 draws fails such bounds by
+chance, and no calibrated test detects 3 SE in 90% with 10 replications: D64).
 """
 
 from __future__ import annotations
