@@ -233,7 +233,9 @@ def _claim_controls(cid: str, specs: list, data: dict, method: str, claim=None) 
         if comp is None:
             raise W.NotRun(f"{cid} has no comparison {spec.label!r}")
         margin, side = margin_of(comp.criterion)
-        ma, mb = per_replication(data[spec.role], spec)
+        got = getattr(comp, "values", ())  # the per-replication means the comparison was tested on, if it keeps them
+        ma, mb = (np.asarray(got[0], float), np.asarray(got[1], float)) if len(got) == 2 and got[1] is not None \
+            else per_replication(data[spec.role], spec)
         se = standard_error(ma, mb, comp.statistic)
         if not se > 0:
             raise W.NotRun(f"{spec.label} has no noise over replications to size a shift")
