@@ -160,6 +160,8 @@ def shift_for(ma, mb, stat: str, margin: float, side: str, k: float, se: float) 
     sign = 1.0 if side == "above" else -1.0
     if stat == "ratio":
         r = ma.mean() / mb.mean()
+        if 1.0 - sign * k * se / r <= 0:
+            raise W.NotRun(f"a ratio's standard error is over 1/{abs(k):g} of it: it cannot be shifted by {k:+g} SE")
         target = margin / (1.0 - sign * k * se / r)
         return float(r / target)
     return float(ma.mean() - mb.mean() - (margin + sign * k * se))
