@@ -34,15 +34,16 @@ def plan(overrides: list[str]):
     own = [o for o in overrides if not o.startswith("experiment=")]
     if any(o.startswith("experiment=") and o != "experiment=paper" for o in overrides):
         raise ConfigError("experiment: the robustness grid runs the whole paper (experiment=paper)")
-    cfg, plans = plan_run(own)
-    conditions = R.conditions_of(cfg)
+    conditions = R.conditions_of(compose_config(own))
     base = R.base_leaves(own)
+    diffs = {c.name: R.check_reading(c, own, base) for c in conditions if c.kind != R.BASELINE}  # mistakes first
+    cfg, plans = plan_run(own)
     derived = {}
     for cond in conditions:
         if cond.kind == R.BASELINE:
             derived[cond.name] = [(stage, tasks[0].experiment if tasks else stage, tasks) for stage, _s, tasks in plans]
         else:
-            derived[cond.name] = R.derive(cond, plans, R.check_reading(cond, own, base))
+            derived[cond.name] = R.derive(cond, plans, diffs[cond.name])
     return cfg, conditions, derived
 
 
@@ -66,15 +67,17 @@ def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
     from sins_cli.run.plan import WORLDS_PER_S
 
     seconds = run_worlds / (WORLDS_PER_S * workers)
-    line = (f"[robustness] {len(conditions)} conditions (the baseline, {seeds} other root seeds, {readings} readings): "
+    line = (f"[robustness] {len(conditions)} conditions (the baseline, {seeds} other root seed{'s' if seeds != 1 else ''}, "
+            f"{readings} reading{'s' if readings != 1 else ''}): "
             f"{total:,} tasks, {worlds:,} worlds; {total - est.tasks:,} already done, {est.tasks - run_tasks:,} "
             f"reused from another condition, {run_tasks:,} to run ({run_worlds:,} worlds, about {seconds:.0f} s "
             f"on {workers} worker{'s' if workers != 1 else ''})")
     return line, Estimate(est.tasks, est.worlds, est.bytes, seconds)
 
 
-def run(overrides: list[str], quiet: bool = False, log=_stderr) -> str:
-    """Run (or resume) the robustness grid, then its report; returns the report's path."""
+def run(overrides: list[str], quiet: bool = False, log=_stderr, paper_report: bool = True) -> str:
+    """Run (or resume) the robustness grid, then its report (and the paper report's robustness column,
+    unless ``paper_report`` is false); returns the report's path."""
     cfg, conditions, derived = plan(overrides)
     q = quiet or bool(cfg.quiet)
     check_writable(cfg.results_dir)
@@ -88,7 +91,7 @@ def run(overrides: list[str], quiet: bool = False, log=_stderr) -> str:
     if not q:
         log(line)
     with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
-        return _run_locked(cfg, overrides, conditions, derived, index, q, log)
+        return _run_locked(cfg, overrides, conditions, derived, index, q, log, paper_report)
 
 
 def _stage_cfg(cfg, experiment: str, tasks: list):
@@ -103,7 +106,7 @@ def _stage_cfg(cfg, experiment: str, tasks: list):
     return c
 
 
-def _run_locked(cfg, overrides, conditions, derived, index, quiet, log) -> str:
+def _run_locked(cfg, overrides, conditions, derived, index, quiet, log, paper_report: bool = True) -> str:
     from sins_cli.run import reuse
     from sins_cli.run.executors import shared_pool
     from sins_cli.run.stages import run_planned
@@ -128,6 +131,8 @@ def _run_locked(cfg, overrides, conditions, derived, index, quiet, log) -> str:
     path = build_robustness(cfg, overrides, conditions, derived)
     if not quiet:
         log(f"[robustness] {path} ({time.perf_counter() - t0:.1f} s)")
+    if not paper_report:
+        return str(path)
     # the paper report's verdict summary gains the robustness column
     stages = [e for _s, e, _t in derived[conditions[0].name]]
     paper = report_stage.run([o for o in overrides if not o.startswith("robustness.")], experiments=stages,

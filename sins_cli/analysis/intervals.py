@@ -83,10 +83,11 @@ def _jackknife(a: np.ndarray, b: np.ndarray, name: str) -> np.ndarray:
 
 
 def _bca_levels(boot: np.ndarray, est: np.ndarray, jack: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The BCa interval's two quantile levels per column (resamples x k bootstrap statistics)."""
+    """The BCa interval's two quantile levels per row (k x resamples bootstrap statistics)."""
     alpha = (1.0 - CONFIDENCE) / 2.0
     with np.errstate(divide="ignore", invalid="ignore"):
-        below = (boot < est).mean(axis=0) + 0.5 * (boot == est).mean(axis=0)
+        e = np.asarray(est, float)[:, None]
+        below = (boot < e).mean(axis=1) + 0.5 * (boot == e).mean(axis=1)
         z0 = _norm_ppf(np.clip(below, 1e-6, 1 - 1e-6))
         d = jack.mean(axis=0) - jack
         num, den = (d ** 3).sum(axis=0), 6.0 * ((d ** 2).sum(axis=0)) ** 1.5
@@ -130,10 +131,15 @@ def intervals_many(a: np.ndarray, b: np.ndarray | None, name: str, idx: np.ndarr
         w = _counts(idx, n).T  # n x resamples
         ma, mb = a.T @ w, b.T @ w  # k x resamples, contiguous per null
         boot = ma - mb if name == "difference" else ma if name == "mean" else ma / mb
-    boot = np.where(np.isinf(boot), np.nan, boot)
-    bad = np.isnan(boot).any(axis=1) | np.isnan(est)
-    srt = np.sort(np.where(np.isnan(boot), 0.0, boot), axis=1)
-    q_lo, q_hi = _bca_levels(boot.T, est, _jackknife(a, b, name))
+    if name == "ratio" and not (b > 0).all():  # a resample's mean may be 0: its ratio is not a number
+        boot = np.where(np.isinf(boot), np.nan, boot)
+        bad = np.isnan(boot).any(axis=1) | np.isnan(est)
+        boot = np.where(np.isnan(boot), 0.0, boot)
+    else:
+        bad = ~np.isfinite(est) | ~np.isfinite(a).all(axis=0) | ~np.isfinite(b).all(axis=0)
+    q_lo, q_hi = _bca_levels(boot, est, _jackknife(a, b, name))
+    boot.sort(axis=1)
+    srt = boot
     out = {"percentile": (_quantile_rows(srt, np.full(k, q)), _quantile_rows(srt, np.full(k, 1.0 - q))),
            "bca": (_quantile_rows(srt, q_lo), _quantile_rows(srt, q_hi)),
            "t": _t_interval(a, b, name, est)}
@@ -158,7 +164,7 @@ def intervals(a, b, name: str, key: str, resamples: int = BOOTSTRAP_RESAMPLES,
         boot = np.asarray(_stat(name, a[idx].mean(axis=1), b_[idx].mean(axis=1)), float)
     if np.isnan(boot).any() or math.isnan(est):
         return {m: nan for m in METHODS}
-    q_lo, q_hi = _bca_levels(boot[:, None], np.array([est]), _jackknife(a[:, None], b_[:, None], name))
+    q_lo, q_hi = _bca_levels(boot[None, :], np.array([est]), _jackknife(a[:, None], b_[:, None], name))
     b_lo, b_hi = np.quantile(boot, [float(q_lo[0]), float(q_hi[0])])
     t_lo, t_hi = _t_interval(a[:, None], b_[:, None], name, est)
     return {"percentile": percentile_ci(boot), "bca": (float(b_lo), float(b_hi)),

@@ -71,7 +71,7 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
     if notes:
         doc.ul(notes)
     intervals_section(doc, decision, tables)
-    found = controls_section(doc, res, tables)
+    found = controls_section(doc, res, tables, decision.method, claims)
     why_section(doc, claims, found, res)
     write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
                              "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note,

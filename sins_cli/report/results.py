@@ -21,7 +21,7 @@ from sins_cli.analysis.worlds import SINS_POINT, sins_points
 from sins_cli.model.files import write_text
 from sins_cli.run.store import StoreError, missing_tasks, read_verified, warn
 
-ROLES = ("set1", "set2", "set3", "set4", "timing")  # timing: the CPU times C10 reads (D65)
+ROLES = ("set1", "set2", "set3", "set4", "set1_twin", "timing")  # timing: the CPU times C10 reads (D65)
 PAPER_SYSTEMS = ("static15", "static50", "staticH", "random", "sins")
 
 
