@@ -26,7 +26,9 @@ from sins_cli.analysis.verdicts import HOLDS, PLURAL, VERDICTS, verdict_counts
 from sins_cli.report.document import Document, prose
 from sins_cli.report.forest import fig_claims_forest
 from sins_cli.report.results import Results, write_csv
-from sins_cli.report.robustness import robustness_column
+from sins_cli.model.files import write_text
+from sins_cli.report.findings import findings_markdown
+from sins_cli.report.robustness import read_store, robustness_column
 
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
                       "verdict", "method"] + [f"{m}_{end}" for m in METHODS for end in ("lo", "hi")]
@@ -50,6 +52,8 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
         doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
     doc.p(verdict_summary(claims, res))
     robust = robustness_column(res.results_dir, claims)
+    grid = read_store(res.results_dir)
+    write_text(tables.parent / "findings.md", findings_markdown(claims, None if grid is None else grid["summary"]))
     doc.table(["claim", "verdict", "robustness (across root seeds and readings, reports/robustness)"],
               [[c.id, f"**{c.verdict}**", robust[c.id]] for c in claims])
     doc.ul(verdict_lines(claims))
