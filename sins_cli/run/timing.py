@@ -66,7 +66,7 @@ def timing_hash(points: dict, segs: list, sequence: str, stream: str) -> str:
 
 def plan_timing(cfg, overrides: list[str]) -> list:
     """One task per sequence of the experiment: every system point of its grid, timed together."""
-    from sins_cli.run.tasks import Task, _hashed_settings, _point_name, grid_points
+    from sins_cli.run.tasks import Task, _point_name, grid_points
 
     exp = cfg.experiment
     if cfg.world.get("file") or cfg.world.get("suite"):
