@@ -53,7 +53,8 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
     doc.p(verdict_summary(claims, res))
     robust = robustness_column(res.results_dir, claims)
     grid = read_store(res.results_dir)
-    write_text(tables.parent / "findings.md", findings_markdown(claims, None if grid is None else grid["summary"]))
+    write_text(tables.parent / "findings.md", findings_markdown(claims, None if grid is None else grid["summary"],
+                                                                     decision))
     doc.table(["claim", "verdict", "robustness (across root seeds and readings, reports/robustness)"],
               [[c.id, f"**{c.verdict}**", robust[c.id]] for c in claims])
     doc.ul(verdict_lines(claims))

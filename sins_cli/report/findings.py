@@ -48,8 +48,22 @@ def _line(c, robust: dict | None) -> str:
     return f"- **{c.id}** {c.verdict}: {c.text}{ours}{grid}"
 
 
-def findings_markdown(claims: list, summary=None) -> str:
-    """The README's findings, from the claims and (if any) the robustness summary frame."""
+def decision_line(decision) -> str:
+    """Which interval decided, and the measured rates it was chosen by (D56)."""
+    from sins_cli.analysis.intervals import LABELS, METHODS, RATE_BOUND
+
+    r = decision.rates
+    if not r.get("nulls"):
+        return f"The verdicts are decided by {LABELS[decision.method]} ({decision.why})."
+    rates = ", ".join(f"{LABELS[m]} {r[m]:.1%}" for m in METHODS)
+    return (f"The verdicts are decided by {LABELS[decision.method]}: on {r['nulls']:,} simulated nulls of the claims' "
+            f"{r['comparisons']} two-system comparisons (the results' own replications and spread, no true difference) the "
+            f"false-difference rates are {rates} (nominal 5%, bound {RATE_BOUND:.1%}; the rule was fixed before they "
+            "were measured, D56).")
+
+
+def findings_markdown(claims: list, summary=None, decision=None) -> str:
+    """The README's findings, from the claims, the deciding interval and (if any) the robustness summary."""
     robust = None if summary is None else {r["claim"]: r for r in summary.to_dict("records")}
     groups = []
     if robust is None:
@@ -75,6 +89,8 @@ def findings_markdown(claims: list, summary=None) -> str:
     out = [f"On the report's seed, of the {len(claims)} claims {counts[HOLDS]} hold, {counts[FAILS]} do not hold, "
            f"{counts[INCONCLUSIVE]} are inconclusive and {counts[NOT_RUN]} were not run "
            "([reports/paper/report.md](reports/paper/report.md), `tables/claims.csv`)."]
+    if decision is not None:
+        out.append(decision_line(decision))
     for head, cs in groups:
         out.append(head)
         if cs:
