@@ -176,7 +176,16 @@ def _pipeline(extra: list[str]) -> dict:
     out["rerun_noop_s"] = noop
     out["cold_extra_s"] = cold - warm
     out["worlds_per_s_pipeline"] = worlds / sets_s if sets_s > 0 else 0.0
+    out["robustness_s"] = _robustness(extra)
     return out
+
+
+def _robustness(extra: list[str]) -> float:
+    """``sins robustness`` at its defaults from nothing (an empty results_dir, as on a fresh clone: the
+    baseline runs too), in a fresh process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        seconds, _ = _wall([f"results_dir={tmp}/r", f"reports_dir={tmp}/rep", *extra], command="robustness")
+    return seconds
 
 
 def _fmt(value) -> str:
@@ -229,7 +238,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
                "sins_static_time_ratio_15": ("<=", 2.0), "sins_static_time_ratio_50": ("<=", 2.0)}
     if not quick:  # the pipeline's targets hold for the whole paper (10 replications) on the 2-core machine
         targets.update({"paper_wall_s": ("<=", 15.0), "paper_sets_s": ("<=", 10.0), "paper_report_s": ("<=", 4.0),
-                        "rerun_noop_s": ("<=", 3.0), "cold_extra_s": ("<=", 20.0)})
+                        "rerun_noop_s": ("<=", 3.0), "cold_extra_s": ("<=", 20.0), "robustness_s": ("<=", 600.0)})
     table = Table(title="sins bench" + (" --quick" if quick else ""))
     for col in ("measure", "value", "target", "met"):
         table.add_column(col)
