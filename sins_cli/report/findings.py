@@ -40,8 +40,10 @@ def _line(c, robust: dict | None) -> str:
     grid = ""
     if robust is not None and c.id in robust:
         r = robust[c.id]
+        readings = (f" and in {r['readings_holds']} of {r['readings']} readings" if r["readings"] else
+                    " (no reading was run)")
         grid = (f" Across the robustness grid: **{r['robustness']}**; holds on {r['seeds_holds']} of {r['seeds']} "
-                f"root seeds and in {r['readings_holds']} of {r['readings']} readings"
+                f"root seeds{readings}"
                 + (f"; another verdict on {r['seed_flips']}" if r["seed_flips"] else "")
                 + (f"; another verdict under {r['reading_flips']}" if r["reading_flips"] else "") + ".")
     ours = f" Ours: {shown}{more}." if shown else (f" ({c.note})" if c.note else "")
