@@ -70,16 +70,33 @@ def sweep_name(base: str, swept: list[str]) -> str:
 def sweep_runs(overrides: list[str]) -> list[tuple[list[str], str]]:
     """The (overrides, suffix) of every sweep point, each checked by ``plan_run`` before the first runs."""
     runs = []
+    named: dict[str, list[str]] = {}  # experiment name -> the swept values that give it
     for point in sweep_points(overrides):
         base = experiment_group(point)
         swept = [ov for ov, orig in zip(point, overrides) if ov != orig]
-        suffix = sweep_name(base, swept)[len(base):]
+        name = sweep_name(base, swept)
+        if name in named:  # two points would write one experiment: the second would replace the first
+            raise ConfigError(f"{_sweep_key(named[name], swept)}: the sweep values {_values(named[name])} and "
+                              f"{_values(swept)} give the same experiment name {name!r}; make them differ in "
+                              f"more than characters a name cannot hold")
+        named[name] = swept
+        suffix = name[len(base):]
         if len(compose_config(point).experiment.stages) > 0:
             runs.append((point, suffix))
         else:
             runs.append((point + [f"experiment.name={base}{suffix}", f"experiment.world_stream={base}"], ""))
         plan_run(*runs[-1])
     return runs
+
+
+def _values(swept: list[str]) -> str:
+    return ", ".join(repr(ov.split("=", 1)[1]) for ov in swept) or "(none)"
+
+
+def _sweep_key(a: list[str], b: list[str]) -> str:
+    """The swept key(s) whose values differ between two points (the first, for the message)."""
+    keys = [x.split("=", 1)[0].lstrip("+~") for x, y in zip(a, b) if x != y]
+    return keys[0] if keys else "experiment.name"
 
 
 def stage_overrides(stage: str, overrides: list[str], suffix: str) -> list[str]:
