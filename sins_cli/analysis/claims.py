@@ -100,8 +100,9 @@ CLAIMS = (
      "percent solved of each SINS config after the switch; difference to static15 before and static50 after",
      f"after: CI lower bound > {SWITCH_SOLVED_PCT:g}%; differences: CI lower bound > -{SOLVED_MARGIN_PP:g} pp",
      claim_c9, all_of),
-    ("C10", "set1", "SINS costs more time per world than the static systems.",
-     "average time per world, sins / each static system, c15 and c50",
+    ("C10", "timing", "SINS costs more time per world than the static systems.",
+     "CPU time per world in the timing run (each world's fastest of 5 repeats), sins / each static system, c15 "
+     "and c50 (set 1's wall time, labelled, without the timing run)",
      "every ratio: CI lower bound > 1", claim_c10, all_of),
     ("C11", "set1", "SINS does better than the random system (consistent changes beat random ones).",
      "percent solved (difference), steps (ratio), virtual collisions (difference), sins vs random, per clutter",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 import sys
 import time
 from dataclasses import dataclass
@@ -85,6 +86,8 @@ _TRACE_NAMES = ("x", "y", "obstacle_gain", "goal_gain", "noise_gain", "noise_per
 # the manifest is rewritten after a finished task at most this often [s] (and when the stage ends or
 # stops); in between, finished tasks go to its journal (sins_cli/run/journal.py, D54)
 MANIFEST_INTERVAL_S = 1.0
+# threads writing finished tasks' files (D58)
+WRITERS = 3
 
 
 def _write_result(cfg, task, result, prov) -> dict:
@@ -179,30 +182,63 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     progress = _Progress(experiment, len(todo), worlds, quiet)
     by_id = {t.task_id: t for t in todo}
     store.save_manifest(cfg.results_dir, experiment, manifest)
-    unsaved = False
-    saved_at = -MANIFEST_INTERVAL_S
+    state = {"unsaved": False, "saved_at": -MANIFEST_INTERVAL_S}
+
+    def record(task, records, wall_s) -> None:
+        """A task whose files are written: its manifest entry (journal, or a manifest rewrite)."""
+        done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "system": task.system,
+                              "point": task.point, "sequence": task.sequence, "replication": task.replication,
+                              "wall_s": round(wall_s, 3), **records}
+        state["unsaved"] = True
+        if time.perf_counter() - state["saved_at"] >= MANIFEST_INTERVAL_S:
+            store.save_manifest(cfg.results_dir, experiment, manifest)
+            state["unsaved"], state["saved_at"] = False, time.perf_counter()
+        else:  # until the next rewrite, the entry is in the journal: a crash loses no finished task
+            journal.append(store.experiment_dir(cfg.results_dir, experiment), task.task_id, done[task.task_id])
+        progress.advance(task.n_worlds)
+
+    # a task's files are written by a few threads (Parquet encoding and fsync release the GIL), so the
+    # loop keeps collecting results meanwhile; an entry is recorded only once its files are written (D58)
+    writing: dict = {}
+
+    def harvest(block: bool) -> None:
+        if not writing:
+            return
+        ready, _ = wait(list(writing), return_when=FIRST_COMPLETED) if block else \
+            ([f for f in writing if f.done()], None)
+        for fut in sorted(ready, key=lambda f: writing[f][2]):
+            task, wall_s, _order = writing.pop(fut)
+            record(task, fut.result(), wall_s)
+
+    writers = ThreadPoolExecutor(max_workers=WRITERS, thread_name_prefix="sins-write")
     try:
-        for result in run_tasks(todo, dict(cfg.executor)):
+        for order, result in enumerate(run_tasks(todo, dict(cfg.executor))):
             task = by_id[result.task_id]
-            records = _write_result(cfg, task, result, prov)
-            done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "system": task.system,
-                                  "point": task.point, "sequence": task.sequence, "replication": task.replication,
-                                  "wall_s": round(result.wall_s, 3), **records}
-            unsaved = True
-            if time.perf_counter() - saved_at >= MANIFEST_INTERVAL_S:
-                store.save_manifest(cfg.results_dir, experiment, manifest)
-                unsaved, saved_at = False, time.perf_counter()
-            else:  # until the next rewrite, the entry is in the journal: a crash loses no finished task
-                journal.append(store.experiment_dir(cfg.results_dir, experiment), task.task_id, done[task.task_id])
-            progress.advance(task.n_worlds)
+            writing[writers.submit(_write_result, cfg, task, result, prov)] = (task, result.wall_s, order)
+            harvest(block=len(writing) >= 2 * WRITERS)
+        while writing:
+            harvest(block=True)
     except BaseException:
-        if unsaved:  # an interrupted stage keeps every task it finished
+        # an interrupted stage keeps every task it finished: the writes under way complete and are recorded
+        with contextlib.suppress(BaseException):
+            for fut in list(writing):
+                with contextlib.suppress(Exception):
+                    fut.result()
+            for fut in [f for f in writing if f.done() and f.exception() is None]:
+                task, wall_s, _order = writing.pop(fut)
+                done[task.task_id] = {"config_hash": task.config_hash, "file": task.file, "system": task.system,
+                                      "point": task.point, "sequence": task.sequence,
+                                      "replication": task.replication, "wall_s": round(wall_s, 3),
+                                      **fut.result()}
+                state["unsaved"] = True
+        if state["unsaved"]:
             with contextlib.suppress(OSError):
                 store.save_manifest(cfg.results_dir, experiment, manifest)
         raise
     finally:
+        writers.shutdown(wait=True)
         progress.close()
-    if unsaved:
+    if state["unsaved"]:
         store.save_manifest(cfg.results_dir, experiment, manifest)
     return StageSummary(experiment, len(tasks), len(todo), len(tasks) - len(todo), worlds,
                         time.perf_counter() - t0, str(store.experiment_dir(cfg.results_dir, experiment)))
