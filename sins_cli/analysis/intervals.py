@@ -17,6 +17,7 @@ indices are drawn once and their counts multiply the values.
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 
@@ -34,21 +35,34 @@ NULL_SEED = 1993
 
 
 def _norm_ppf(p):
-    from scipy.stats import norm
+    """norm.ppf without its argument checks: its special function, as ``scipy.stats.norm`` computes it
+    (x 1 + 0, so -0 becomes 0 as there; NaN outside [0, 1] and -inf, inf at 0, 1 as there)."""
+    from scipy.special import ndtri
 
-    return norm.ppf(p)
+    return ndtri(p) * 1.0 + 0.0
 
 
 def _norm_cdf(x):
-    from scipy.stats import norm
+    """norm.cdf without its argument checks (the same special function; NaN stays NaN)."""
+    from scipy.special import ndtr
 
-    return norm.cdf(x)
+    return ndtr(x)
 
 
+@functools.lru_cache(maxsize=None)
 def t_quantile(df_: int) -> float:
     from scipy.stats import t
 
     return float(t.ppf(0.5 + CONFIDENCE / 2.0, df_))
+
+
+@functools.lru_cache(maxsize=512)
+def _indices(n: int, key: str, resamples: int, seed: int) -> np.ndarray:
+    """``bootstrap.resample``'s indices, drawn once per comparison (the claims, their controls and the nulls
+    draw the same ones again and again); read-only."""
+    idx = resample(n, key, resamples, seed)
+    idx.flags.writeable = False
+    return idx
 
 
 def _quantile_rows(sorted_stats: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -69,9 +83,8 @@ def _stat(name: str, ma, mb):
 def _counts(idx: np.ndarray, n: int) -> np.ndarray:
     """resamples x n: how often each replication is drawn, over n (so counts @ values = resample means)."""
     r = idx.shape[0]
-    out = np.zeros((r, n))
-    np.add.at(out, (np.repeat(np.arange(r), n), idx.ravel()), 1.0)
-    return out / n
+    cells = (np.repeat(np.arange(r), idx.shape[1]) * n + idx.ravel())
+    return np.bincount(cells, minlength=r * n).reshape(r, n).astype(float) / n  # the counts, exact as np.add.at's
 
 
 def _jackknife(a: np.ndarray, b: np.ndarray, name: str) -> np.ndarray:
@@ -158,7 +171,7 @@ def intervals(a, b, name: str, key: str, resamples: int = BOOTSTRAP_RESAMPLES,
     nan = (float("nan"), float("nan"))
     if n < 2:
         return {m: nan for m in METHODS}
-    idx = resample(n, key, resamples, seed)
+    idx = _indices(n, key, int(resamples), int(seed))
     with np.errstate(divide="ignore", invalid="ignore"):
         est = float(_stat(name, np.float64(a.mean()), np.float64(b_.mean())))
         boot = np.asarray(_stat(name, a[idx].mean(axis=1), b_[idx].mean(axis=1)), float)
@@ -199,7 +212,7 @@ def null_rates(pairs: list, nulls: int = NULLS, resamples: int = BOOTSTRAP_RESAM
         if len(ma) < 2 or np.isnan(ma).any() or np.isnan(mb).any() or name not in ("difference", "ratio"):
             continue
         a, b = swap_nulls(ma, mb, key, nulls)
-        got = intervals_many(a, b, name, resample(len(ma), key, resamples))
+        got = intervals_many(a, b, name, _indices(len(ma), key, int(resamples), BOOTSTRAP_SEED))
         for m in METHODS:
             lo, hi = got[m]
             ok = ~np.isnan(lo)

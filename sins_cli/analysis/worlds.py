@@ -29,6 +29,9 @@ class NotRun(Exception):
 # --- data access -------------------------------------------------------------------------------
 
 _ARRAYS: dict[int, dict] = {}
+# the replication and world indexes of the matrices, by content (immutable, so shared: two matrices of the same
+# worlds hold the same index objects, and their alignment is a check of identity)
+_INDEXES: dict = {}
 
 
 def _arrays(df: pd.DataFrame) -> dict:
@@ -38,10 +41,20 @@ def _arrays(df: pd.DataFrame) -> dict:
     key = id(df)
     got = _ARRAYS.get(key)
     if got is None or got["ref"]() is not df:
-        got = {"ref": weakref.ref(df),
-               "points": {k: np.asarray(v) for k, v in df.groupby("point", sort=False, observed=True).indices.items()},
-               "sequence": df["sequence"].to_numpy(object), "replication": df["replication"].to_numpy(),
-               "world_index": df["world_index"].to_numpy()}
+        point = df["point"]
+        if isinstance(point.dtype, pd.CategoricalDtype):
+            points = {k: np.asarray(v) for k, v in df.groupby("point", sort=False, observed=True).indices.items()}
+        else:  # the rows of each point in ascending order, as groupby's indices (without its cost)
+            codes, uniques = pd.factorize(point.to_numpy(object))
+            order = np.argsort(codes, kind="stable")
+            points, lo = {}, int((codes < 0).sum())
+            for u, n in zip(uniques, np.bincount(codes[codes >= 0], minlength=len(uniques))):
+                points[u], lo = order[lo:lo + int(n)], lo + int(n)
+        sequence = df["sequence"].to_numpy(object)
+        s_codes, s_uni = pd.factorize(sequence, sort=True)
+        got = {"ref": weakref.ref(df), "points": points, "sequence": sequence, "seq_codes": s_codes,
+               "seq_uniques": np.asarray(s_uni, dtype=object), "replication": df["replication"].to_numpy(),
+               "world_index": df["world_index"].to_numpy(), "matrices": {}}
         _ARRAYS[key] = got
         weakref.finalize(df, _ARRAYS.pop, key, None)
     return got
@@ -53,6 +66,15 @@ def _column(df: pd.DataFrame, column: str) -> np.ndarray:
     if key not in a:
         a[key] = df[column].to_numpy(float)
     return a[key]
+
+
+def _shared(key, make):
+    got = _INDEXES.get(key)
+    if got is None:
+        if len(_INDEXES) > 4096:
+            _INDEXES.clear()
+        got = _INDEXES[key] = make()
+    return got
 
 
 def world_matrix(df: pd.DataFrame, sequences, points, column: str, worlds=None) -> pd.DataFrame:
@@ -67,53 +89,69 @@ def world_matrix(df: pd.DataFrame, sequences, points, column: str, worlds=None) 
     if isinstance(points, str):
         points = [points]
     arrays = _arrays(df)
+    key = (tuple(sequences), tuple(points), column)
+    if worlds is None and key in arrays["matrices"]:
+        return arrays["matrices"][key].copy(deep=False)
     col = _column(df, column)
+    uniques = arrays["seq_uniques"]
+    wanted = np.flatnonzero(np.isin(uniques, list(sequences)))
     mats = []
     for p in points:
         idx = arrays["points"].get(p, np.zeros(0, dtype=np.int64))
-        seq = arrays["sequence"][idx]
-        idx = idx[np.isin(seq, list(sequences))]
+        codes = arrays["seq_codes"][idx]
+        idx = idx[np.isin(codes, wanted)]
         if len(idx) == 0:
             raise NotRun(f"no rows for {p} on {', '.join(sequences)}")
         if worlds is not None:
             idx = idx[np.asarray(worlds(pd.Series(arrays["world_index"][idx])), dtype=bool)]
         values = col[idx] * (100.0 if column == "solved" else 1.0)
         # the mean of each (replication, world) cell, by codes (a pivot table, without its cost)
-        r_codes, r_uni = pd.factorize(arrays["replication"][idx], sort=True)
+        r_uni, r_codes = np.unique(arrays["replication"][idx], return_inverse=True)
         # worlds in (sequence, world_index) order, by one integer key per world
-        s_codes, s_uni = pd.factorize(arrays["sequence"][idx], sort=True)
+        s_idx, s_codes = np.unique(arrays["seq_codes"][idx], return_inverse=True)
         w = arrays["world_index"][idx].astype(np.int64)
         span = int(w.max()) + 1
         keys, c_codes = np.unique(s_codes.astype(np.int64) * span + w, return_inverse=True)
-        columns = pd.MultiIndex.from_arrays([np.asarray(s_uni, dtype=object)[keys // span], keys % span],
-                                            names=["sequence", "world_index"])
+        s_uni = uniques[s_idx]
+        columns = _shared(("columns", tuple(s_uni), span, keys.tobytes()), lambda: pd.MultiIndex.from_arrays(
+            [s_uni[keys // span], keys % span], names=["sequence", "world_index"]))
+        index = _shared(("index", r_uni.dtype.str, r_uni.tobytes()), lambda: pd.Index(r_uni, name="replication"))
         ok = ~np.isnan(values)
-        sums = np.zeros((len(r_uni), len(keys)))
-        counts = np.zeros((len(r_uni), len(keys)))
-        np.add.at(sums, (r_codes[ok], c_codes[ok]), values[ok])
-        np.add.at(counts, (r_codes[ok], c_codes[ok]), 1.0)
+        cells = (r_codes * len(keys) + c_codes)[ok]
+        size = len(r_uni) * len(keys)
+        # bincount adds in row order, as np.add.at does
+        sums = np.bincount(cells, weights=values[ok], minlength=size).reshape(len(r_uni), len(keys))
+        counts = np.bincount(cells, minlength=size).reshape(len(r_uni), len(keys)).astype(float)
         with np.errstate(invalid="ignore"):
             mean = np.where(counts > 0, sums / np.where(counts > 0, counts, 1.0), np.nan)
-        mats.append(pd.DataFrame(mean, index=pd.Index(r_uni, name="replication"), columns=columns))
-    return _mean_of_aligned(mats)
+        mats.append(pd.DataFrame(mean, index=index, columns=columns))
+    out = _mean_of_aligned(mats)
+    if worlds is None:
+        arrays["matrices"][key] = out
+        return out.copy(deep=False)
+    return out
 
 
 def _mean_of_aligned(mats: list[pd.DataFrame]) -> pd.DataFrame:
     """Mean of several replication x world matrices over their common cells."""
     if len(mats) == 1:
-        return mats[0].dropna(axis=1, how="any")
+        m = mats[0]
+        return m if not np.isnan(m.to_numpy()).any() else m.dropna(axis=1, how="any")
     index = mats[0].index
     columns = mats[0].columns
     for m in mats[1:]:
         index = index.intersection(m.index)
         columns = columns.intersection(m.columns)
-    arr = np.mean([m.loc[index, columns].to_numpy() for m in mats], axis=0)
-    out = pd.DataFrame(arr, index=index, columns=columns).dropna(axis=1, how="any")
-    return out
+    arr = np.mean([m.to_numpy() if m.index.equals(index) and m.columns.equals(columns) else
+                   m.loc[index, columns].to_numpy() for m in mats], axis=0)
+    out = pd.DataFrame(arr, index=index, columns=columns)
+    return out if not np.isnan(arr).any() else out.dropna(axis=1, how="any")
 
 
 def aligned(a: pd.DataFrame, b: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """Two matrices restricted to the replications and worlds they share (the pairing of a comparison)."""
+    if a.index.equals(b.index) and a.columns.equals(b.columns) and len(a.index) and len(a.columns):
+        return a.to_numpy(float), b.to_numpy(float)  # the same cells in the same order: what .loc would give
     index = a.index.intersection(b.index)
     columns = a.columns.intersection(b.columns)
     if len(index) == 0 or len(columns) == 0:
@@ -168,10 +206,23 @@ def set1(data: dict) -> tuple[pd.DataFrame, str]:
 
 def sequence_of(df: pd.DataFrame, clutter: float) -> str:
     """The sequence whose worlds all have this clutter (c15 / c50)."""
-    for seq, g in sorted(df.groupby("sequence")):
-        if np.allclose(g["clutter"].to_numpy(float), clutter):
-            return str(seq)
-    raise NotRun(f"no sequence at {clutter:.0%} clutter")
+    if isinstance(df["sequence"].dtype, pd.CategoricalDtype):  # its unobserved categories are groups too
+        for seq, g in sorted(df.groupby("sequence")):
+            if np.allclose(g["clutter"].to_numpy(float), clutter):
+                return str(seq)
+        raise NotRun(f"no sequence at {clutter:.0%} clutter")
+    arrays = _arrays(df)
+    key = ("sequence_of", clutter)
+    if key not in arrays:
+        codes, col = arrays["seq_codes"], _column(df, "clutter")
+        order = np.argsort(codes, kind="stable")
+        bounds = np.searchsorted(codes[order], np.arange(len(arrays["seq_uniques"]) + 1))
+        # the sequences in sorted order (as sorted(groupby) gives them), each with its rows' clutter
+        arrays[key] = next((str(seq) for i, seq in enumerate(arrays["seq_uniques"])
+                            if np.allclose(col[np.sort(order[bounds[i]:bounds[i + 1]])], clutter)), None)
+    if arrays[key] is None:
+        raise NotRun(f"no sequence at {clutter:.0%} clutter")
+    return arrays[key]
 
 
 def switch_index(df: pd.DataFrame) -> int:
