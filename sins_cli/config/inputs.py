@@ -5,7 +5,6 @@ library (``sins.initial_cases``, section 2.4)."""
 from __future__ import annotations
 
 import hashlib
-from pathlib import Path
 
 from omegaconf import OmegaConf
 
@@ -16,11 +15,14 @@ _INPUT_CACHE: dict[tuple, object] = {}
 
 
 def file_digest(path: str, key: str) -> str:
-    """sha256 of a file's bytes; ConfigError('<key>: cannot read ...') when it cannot be read."""
+    """sha256 of a file's bytes; ConfigError('<key>: ...') when it is no regular file or cannot be read
+    (a device or a FIFO is refused, never read)."""
+    from sins_cli.model.files import InputFileError, read_regular
+
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{key}: cannot read {path!r}: {exc.strerror or exc}") from None
+        data = read_regular(path)
+    except InputFileError as exc:
+        raise ConfigError(f"{key}: {path!r}: {exc}") from None
     return hashlib.sha256(data).hexdigest()
 
 
@@ -54,34 +56,30 @@ def check_inputs(cfg, explicit: set[str] | frozenset = frozenset()) -> None:
 
 
 def load_world_checked(path: str):
-    """load_world for ``world.file``: ConfigError on any problem; cached by content."""
-    from sins_cli.model.world import WorldFileError, check_world_file_size, world_from_bytes
+    """load_world for ``world.file``: ConfigError on any problem; cached by content. The file must be
+    a regular file within the size limit, checked before it is read (D42)."""
+    from sins_cli.model.world import WorldFileError, read_world_bytes, world_from_bytes
 
     try:
-        check_world_file_size(path)  # before the file is read in full (D42)
+        raw = read_world_bytes(path)
+        key = ("world", hashlib.sha256(raw).hexdigest())
+        if key not in _INPUT_CACHE:
+            _INPUT_CACHE[key] = world_from_bytes(raw, path)
     except WorldFileError as exc:
         raise ConfigError(f"world.file: {exc}") from None
-    digest = file_digest(path, "world.file")
-    key = ("world", digest)
-    if key not in _INPUT_CACHE:
-        try:
-            _INPUT_CACHE[key] = world_from_bytes(Path(path).read_bytes(), path)
-        except WorldFileError as exc:
-            raise ConfigError(f"world.file: {exc}") from None
-        except OSError as exc:
-            raise ConfigError(f"world.file: cannot read {path!r}: {exc.strerror or exc}") from None
     return _INPUT_CACHE[key]
 
 
 def load_suite_checked(spec: str) -> list[dict]:
-    """load_suite for ``world.suite``: ConfigError naming the suite or its bad file; cached by content."""
-    from sins_cli.model.suites import SuiteError, load_suite, suite_files
+    """load_suite for ``world.suite``: ConfigError naming the suite or its bad file; cached by content.
+    Every file's size is checked before it is read, and each is read once."""
+    from sins_cli.model.suites import SuiteError, load_suite, read_suite
 
     try:
-        files = suite_files(spec)
-        key = ("suite", spec, tuple((str(p), file_digest(str(p), "world.suite")) for p in files))
+        files = read_suite(spec)
+        key = ("suite", spec, tuple((str(p), hashlib.sha256(raw).hexdigest()) for p, raw in files))
         if key not in _INPUT_CACHE:
-            _INPUT_CACHE[key] = load_suite(spec)
+            _INPUT_CACHE[key] = load_suite(spec, files)
     except SuiteError as exc:
         raise ConfigError(f"world.suite: {exc}") from None
     return _INPUT_CACHE[key]

@@ -17,9 +17,11 @@ from pathlib import Path
 import numpy as np
 
 from sins_cli.model.seeding import label_key
-from sins_cli.model.world import World, WorldFileError, world_from_bytes, world_from_dict
+from sins_cli.model.files import InputFileError, read_regular
+from sins_cli.model.world import World, WorldFileError, read_world_bytes, world_from_bytes, world_from_dict
 
 MAX_SUITE = 100_000  # files in a suite
+MAX_LIST_BYTES = 16 * 2 ** 20  # a suite's list file (100,000 names of 160 characters)
 
 
 class SuiteError(WorldFileError):
@@ -39,9 +41,9 @@ def suite_files(spec: str) -> list[Path]:
             raise SuiteError(f"suite {spec!r}: no world files (*.json) in this directory")
     elif path.is_file():
         try:
-            lines = path.read_text().splitlines()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise SuiteError(f"suite {spec!r}: cannot read the list ({exc})") from None
+            lines = read_regular(path, MAX_LIST_BYTES).decode("utf-8").splitlines()
+        except (InputFileError, UnicodeDecodeError) as exc:
+            raise SuiteError(f"suite {spec!r}: the list: {exc}") from None
         files = [path.parent / ln.strip() for ln in lines if ln.strip() and not ln.strip().startswith("#")]
         if not files:
             raise SuiteError(f"suite {spec!r}: the list names no world file")
@@ -52,16 +54,23 @@ def suite_files(spec: str) -> list[Path]:
     return files
 
 
-def load_suite(spec: str) -> list[dict]:
-    """Every world of the suite, checked: [{name, sha256, world (its JSON form)}]. A bad file
-    among good ones raises SuiteError naming it."""
+def read_suite(spec: str) -> list[tuple[Path, bytes]]:
+    """The bytes of every world file of the suite: each a regular file within the world file's size
+    limit, checked before it is read (D42). A file that is not raises SuiteError naming it."""
     out = []
     for p in suite_files(spec):
         try:
-            raw = p.read_bytes()
-        except OSError as exc:
-            raise SuiteError(f"suite {spec!r}: world file {str(p)!r}: cannot read it ({exc.strerror or exc})") \
-                from None
+            out.append((p, read_world_bytes(p)))
+        except WorldFileError as exc:
+            raise SuiteError(f"suite {spec!r}: {exc}") from None
+    return out
+
+
+def load_suite(spec: str, files: list[tuple[Path, bytes]] | None = None) -> list[dict]:
+    """Every world of the suite (``files`` from ``read_suite``, else read now), checked:
+    [{name, sha256, world (its JSON form)}]. A bad file among good ones raises SuiteError naming it."""
+    out = []
+    for p, raw in read_suite(spec) if files is None else files:
         try:
             world = world_from_bytes(raw, str(p))
         except WorldFileError as exc:

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sins_cli.model.files import write_text
+from sins_cli.model.files import InputFileError, check_regular, read_regular, write_text
 
 FORMAT = "sins-world"
 VERSION = 1
@@ -311,23 +311,28 @@ def _too_big(size: int) -> str:
             f"{MAX_OBSTACLES} obstacles)")
 
 
+def _refused(path, exc: InputFileError) -> WorldFileError:
+    detail = _too_big(exc.size) if exc.size is not None else str(exc)
+    return WorldFileError(f"world file {str(path)!r}: {detail}")
+
+
 def check_world_file_size(path: str | Path) -> None:
-    """WorldFileError when a world file is bigger than ``MAX_WORLD_FILE_BYTES``, before it is read
-    (a file that cannot be examined is left to the reading, which names the problem)."""
+    """WorldFileError unless a world file is a regular file of at most ``MAX_WORLD_FILE_BYTES``,
+    from its metadata, before it is read (a device or a FIFO is refused, never opened)."""
     try:
-        size = Path(path).stat().st_size
-    except OSError:
-        return
-    if size > MAX_WORLD_FILE_BYTES:
-        raise WorldFileError(f"world file {str(path)!r}: {_too_big(size)}")
+        check_regular(path, MAX_WORLD_FILE_BYTES)
+    except InputFileError as exc:
+        raise _refused(path, exc) from None
+
+
+def read_world_bytes(path: str | Path) -> bytes:
+    """A world file's bytes: a regular file, its size checked before it is read (D42)."""
+    try:
+        return read_regular(path, MAX_WORLD_FILE_BYTES)
+    except InputFileError as exc:
+        raise _refused(path, exc) from None
 
 
 def load_world(path: str | Path) -> World:
     """Load and check a world file (JSON only, never pickle); raises WorldFileError naming the problem."""
-    p = Path(path)
-    check_world_file_size(p)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise WorldFileError(f"world file {str(p)!r}: cannot read it ({exc.strerror or exc})") from None
-    return world_from_bytes(raw, str(p))
+    return world_from_bytes(read_world_bytes(path), str(path))
