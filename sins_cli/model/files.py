@@ -99,8 +99,8 @@ def check_regular(path: str | Path, limit: int | None = None) -> int:
     InputFileError otherwise."""
     try:
         st = os.stat(path)
-    except OSError as exc:
-        raise InputFileError(f"cannot read it ({exc.strerror or exc})") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        raise InputFileError(f"cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
     if not stat.S_ISREG(st.st_mode):
         raise InputFileError(_not_regular(st.st_mode))
     if limit is not None and st.st_size > limit:
@@ -118,8 +118,8 @@ def read_regular(path: str | Path, limit: int | None = None) -> bytes:
     flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_BINARY", 0)
     try:
         fd = os.open(path, flags)
-    except OSError as exc:
-        raise InputFileError(f"cannot read it ({exc.strerror or exc})") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        raise InputFileError(f"cannot read it ({getattr(exc, 'strerror', None) or exc})") from None
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):

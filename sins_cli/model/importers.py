@@ -20,17 +20,22 @@ in the map's frame (metres, as ``origin``) maps to ``(p - origin) * scale``.
 
 from __future__ import annotations
 
+import io
 import json
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from sins_cli.model.files import InputFileError, check_regular, read_regular
 from sins_cli.model.world import World, WorldFileError, world_from_dict
 
 MAP_SUFFIXES = (".yaml", ".yml", ".npy")
 MAX_CELLS = 4_000_000  # cells of a map we agree to read (2000 x 2000)
+MAX_TEXT_BYTES = 1 * 2 ** 20  # a map's YAML or a sidecar
+MAX_IMAGE_BYTES = 64 * 2 ** 20  # a map's image file: 4,000,000 cells of 16 bytes (RGBA, 16 bits a channel)
 
 
 class MapError(WorldFileError):
@@ -71,6 +76,14 @@ def _point(value, what: str, where: str) -> tuple[float, float]:
     return x, y
 
 
+def _read(path: Path, limit: int, what: str = "") -> bytes:
+    """A map's file (a regular file within ``limit``, checked before it is read); MapError naming it."""
+    try:
+        return read_regular(path, limit)
+    except InputFileError as exc:
+        raise MapError(f"{path}: {what}{exc}") from None
+
+
 def _sidecar(path: Path) -> dict:
     """Start, goal (and for an array its resolution) from ``<stem>.json`` or ``<stem>.yaml`` beside it."""
     import yaml
@@ -78,8 +91,9 @@ def _sidecar(path: Path) -> dict:
     for cand in (path.with_suffix(".json"), path.with_suffix(".yaml"), path.with_suffix(".yml")):
         if cand.is_file() and cand != path:
             try:
-                data = json.loads(cand.read_text()) if cand.suffix == ".json" else yaml.safe_load(cand.read_text())
-            except (OSError, ValueError, yaml.YAMLError) as exc:
+                text = _read(cand, MAX_TEXT_BYTES, "the sidecar: ").decode("utf-8")
+                data = json.loads(text) if cand.suffix == ".json" else yaml.safe_load(text)
+            except (ValueError, yaml.YAMLError, RecursionError) as exc:
                 raise MapError(f"{cand}: cannot read the sidecar ({exc})") from None
             return data if isinstance(data, dict) else {}
     return {}
@@ -91,10 +105,13 @@ def read_map_server(path: Path) -> Grid:
     from PIL import Image, UnidentifiedImageError
 
     where = str(path)
+    raw = _read(path, MAX_TEXT_BYTES)
     try:
-        meta = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise MapError(f"{where}: cannot read it ({exc.strerror or exc})") from None
+        meta = yaml.safe_load(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise MapError(f"{where}: not UTF-8 text (byte {exc.start})") from None
+    except RecursionError:
+        raise MapError(f"{where}: not a map (YAML nested too deeply)") from None
     except yaml.YAMLError as exc:
         raise MapError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(meta, dict):
@@ -107,8 +124,16 @@ def read_map_server(path: Path) -> Grid:
     if not isinstance(origin, list) or len(origin) < 2:
         raise MapError(f"{where}: origin must be [x, y, yaw], got {origin!r}")
     ox, oy = _point(origin[:2], "origin", where)
-    if len(origin) > 2 and float(origin[2]) != 0.0:
-        raise MapError(f"{where}: origin yaw {origin[2]} is not supported (rotate the image instead)")
+    if len(origin) > 2:
+        yaw = origin[2]
+        try:
+            ok = not isinstance(yaw, bool) and math.isfinite(float(yaw))
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise MapError(f"{where}: origin yaw must be a number, got {yaw!r:.40}")
+        if float(yaw) != 0.0:
+            raise MapError(f"{where}: origin yaw {yaw} is not supported (rotate the image instead)")
     thresh = meta.get("occupied_thresh", 0.65)
     try:
         thresh = float(thresh)
@@ -120,16 +145,17 @@ def read_map_server(path: Path) -> Grid:
     if negate not in (0, 1, True, False):
         raise MapError(f"{where}: negate must be 0 or 1, got {negate!r}")
     image = path.parent / str(meta["image"])
+    if not image.exists():
+        raise MapError(f"{where}: image {str(meta['image'])!r} not found beside it")
+    data = _read(image, MAX_IMAGE_BYTES)
     try:
-        with Image.open(image) as im:
+        with Image.open(io.BytesIO(data)) as im:
             if im.width * im.height > MAX_CELLS:
                 raise MapError(f"{image}: {im.width} x {im.height} cells is more than {MAX_CELLS:,}")
-            pixels = np.asarray(im.convert("L"), dtype=np.float64)
-    except FileNotFoundError:
-        raise MapError(f"{where}: image {str(meta['image'])!r} not found beside it") from None
-    except (UnidentifiedImageError, OSError) as exc:
+            value = _lightness(im, image)
+    except (UnidentifiedImageError, OSError, ValueError) as exc:
         raise MapError(f"{image}: not a readable image ({exc})") from None
-    occupancy = pixels / 255.0 if negate else (255.0 - pixels) / 255.0
+    occupancy = value if negate else 1.0 - value
     side = _sidecar(path) if "start" not in meta else {}
     start = meta.get("start", side.get("start"))
     goal = meta.get("goal", side.get("goal"))
@@ -138,9 +164,26 @@ def read_map_server(path: Path) -> Grid:
                 None if goal is None else _point(goal, "goal", where))
 
 
+def _lightness(im, where) -> np.ndarray:
+    """Each pixel's lightness in [0, 1], scaled by the image's own range: a 16-bit image (a PGM of
+    maxval above 255, which Pillow reads scaled to 0-65535, or a 16-bit PNG) by 65535, any other by 255."""
+    if im.mode in ("I", "I;16", "I;16B", "I;16L", "I;16N"):
+        pixels = np.asarray(im, dtype=np.float64)
+        if pixels.size and (pixels.min() < 0 or pixels.max() > 65535):
+            raise MapError(f"{where}: pixel values outside 0-65535 (a 32-bit image is not an occupancy map)")
+        return pixels / 65535.0
+    if im.mode == "F":
+        raise MapError(f"{where}: a floating-point image is not an occupancy map (save it as 8 or 16 bits)")
+    return np.asarray(im.convert("L"), dtype=np.float64) / 255.0
+
+
 def read_array(path: Path, resolution: float | None) -> Grid:
     """Read an occupancy array (``.npy``); ``resolution`` from the argument or the sidecar."""
     where = str(path)
+    try:
+        check_regular(path)  # a FIFO would block the open, a device would be read without end
+    except InputFileError as exc:
+        raise MapError(f"{where}: {exc}") from None
     try:
         with open(path, "rb") as fh:
             version = np.lib.format.read_magic(fh)  # the header alone, before any data is read
@@ -258,7 +301,24 @@ def import_maps(path: Path, out: Path | None, resolution: float | None = None, s
         if target.is_dir():
             target = target / f"{path.stem}.json"
         targets = [target]
+    check_targets(maps, targets)
     for target, world in zip(targets, worlds):
         target.parent.mkdir(parents=True, exist_ok=True)
         save_world(world, target)
     return list(zip(targets, worlds))
+
+
+def check_targets(maps: list[Path], targets: list[Path]) -> None:
+    """Before anything is written: no two maps may write one world file (a.yaml and a.yml, a.npy and
+    a.NPY), and no world file may replace a map or an array's sidecar."""
+    inputs = {os.path.abspath(c) for p in maps
+              for c in ((p, p.with_suffix(".json"), p.with_suffix(".yaml"), p.with_suffix(".yml"))
+                        if p.suffix.lower() == ".npy" else (p,))}
+    seen: dict[str, Path] = {}
+    for p, target in zip(maps, targets):
+        key = os.path.abspath(target)
+        if key in seen:
+            raise MapError(f"{seen[key]} and {p} would both be written to {target}; rename one of them")
+        if key in inputs and Path(key).exists():
+            raise MapError(f"{p}: its world file {target} would replace an input file; give another --out")
+        seen[key] = p
