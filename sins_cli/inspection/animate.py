@@ -22,6 +22,7 @@ import numpy as np
 
 from sins_cli.config import ConfigError
 from sins_cli.inspection.worlds import check_experiment, check_system, chosen_world, describe, replay
+from sins_cli.model.files import atomic_write_bytes
 from sins_cli.model.names import PARAM_NAMES
 from sins_cli.model.simulate import TRACE_COLUMNS
 
@@ -186,22 +187,26 @@ def animate_run(world, trace: np.ndarray, out: Path, frames: int, reach: float, 
         writer = animation.FFMpegWriter(fps=FPS)
     else:
         writer = animation.HTMLWriter(fps=FPS, embed_frames=True, default_mode="once")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with writer.saving(screen, out, DPI):
-        for s in shown:
-            update(int(s))
-            canvas.restore_region(background)
-            for artist in moving:
-                artist.axes.draw_artist(artist)
-            image.set_data(np.asarray(canvas.buffer_rgba()).copy())
-            writer.grab_frame()
-    plt.close(fig)
-    plt.close(screen)
-    if suffix == ".html":
-        page = offline_player(out.read_text(encoding="utf-8"))
-        out.write_text(f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-                       f"<title>{html.escape(title)}</title>\n</head>\n<body>\n{page}\n</body>\n</html>\n",
-                       encoding="utf-8")
+    def write(tmp: Path) -> None:
+        with writer.saving(screen, tmp, DPI):
+            for s in shown:
+                update(int(s))
+                canvas.restore_region(background)
+                for artist in moving:
+                    artist.axes.draw_artist(artist)
+                image.set_data(np.asarray(canvas.buffer_rgba()).copy())
+                writer.grab_frame()
+        if suffix == ".html":
+            page = offline_player(tmp.read_text(encoding="utf-8"))
+            tmp.write_text(f"<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                           f"<title>{html.escape(title)}</title>\n</head>\n<body>\n{page}\n</body>\n</html>\n",
+                           encoding="utf-8")
+
+    try:  # through the atomic writer: a full disk leaves no partial animation, and its line names the file
+        atomic_write_bytes(out, write, keep_suffix=True)
+    finally:
+        plt.close(fig)
+        plt.close(screen)
     return len(shown)
 
 

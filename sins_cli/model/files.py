@@ -30,12 +30,14 @@ def fsync_path(path: Path, directory: bool = False) -> None:
         os.close(fd)
 
 
-def atomic_write_bytes(path: Path, write, make_parents: bool = True) -> None:
+def atomic_write_bytes(path: Path, write, make_parents: bool = True, keep_suffix: bool = False) -> None:
     """Write via a hidden temporary file, fsync it, rename it into place and fsync
     the directory: a reader never sees a partial file, and a finished file survives
-    a crash of the process or of the machine (about 0.5 ms per file here)."""
+    a crash of the process or of the machine (about 0.5 ms per file here). With
+    ``keep_suffix`` the temporary ends in the final name's suffix, for writers that
+    choose their format by it (an animation's)."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp" + (path.suffix if keep_suffix else ""))
     try:
         if make_parents:
             path.parent.mkdir(parents=True, exist_ok=True)
