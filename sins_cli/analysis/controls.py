@@ -58,7 +58,7 @@ class Control:
 # --- substitutions -----------------------------------------------------------------------------------
 
 def _rows(df: pd.DataFrame, point: str) -> pd.DataFrame:
-    rows = df[df["point"] == point]
+    rows = df.iloc[W.point_rows(df, point)]  # what df[df["point"] == point] selects, by the frame's row index
     if rows.empty:
         raise W.NotRun(f"no rows for {point}")
     return rows
@@ -72,13 +72,14 @@ def replace(df: pd.DataFrame, target: str, rows: pd.DataFrame) -> pd.DataFrame:
 def replace_all(df: pd.DataFrame, new: dict) -> pd.DataFrame:
     """df with each target point's rows replaced by new[target] relabelled as it (its system name kept),
     in one copy of the frame."""
-    point = df["point"].to_numpy(object)
-    parts = [df[~np.isin(point, list(new))]]
+    keep = np.ones(len(df), dtype=bool)
+    keep[W.point_rows(df, list(new))] = False
+    parts = [df[keep]]
     for target, rows in new.items():
         rows = rows.assign(point=target)
         if "system" in df.columns:
-            own = df["system"].to_numpy(object)[point == target]
-            rows["system"] = own[0] if len(own) else target
+            own = W.point_rows(df, target)
+            rows["system"] = df["system"].iat[int(own[0])] if len(own) else target
         parts.append(rows)
     return pd.concat(parts, ignore_index=True)
 

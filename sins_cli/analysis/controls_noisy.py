@@ -170,10 +170,11 @@ def shift_for(ma, mb, stat: str, margin: float, side: str, k: float, se: float) 
 def shifted(df: pd.DataFrame, moves: list) -> pd.DataFrame:
     """df with each (spec, statistic, amount)'s b rows changed by amount (added; for a ratio, multiplied;
     solved in points), in one copy."""
-    point, seq = df["point"].to_numpy(object), df["sequence"].to_numpy(object)
     cols = {}
     for spec, stat, amount in moves:
-        sel = np.isin(point, spec.b) & np.isin(seq, spec.sequences)
+        sel = np.zeros(len(df), dtype=bool)
+        sel[W.point_rows(df, spec.b)] = True
+        sel &= W.sequence_rows(df, spec.sequences)
         col = cols.setdefault(spec.column, df[spec.column].to_numpy(float).copy())
         if stat == "ratio":
             col[sel] *= amount
@@ -196,9 +197,9 @@ def detection_rates(label: str, ma, mb, stat: str, margin: float, side: str, amo
     a, b = ma[draws], mb[draws]
     bounds = {}
     if method == "t":
-        from scipy.stats import t as student
+        from scipy.special import stdtrit  # scipy.stats.t.ppf's own function (x 1 + 0), without importing scipy.stats
 
-        crit = float(student.ppf(CONFIDENCE + (1.0 - CONFIDENCE) / 2.0, n - 1))
+        crit = float(stdtrit(n - 1, CONFIDENCE + (1.0 - CONFIDENCE) / 2.0) * 1.0 + 0.0) if n > 1 else float("nan")
         for k, amount in amounts.items():
             bb = b * amount if stat == "ratio" else b + amount
             if stat == "ratio":

@@ -51,9 +51,13 @@ def _norm_cdf(x):
 
 @functools.lru_cache(maxsize=None)
 def t_quantile(df_: int) -> float:
-    from scipy.stats import t
+    """Student's t quantile, as ``scipy.stats.t.ppf`` computes it (its special function, x 1 + 0), without
+    importing scipy.stats (seconds)."""
+    from scipy.special import stdtrit
 
-    return float(t.ppf(0.5 + CONFIDENCE / 2.0, df_))
+    if not df_ > 0:
+        return float("nan")
+    return float(stdtrit(df_, 0.5 + CONFIDENCE / 2.0) * 1.0 + 0.0)
 
 
 @functools.lru_cache(maxsize=512)

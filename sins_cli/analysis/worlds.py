@@ -161,9 +161,30 @@ def aligned(a: pd.DataFrame, b: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
 
 # --- the experiments' systems ------------------------------------------------------------------
 
+def point_names(df: pd.DataFrame) -> list:
+    """The frame's points in order of first appearance, as ``df["point"].unique()`` (its missing values left out:
+    no pattern matches them)."""
+    if isinstance(df["point"].dtype, pd.CategoricalDtype):
+        return list(df["point"].unique())
+    return list(_arrays(df)["points"])
+
+
+def point_rows(df: pd.DataFrame, points) -> np.ndarray:
+    """The positions of the rows of ``points`` (a point or a collection of them), ascending."""
+    got = _arrays(df)["points"]
+    parts = [got[p] for p in ([points] if isinstance(points, str) else points) if p in got]
+    return np.sort(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+
+
+def sequence_rows(df: pd.DataFrame, sequences) -> np.ndarray:
+    """Whether each row's sequence is one of ``sequences`` (a boolean per row)."""
+    a = _arrays(df)
+    return np.isin(a["seq_codes"], np.flatnonzero(np.isin(a["seq_uniques"], list(sequences))))
+
+
 def sins_points(df: pd.DataFrame) -> list[str]:
     """The SINS grid points of an experiment, ordered by (max_cases, max_size, control_interval)."""
-    pts = [p for p in df["point"].unique() if SINS_POINT.match(str(p)) and
+    pts = [p for p in point_names(df) if SINS_POINT.match(str(p)) and
            SINS_POINT.match(str(p)).group("name") == SINS_NAME]
     return sorted(pts, key=lambda p: tuple(int(SINS_POINT.match(p).group(g)) for g in ("mc", "ms", "ci")))
 
@@ -175,7 +196,7 @@ def sins_grid(df: pd.DataFrame) -> dict:
 
 def frozen_points(df: pd.DataFrame) -> list[str]:
     """The frozen learner's points (SINS with sins.learning=false, set 2's null control of learning)."""
-    return sorted(p for p in df["point"].unique() if SINS_POINT.match(str(p)) and
+    return sorted(p for p in point_names(df) if SINS_POINT.match(str(p)) and
                   SINS_POINT.match(str(p)).group("name") == FROZEN_NAME)
 
 
@@ -188,7 +209,7 @@ def need(data: dict, experiment: str) -> pd.DataFrame:
 
 
 def need_points(df: pd.DataFrame, experiment: str, points) -> None:
-    have = set(df["point"].unique())
+    have = set(point_names(df))
     missing = [p for p in points if p not in have]
     if missing:
         raise NotRun(f"{experiment} lacks {', '.join(missing)}")
