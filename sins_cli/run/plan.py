@@ -148,8 +148,73 @@ def plan_run(overrides: list[str], suffix: str = ""):
             raise ConfigError(f"experiment.name: two stages would both write experiment {n!r}")
     if not any(p[2] for p in plans):
         raise ConfigError("experiment: the grid has no tasks")
+    check_path_lengths(cfg, plans)
     check_executor(cfg)
     return cfg, plans
+
+
+# what the atomic writer's hidden temporary adds to a file's name: '.' before, '.<pid>.tmp' after
+TMP_EXTRA = 1 + len(f".{2 ** 22}.tmp")
+REPORT_FILE_MARGIN = 64  # a report's own file names (figures/<stem>.svg, tables/<name>.csv) beside its directory
+
+
+def _name_limits(where: Path) -> tuple[int, int]:
+    """(the longest file name, the longest path) of the file system ``where`` is (or would be) on [bytes]."""
+    while not where.exists() and where.parent != where:
+        where = where.parent
+    try:
+        return int(os.pathconf(where, "PC_NAME_MAX")), int(os.pathconf(where, "PC_PATH_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255, 4096
+
+
+def run_paths(cfg, plans: list[Plan]) -> list[tuple[str, str, Path]]:
+    """(key, what, path) of every file and directory a run may create: each task's metrics file, trace and
+    case library (and their places in the quarantine), each experiment's manifest and journal, the report
+    cache's record and the report's directory."""
+    from sins_cli.run.store import QUARANTINE, experiment_dir
+
+    results, reports = Path(cfg.results_dir).absolute(), Path(cfg.reports_dir).absolute()
+    out = []
+    for _stage, _sov, tasks in plans:
+        for t in tasks:
+            key = "experiment.sequences" if len(t.sequence) >= len(t.point) else "system"
+            for rel in (f"metrics/experiment={t.experiment}/{t.file}", f"traces/experiment={t.experiment}/{t.file}",
+                        f"cases/experiment={t.experiment}/{t.task_id}.parquet"):
+                out += [(key, "a task's file", results / rel), (key, "a task's file", results / QUARANTINE / rel)]
+        if tasks:
+            name = tasks[0].experiment
+            out += [("experiment.name", "a manifest", experiment_dir(results, name) / "_manifest.journal"),
+                    ("experiment.name", "the report cache", results / ".report-cache" / f"{name}.{'0' * 12}.json"),
+                    ("experiment.name", "the report", reports / name / "figures" / ("x" * REPORT_FILE_MARGIN))]
+    return out
+
+
+def check_path_lengths(cfg, plans: list[Plan]) -> None:
+    """Every file a run may create must have a name and a path the file system allows, its hidden
+    temporary included: checked before anything runs, so a long label or results_dir is one line
+    now, not a failure after the first task's files are written."""
+    limits = {}
+    seen = set()
+    for key, what, path in run_paths(cfg, plans):
+        if path in seen:
+            continue
+        seen.add(path)
+        top = Path(cfg.reports_dir if what == "the report" else cfg.results_dir).absolute()
+        name_max, path_max = limits.setdefault(str(top), _name_limits(top))
+        for part in path.parts[1:]:
+            n = len(os.fsencode(part)) + (TMP_EXTRA if part == path.name else 0)
+            if n > name_max:
+                which = {"system": "system", "experiment": "experiment.name"}.get(part.split("=", 1)[0], key) \
+                    if part != path.name else key
+                raise ConfigError(f"{which}: {what} would be named {part[:48]!r}... ({n} bytes with its "
+                                  f"temporary), longer than the {name_max} the file system allows; use a shorter "
+                                  f"sequence label, system or experiment name")
+        n = len(os.fsencode(str(path))) + TMP_EXTRA
+        if n >= path_max:
+            which = "reports_dir" if what == "the report" else "results_dir"
+            raise ConfigError(f"{which}: {what} would have a path of {n} bytes with its temporary, longer than "
+                              f"the {path_max - 1} the file system allows; use a shorter {which}")
 
 
 def check_executor(cfg) -> None:
