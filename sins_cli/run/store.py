@@ -31,6 +31,7 @@ import os
 import platform
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pandas as pd
@@ -139,12 +140,10 @@ def remove_stale_temporaries(root: Path) -> int:
 def load_manifest(results_dir: str | Path, experiment: str, drop_missing: bool = True, clean: bool = True) -> dict:
     """The experiment's manifest (an empty one if there is none).
 
-    With ``drop_missing`` (what a resuming stage wants), malformed entries are left
-    out, so their tasks run again, and leftover temporaries of killed writers are
-    removed (unless ``clean`` is false: a look that writes nothing). Without it, a malformed
-    entry is a StoreError. Whether the files of an
-    entry are there and match it is for ``verify_entry`` / ``read_verified``.
-    """
+    With ``drop_missing`` (what a resuming stage wants), malformed entries are left out, so their tasks run
+    again, and leftover temporaries of killed writers are removed (unless ``clean`` is false: a look that
+    writes nothing). Without it, a malformed entry is a StoreError. Whether the files of an entry are there
+    and match it is for ``verify_entry`` / ``read_verified``."""
     root = experiment_dir(results_dir, experiment)
     path = root / MANIFEST
     if drop_missing and clean:
@@ -289,10 +288,9 @@ def check_file(path: Path, record: dict, config_hash: str, kind: str, columns: d
                table: bool = False):
     """``path`` checked against its manifest ``record``; raises Unverified. Returns its table with ``table``.
 
-    A recorded sha256 must match the file's bytes: then the file is the one the task wrote and, unless
-    its table is wanted, nothing more is read. Without a digest (a manifest from before digests were
-    recorded) and whenever the table is read, what the file says of itself is checked: readable Parquet,
-    the recorded row count, the config hash in its metadata (traces written before this check have
+    A recorded sha256 must match the file's bytes (read once): then, unless its table is wanted, nothing more
+    is read. Without a digest (an older manifest) and whenever the table is read, what the file says of itself
+    is checked: readable Parquet, the recorded row count, the config hash in its metadata (older traces have
     none) and the ``columns`` given (name -> the value of every row).
     """
     try:
@@ -363,32 +361,50 @@ def verify_entry(results_dir: str | Path, experiment: str, entry: dict, expected
     return ok
 
 
+def _verified_frame(results_dir, rel: str, e: dict):
+    """(rows, None) of a metrics file that verifies (``check_file``), else (None, why); the caller quarantines."""
+    try:
+        return check_file(Path(results_dir) / rel, e, e["config_hash"], "metrics",
+                          columns={"config_hash": e["config_hash"]}, table=True).to_pandas(), None
+    except Unverified as exc:
+        return None, exc
+
+
 def read_verified(results_dir: str | Path, experiment: str) -> tuple[dict, pd.DataFrame]:
     """The manifest of one experiment, cut to the tasks whose metrics file verifies, and their rows.
 
     A file that is missing or does not match its entry is quarantined with one ``warning:`` line and its
-    task left out (a run recomputes it). ``missing_tasks`` says which planned tasks are not there."""
+    task left out (a run recomputes it). ``missing_tasks`` says which planned tasks are not there. Files
+    are read and checked on a few threads (hashing and Parquet decoding release the GIL)."""
     manifest = load_manifest(results_dir, experiment, drop_missing=False)
-    frames, kept = [], {}
-    for task_id, e in sorted(manifest["tasks"].items(), key=lambda kv: kv[1]["file"]):
-        rel = f"metrics/experiment={experiment}/{e['file']}"
-        try:
-            table = check_file(Path(results_dir) / rel, e, e["config_hash"], "metrics",
-                               columns={"config_hash": e["config_hash"]}, table=True)
-        except Unverified as exc:
-            quarantine(results_dir, rel, str(exc), "its task is left out (a run recomputes it)")
-            continue
-        df = table.to_pandas()
-        df.insert(0, "system", e["system"])
-        df.insert(0, "experiment", experiment)
-        frames.append(df)
-        kept[task_id] = e
+    frames, kept, systems = [], {}, []
+    order = sorted(manifest["tasks"].items(), key=lambda kv: kv[1]["file"])
+    rels = [f"metrics/experiment={experiment}/{e['file']}" for _t, e in order]
+    with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
+        for (task_id, e), rel, (df, exc) in zip(order, rels, pool.map(
+                _verified_frame, [results_dir] * len(order), rels, [e for _t, e in order])):
+            if df is None:
+                quarantine(results_dir, rel, str(exc), "its task is left out (a run recomputes it)")
+                continue
+            if "system" in df.columns or "experiment" in df.columns:  # insert's error, where it was raised
+                df.insert(0, "system", e["system"])
+                df.insert(0, "experiment", experiment)
+            frames.append(df)
+            systems.append(e["system"])
+            kept[task_id] = e
     planned = manifest.get("planned")
     planned = {str(t) for t in planned} if isinstance(planned, list) else set(manifest["tasks"])
     manifest["missing"] = sorted(planned - set(manifest["tasks"]))  # the quarantined have their own line
     manifest["planned"] = sorted(planned)
     manifest["tasks"] = kept
-    return manifest, (pd.concat(frames, ignore_index=True) if frames else pd.DataFrame())
+    if not frames:
+        return manifest, pd.DataFrame()
+    out = pd.concat(frames, ignore_index=True)  # then the columns each frame's insert gave (systems are text)
+    probe = pd.DataFrame(index=range(1)).assign(system=systems[0], experiment=experiment)
+    system = [x for df, x in zip(frames, systems) for _ in range(len(df))]
+    out.insert(0, "system", pd.array(system, dtype=probe["system"].dtype))
+    out.insert(0, "experiment", pd.array([experiment] * len(out), dtype=probe["experiment"].dtype))
+    return manifest, out
 
 
 def missing_tasks(manifest: dict) -> tuple[list, int]:
