@@ -54,7 +54,7 @@ def _arrays(df: pd.DataFrame) -> dict:
         s_codes, s_uni = pd.factorize(sequence, sort=True)
         got = {"ref": weakref.ref(df), "points": points, "sequence": sequence, "seq_codes": s_codes,
                "seq_uniques": np.asarray(s_uni, dtype=object), "replication": df["replication"].to_numpy(),
-               "world_index": df["world_index"].to_numpy(), "matrices": {}}
+               "world_index": df["world_index"].to_numpy(), "matrices": {}, "layouts": {}}
         _ARRAYS[key] = got
         weakref.finalize(df, _ARRAYS.pop, key, None)
     return got
@@ -91,45 +91,62 @@ def world_matrix(df: pd.DataFrame, sequences, points, column: str, worlds=None) 
     arrays = _arrays(df)
     key = (tuple(sequences), tuple(points), column)
     if worlds is None and key in arrays["matrices"]:
-        return arrays["matrices"][key].copy(deep=False)
+        return _fresh(arrays["matrices"][key])
     col = _column(df, column)
-    uniques = arrays["seq_uniques"]
-    wanted = np.flatnonzero(np.isin(uniques, list(sequences)))
     mats = []
     for p in points:
-        idx = arrays["points"].get(p, np.zeros(0, dtype=np.int64))
-        codes = arrays["seq_codes"][idx]
-        idx = idx[np.isin(codes, wanted)]
-        if len(idx) == 0:
-            raise NotRun(f"no rows for {p} on {', '.join(sequences)}")
-        if worlds is not None:
-            idx = idx[np.asarray(worlds(pd.Series(arrays["world_index"][idx])), dtype=bool)]
+        lay = arrays["layouts"].get(key[:1] + (p,)) if worlds is None else None
+        if lay is None:
+            lay = _layout(arrays, sequences, p, worlds)
+            if worlds is None:
+                arrays["layouts"][key[:1] + (p,)] = lay
+        idx, r_codes, c_codes, index, columns = lay
         values = col[idx] * (100.0 if column == "solved" else 1.0)
-        # the mean of each (replication, world) cell, by codes (a pivot table, without its cost)
-        r_uni, r_codes = np.unique(arrays["replication"][idx], return_inverse=True)
-        # worlds in (sequence, world_index) order, by one integer key per world
-        s_idx, s_codes = np.unique(arrays["seq_codes"][idx], return_inverse=True)
-        w = arrays["world_index"][idx].astype(np.int64)
-        span = int(w.max()) + 1
-        keys, c_codes = np.unique(s_codes.astype(np.int64) * span + w, return_inverse=True)
-        s_uni = uniques[s_idx]
-        columns = _shared(("columns", tuple(s_uni), span, keys.tobytes()), lambda: pd.MultiIndex.from_arrays(
-            [s_uni[keys // span], keys % span], names=["sequence", "world_index"]))
-        index = _shared(("index", r_uni.dtype.str, r_uni.tobytes()), lambda: pd.Index(r_uni, name="replication"))
+        # the mean of each (replication, world) cell, by codes (a pivot table, without its cost); bincount
+        # adds in row order, as np.add.at does
         ok = ~np.isnan(values)
-        cells = (r_codes * len(keys) + c_codes)[ok]
-        size = len(r_uni) * len(keys)
-        # bincount adds in row order, as np.add.at does
-        sums = np.bincount(cells, weights=values[ok], minlength=size).reshape(len(r_uni), len(keys))
-        counts = np.bincount(cells, minlength=size).reshape(len(r_uni), len(keys)).astype(float)
+        cells = (r_codes * len(columns) + c_codes)[ok]
+        shape = (len(index), len(columns))
+        sums = np.bincount(cells, weights=values[ok], minlength=shape[0] * shape[1]).reshape(shape)
+        counts = np.bincount(cells, minlength=shape[0] * shape[1]).reshape(shape).astype(float)
         with np.errstate(invalid="ignore"):
             mean = np.where(counts > 0, sums / np.where(counts > 0, counts, 1.0), np.nan)
         mats.append(pd.DataFrame(mean, index=index, columns=columns))
     out = _mean_of_aligned(mats)
     if worlds is None:
         arrays["matrices"][key] = out
-        return out.copy(deep=False)
+        return _fresh(out)
     return out
+
+
+def _fresh(m: pd.DataFrame) -> pd.DataFrame:
+    """A copy of a kept matrix: its values copied by the constructor (laid out in memory as the matrix built
+    afresh is: a mean over worlds of other strides rounds differently), its immutable index objects shared."""
+    return pd.DataFrame(m.to_numpy(), index=m.index, columns=m.columns)
+
+
+def _layout(arrays: dict, sequences, p: str, worlds) -> tuple:
+    """(rows, replication codes, world codes, replication index, world index) of one point's rows on the
+    sequences: the same for every column, so kept per frame."""
+    uniques = arrays["seq_uniques"]
+    wanted = np.flatnonzero(np.isin(uniques, list(sequences)))
+    idx = arrays["points"].get(p, np.zeros(0, dtype=np.int64))
+    idx = idx[np.isin(arrays["seq_codes"][idx], wanted)]
+    if len(idx) == 0:
+        raise NotRun(f"no rows for {p} on {', '.join(sequences)}")
+    if worlds is not None:
+        idx = idx[np.asarray(worlds(pd.Series(arrays["world_index"][idx])), dtype=bool)]
+    r_uni, r_codes = np.unique(arrays["replication"][idx], return_inverse=True)
+    # worlds in (sequence, world_index) order, by one integer key per world
+    s_idx, s_codes = np.unique(arrays["seq_codes"][idx], return_inverse=True)
+    w = arrays["world_index"][idx].astype(np.int64)
+    span = int(w.max()) + 1
+    keys, c_codes = np.unique(s_codes.astype(np.int64) * span + w, return_inverse=True)
+    s_uni = uniques[s_idx]
+    columns = _shared(("columns", tuple(s_uni), span, keys.tobytes()), lambda: pd.MultiIndex.from_arrays(
+        [s_uni[keys // span], keys % span], names=["sequence", "world_index"]))
+    index = _shared(("index", r_uni.dtype.str, r_uni.tobytes()), lambda: pd.Index(r_uni, name="replication"))
+    return idx, r_codes, c_codes, index, columns
 
 
 def _mean_of_aligned(mats: list[pd.DataFrame]) -> pd.DataFrame:
