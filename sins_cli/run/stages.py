@@ -133,6 +133,36 @@ def _expected_files(task) -> dict:
     return out
 
 
+STALE = ".stale"
+
+
+def set_aside_unlisted(results_dir, experiment: str, tasks: dict, planned: list) -> int:
+    """Move every metrics file, trace and case library of ``experiment`` that no entry of ``tasks`` lists
+    and no ``planned`` task is about to write again (a task the plan no longer has, or one a manifest
+    forgot) to ``results_dir/.stale/<same path>``, so a plain read of ``metrics/`` holds the manifest's
+    tasks alone; one line says how many. Returns it."""
+    root = store.Path(results_dir)
+    listed = {rel for e in tasks.values() for _kind, rel, _rec in store.entry_files(experiment, e)}
+    listed |= {rel for t in planned for rel in (f"metrics/experiment={experiment}/{t.file}",
+                                                 *_expected_files(t).values())}
+    moved = 0
+    for pattern in (f"metrics/experiment={experiment}/system=*/*.parquet",
+                    f"traces/experiment={experiment}/system=*/*.parquet", f"cases/experiment={experiment}/*.parquet"):
+        for path in sorted(root.glob(pattern)):
+            rel = path.relative_to(root).as_posix()
+            if rel in listed:
+                continue
+            dest = root / STALE / rel
+            with contextlib.suppress(OSError):
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                store.os.replace(path, dest)
+                moved += 1
+    if moved:
+        store.warn(f"note: [{experiment}] {moved} file(s) of tasks its manifest no longer lists moved to "
+                   f"{STALE}/ under results_dir (out of the dataset)")
+    return moved
+
+
 def _without_provenance(manifest: dict) -> str:
     return json.dumps({k: v for k, v in manifest.items() if k != "provenance"}, sort_keys=True, default=str)
 
@@ -160,7 +190,8 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     manifest["provenance"] = prov
     done = manifest["tasks"]
     planned_ids = {t.task_id for t in tasks}
-    # tasks of an earlier plan (another grid or replication count) stay on disk but leave the manifest
+    # tasks of an earlier plan (another grid or replication count) leave the manifest, and their files the
+    # dataset (to results_dir/.stale/): every file under metrics/ is one its manifest lists
     for stale in [k for k in done if k not in planned_ids]:
         del done[stale]
     manifest["planned"] = sorted(planned_ids)
@@ -178,10 +209,12 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
         # nothing to run and nothing to forget: the manifest stays as it is, provenance included (it
         # says where the results came from), so a report of unchanged results is reused (D53)
         manifest["provenance"] = old_prov
+        set_aside_unlisted(cfg.results_dir, experiment, done, tasks)
         return StageSummary(experiment, len(tasks), 0, len(tasks), 0, time.perf_counter() - t0, str(root))
     progress = _Progress(experiment, len(todo), worlds, quiet)
     by_id = {t.task_id: t for t in todo}
     store.save_manifest(cfg.results_dir, experiment, manifest)
+    set_aside_unlisted(cfg.results_dir, experiment, done, tasks)  # once the manifest no longer lists them
     state = {"unsaved": False, "saved_at": -MANIFEST_INTERVAL_S}
 
     def record(task, records, wall_s) -> None:
