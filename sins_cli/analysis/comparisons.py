@@ -13,8 +13,8 @@ import numpy as np
 import pandas as pd
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.bootstrap import paired_bootstrap
-from sins_cli.analysis.intervals import METHODS, intervals
+from sins_cli.analysis.bootstrap import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, paired_bootstrap, percentile_ci, statistic
+from sins_cli.analysis.intervals import METHODS, _indices, intervals
 from sins_cli.analysis.verdicts import criterion, verdict
 from sins_cli.analysis.worlds import aligned
 
@@ -73,9 +73,26 @@ def compare(label: str, a: pd.DataFrame, b: pd.DataFrame | None, statistic: str,
     """Bootstrap one statistic of two replications x worlds matrices (b None: a's mean) and test it
     against ``margin`` (test = 'above' or 'below')."""
     x, y = aligned(a, a if b is None else b)
-    est, lo, hi, unit = paired_bootstrap(x, None if b is None else y, statistic, label)
+    est, lo, hi, unit = _paired_bootstrap(x, None if b is None else y, statistic, label)
     return Comparison(label, statistic, est, lo, hi, criterion(margin, test), verdict(lo, hi, margin, test), unit,
                       kind, *_over_replications(x, None if b is None else y, statistic, label))
+
+
+def _paired_bootstrap(a, b, name: str, key: str):
+    """``bootstrap.paired_bootstrap`` (the same steps), its indices over two or more replications drawn once
+    per comparison (``intervals`` draws the same ones); over worlds, or with one value, it is called."""
+    a = np.asarray(a, dtype=float)
+    b = a if b is None else np.asarray(b, dtype=float)
+    if a.ndim == 1:
+        a, b = a[:, None], b[:, None]
+    n_rep = a.shape[0]
+    if n_rep < 2:
+        return paired_bootstrap(a, b, name, key)
+    est = float(statistic(name, np.float64(a.mean()), np.float64(b.mean())))
+    ma, mb = a.mean(axis=1), b.mean(axis=1)
+    idx = _indices(n_rep, key, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED)
+    lo, hi = percentile_ci(statistic(name, ma[idx].mean(axis=1), mb[idx].mean(axis=1)))
+    return est, lo, hi, f"replications (n={n_rep})"
 
 
 def _over_replications(x, y, statistic: str, label: str) -> tuple:
@@ -97,7 +114,7 @@ def replication_compare(label: str, values, statistic: str, test: str, margin: f
     """Bootstrap the mean over replications of a per-replication statistic of a learning curve and test it
     against margin. World order matters here, so worlds cannot be resampled: one replication is inconclusive."""
     v = np.asarray(values, dtype=float)
-    est, lo, hi, unit = paired_bootstrap(v, None, "mean", label)
+    est, lo, hi, unit = _paired_bootstrap(v, None, "mean", label)
     if len(v) < 2:
         unit = "needs >= 2 replications (world order cannot be resampled)"
     return Comparison(label, statistic, est, lo, hi, criterion(margin, test), verdict(lo, hi, margin, test), unit,

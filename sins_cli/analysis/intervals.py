@@ -94,9 +94,15 @@ def _counts(idx: np.ndarray, n: int) -> np.ndarray:
 def _jackknife(a: np.ndarray, b: np.ndarray, name: str) -> np.ndarray:
     """n_rep x k leave-one-replication-out statistics."""
     n = a.shape[0]
-    keep = ~np.eye(n, dtype=bool)
+    rest = _leave_one_out(n)  # n x (n-1): the replications kept when each is left out
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.stack([_stat(name, a[keep[i]].mean(axis=0), b[keep[i]].mean(axis=0)) for i in range(n)])
+        return np.stack([_stat(name, a[r].mean(axis=0), b[r].mean(axis=0)) for r in rest])
+
+
+@functools.lru_cache(maxsize=64)
+def _leave_one_out(n: int) -> tuple:
+    keep = ~np.eye(n, dtype=bool)
+    return tuple(np.flatnonzero(keep[i]) for i in range(n))
 
 
 def _bca_levels(boot: np.ndarray, est: np.ndarray, jack: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
