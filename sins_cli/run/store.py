@@ -361,48 +361,48 @@ def verify_entry(results_dir: str | Path, experiment: str, entry: dict, expected
     return ok
 
 
-def _verified_frame(results_dir, rel: str, e: dict):
-    """(rows, None) of a metrics file that verifies (``check_file``), else (None, why); the caller quarantines."""
+def _verified_table(results_dir, rel: str, e: dict):
+    """(table, None) of a metrics file that verifies (``check_file``), else (None, why); the caller quarantines."""
     try:
         return check_file(Path(results_dir) / rel, e, e["config_hash"], "metrics",
-                          columns={"config_hash": e["config_hash"]}, table=True).to_pandas(), None
+                          columns={"config_hash": e["config_hash"]}, table=True), None
     except Unverified as exc:
         return None, exc
 
 
 def read_verified(results_dir: str | Path, experiment: str) -> tuple[dict, pd.DataFrame]:
-    """The manifest of one experiment, cut to the tasks whose metrics file verifies, and their rows.
+    """The manifest of one experiment, cut to the tasks whose metrics file verifies, and their rows (read on threads).
 
-    A file that is missing or does not match its entry is quarantined with one ``warning:`` line and its
-    task left out (a run recomputes it). ``missing_tasks`` says which planned tasks are not there. Files
-    are read and checked on a few threads (hashing and Parquet decoding release the GIL)."""
+    A file that is missing or does not match its entry is quarantined with one ``warning:`` line and its task
+    left out (a run recomputes it). ``missing_tasks`` says which planned tasks are not there."""
     manifest = load_manifest(results_dir, experiment, drop_missing=False)
-    frames, kept, systems = [], {}, []
+    runs, kept, systems = [], {}, []
     order = sorted(manifest["tasks"].items(), key=lambda kv: kv[1]["file"])
     rels = [f"metrics/experiment={experiment}/{e['file']}" for _t, e in order]
     with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
-        for (task_id, e), rel, (df, exc) in zip(order, rels, pool.map(
-                _verified_frame, [results_dir] * len(order), rels, [e for _t, e in order])):
-            if df is None:
+        for (task_id, e), rel, (t, exc) in zip(order, rels, pool.map(
+                _verified_table, [results_dir] * len(order), rels, [e for _t, e in order])):
+            if t is None:
                 quarantine(results_dir, rel, str(exc), "its task is left out (a run recomputes it)")
                 continue
-            if "system" in df.columns or "experiment" in df.columns:  # insert's error, where it was raised
-                df.insert(0, "system", e["system"])
-                df.insert(0, "experiment", experiment)
-            frames.append(df)
-            systems.append(e["system"])
+            if clash := [c for c in ("system", "experiment") if c in t.column_names]:  # insert's error, as it was
+                raise ValueError(f"cannot insert {clash[0]}, already exists")
+            pandas_md = (t.schema.metadata or {}).get(b"pandas")
+            if not runs or not t.schema.equals(runs[-1][0][0].schema) or pandas_md != runs[-1][1]:
+                runs.append(([], pandas_md))
+            runs[-1][0].append(t)
+            systems += [e["system"]] * t.num_rows
             kept[task_id] = e
-    planned = manifest.get("planned")
-    planned = {str(t) for t in planned} if isinstance(planned, list) else set(manifest["tasks"])
+    planned = {str(t) for t in p} if isinstance(p := manifest.get("planned"), list) else set(manifest["tasks"])
     manifest["missing"] = sorted(planned - set(manifest["tasks"]))  # the quarantined have their own line
     manifest["planned"] = sorted(planned)
     manifest["tasks"] = kept
-    if not frames:
+    if not runs:
         return manifest, pd.DataFrame()
-    out = pd.concat(frames, ignore_index=True)  # then the columns each frame's insert gave (systems are text)
-    probe = pd.DataFrame(index=range(1)).assign(system=systems[0], experiment=experiment)
-    system = [x for df, x in zip(frames, systems) for _ in range(len(df))]
-    out.insert(0, "system", pd.array(system, dtype=probe["system"].dtype))
+    out = pd.concat([pa.concat_tables(r).replace_schema_metadata({b"pandas": md} if md else None).to_pandas()
+                     for r, md in runs], ignore_index=True)  # then the columns each file's insert gave (text)
+    probe = pd.DataFrame(index=range(1)).assign(system=next(iter(kept.values()))["system"], experiment=experiment)
+    out.insert(0, "system", pd.array(systems, dtype=probe["system"].dtype))
     out.insert(0, "experiment", pd.array([experiment] * len(out), dtype=probe["experiment"].dtype))
     return manifest, out
 
