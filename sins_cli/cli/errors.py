@@ -30,16 +30,31 @@ class Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
-def _terminate(signum, _frame):
-    for sig in STOP_SIGNALS:  # a second signal must not cut the clean-up short
+def _ignore_stops() -> None:
+    """A second signal (Ctrl-C twice, say) must not cut the clean-up short: it stops the pool's workers
+    and saves the finished tasks, in bounded time, then the command exits."""
+    for sig in (signal.SIGINT, *STOP_SIGNALS):
         signal.signal(sig, signal.SIG_IGN)
+
+
+def _terminate(signum, _frame):
+    _ignore_stops()
     raise Terminated(signum)
 
 
+def _interrupt(_signum, _frame):
+    _ignore_stops()
+    raise KeyboardInterrupt
+
+
 def stop_on_signals() -> None:
-    """SIGTERM and SIGHUP stop a command the way Ctrl-C does (the ``sins`` entry point only)."""
+    """SIGTERM and SIGHUP stop a command the way Ctrl-C does, and after the first of them (Ctrl-C
+    included) the next are ignored (the ``sins`` entry point only). A SIGINT ignored by whoever started
+    the command (a background job) stays ignored."""
     for sig in STOP_SIGNALS:
         signal.signal(sig, _terminate)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupt)
 
 
 def exit_code_of(interrupt: KeyboardInterrupt) -> int:

@@ -60,10 +60,12 @@ def worker_map(workers: int) -> Iterator[Callable]:
         pool.submit(warm_up).result()  # spawn the workers now, with SIGINT ignored
     finally:
         signal.signal(signal.SIGINT, old_handler)
+    stop = True
     try:
         yield lambda fn, items: list(pool.map(fn, items))
+        stop = False
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        _close(pool, stop)
 
 
 # a pool kept across run_local calls inside ``shared_pool()`` (a run of many stages starts its workers once)
@@ -77,17 +79,60 @@ def shared_pool() -> Iterator[None]:
     ends, however it ends; an interrupted or failed call shuts it down at once. Results do not depend on
     it: every task is self-contained."""
     _SHARED["on"] = True
+    stop = True
+    try:
+        yield
+        stop = False
+    finally:
+        _SHARED.pop("on", None)
+        _drop_shared(stop)
+
+
+def _drop_shared(stop: bool = False) -> None:
+    got = _SHARED.pop("pool", None)
+    if got is not None:
+        _close(got[1], stop)
+
+
+# how long stopped workers get to end after SIGTERM before they are killed [s]
+STOP_GRACE_S = 2.0
+
+
+def _close(pool, stop: bool) -> None:
+    """Shut a process pool down. A run that finished waits for its idle workers; one that stops (an
+    interrupt, an error, an abandoned run) ends its workers first: they are busy with tasks whose results
+    nobody will collect, and a shutdown that waits for them (or a second Ctrl-C cutting it short) left the
+    process waiting for good at exit. Meanwhile SIGINT is ignored, so the clean-up, bounded by
+    ``STOP_GRACE_S``, is not cut short either."""
+    if not stop:
+        pool.shutdown(wait=True, cancel_futures=True)
+        return
+    with _sigint_ignored():
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.terminate()
+        for proc in procs:
+            with contextlib.suppress(Exception):
+                proc.join(STOP_GRACE_S)
+                if proc.is_alive():
+                    proc.kill()
+                    proc.join(STOP_GRACE_S)
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+@contextlib.contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored within the block (where signals can be set: the main thread)."""
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
     try:
         yield
     finally:
-        _SHARED.pop("on", None)
-        _drop_shared()
-
-
-def _drop_shared() -> None:
-    got = _SHARED.pop("pool", None)
-    if got is not None:
-        got[1].shutdown(wait=True, cancel_futures=True)
+        signal.signal(signal.SIGINT, old)
 
 
 def _local_pool(n: int, needed: set):
@@ -134,9 +179,9 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
         finished = True
     finally:
         if own:
-            pool.shutdown(wait=True, cancel_futures=True)
+            _close(pool, stop=not finished)
         elif not finished:  # interrupted or failed: the shared pool goes too
-            _drop_shared()
+            _drop_shared(stop=True)
 
 
 def run_dask(tasks: list[Task], workers: int, address: str | None, timeout: float = 10.0) -> Iterator[TaskResult]:
