@@ -39,7 +39,8 @@ def _norm_ppf(p):
     (x 1 + 0, so -0 becomes 0 as there; NaN outside [0, 1] and -inf, inf at 0, 1 as there)."""
     from scipy.special import ndtri
 
-    return ndtri(p) * 1.0 + 0.0
+    out = ndtri(p) * 1.0 + 0.0
+    return out if not np.isnan(out).any() else np.where(np.isnan(out), np.nan, out)[()]  # scipy's own NaN
 
 
 def _norm_cdf(x):
