@@ -318,7 +318,7 @@ def check_targets(maps: list[Path], targets: list[Path]) -> None:
     for p, target in zip(maps, targets):
         key = os.path.abspath(target)
         if key in seen:
-            raise MapError(f"{seen[key]} and {p} would both be written to {target}; rename one of them")
+            raise MapError(f"{p}: would write {target}, which {seen[key]} writes too; rename one of the two maps")
         if key in inputs and Path(key).exists():
             raise MapError(f"{p}: its world file {target} would replace an input file; give another --out")
         seen[key] = p
