@@ -14,7 +14,7 @@ import pandas as pd
 
 from sins_cli.analysis import formatting
 from sins_cli.analysis.bootstrap import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, paired_bootstrap, percentile_ci, statistic
-from sins_cli.analysis.intervals import METHODS, _indices, intervals
+from sins_cli.analysis.intervals import METHODS, _indices, _intervals
 from sins_cli.analysis.verdicts import criterion, verdict
 from sins_cli.analysis.worlds import aligned
 
@@ -73,9 +73,9 @@ def compare(label: str, a: pd.DataFrame, b: pd.DataFrame | None, statistic: str,
     """Bootstrap one statistic of two replications x worlds matrices (b None: a's mean) and test it
     against ``margin`` (test = 'above' or 'below')."""
     x, y = aligned(a, a if b is None else b)
-    est, lo, hi, unit = _paired_bootstrap(x, None if b is None else y, statistic, label)
+    est, lo, hi, unit, boot = _paired_bootstrap(x, None if b is None else y, statistic, label)
     return Comparison(label, statistic, est, lo, hi, criterion(margin, test), verdict(lo, hi, margin, test), unit,
-                      kind, *_over_replications(x, None if b is None else y, statistic, label))
+                      kind, *_over_replications(x, None if b is None else y, statistic, label, boot))
 
 
 def _paired_bootstrap(a, b, name: str, key: str):
@@ -87,15 +87,16 @@ def _paired_bootstrap(a, b, name: str, key: str):
         a, b = a[:, None], b[:, None]
     n_rep = a.shape[0]
     if n_rep < 2:
-        return paired_bootstrap(a, b, name, key)
+        return (*paired_bootstrap(a, b, name, key), None)
     est = float(statistic(name, np.float64(a.mean()), np.float64(b.mean())))
     ma, mb = a.mean(axis=1), b.mean(axis=1)
     idx = _indices(n_rep, key, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED)
-    lo, hi = percentile_ci(statistic(name, ma[idx].mean(axis=1), mb[idx].mean(axis=1)))
-    return est, lo, hi, f"replications (n={n_rep})"
+    boot = statistic(name, ma[idx].mean(axis=1), mb[idx].mean(axis=1))
+    lo, hi = percentile_ci(boot)
+    return est, lo, hi, f"replications (n={n_rep})", np.asarray(boot, float)
 
 
-def _over_replications(x, y, statistic: str, label: str) -> tuple:
+def _over_replications(x, y, statistic: str, label: str, boot=None) -> tuple:
     """(intervals, method, values) of replications x worlds matrices (nothing with one replication)."""
     x = np.asarray(x, float)
     if x.ndim == 1:
@@ -106,7 +107,7 @@ def _over_replications(x, y, statistic: str, label: str) -> tuple:
         ma, mb = x.mean(axis=1), (None if y is None else np.asarray(y, float).mean(axis=1))
     if len(ma) < 2:
         return (), "percentile", ()
-    got = intervals(ma, mb, statistic, label)
+    got = _intervals(ma, mb, statistic, label, boot=boot)  # boot: the bootstrap of these means, if drawn
     return tuple((m, *got[m]) for m in METHODS), "percentile", (ma, mb)
 
 
@@ -114,8 +115,8 @@ def replication_compare(label: str, values, statistic: str, test: str, margin: f
     """Bootstrap the mean over replications of a per-replication statistic of a learning curve and test it
     against margin. World order matters here, so worlds cannot be resampled: one replication is inconclusive."""
     v = np.asarray(values, dtype=float)
-    est, lo, hi, unit = _paired_bootstrap(v, None, "mean", label)
+    est, lo, hi, unit, boot = _paired_bootstrap(v, None, "mean", label)
     if len(v) < 2:
         unit = "needs >= 2 replications (world order cannot be resampled)"
     return Comparison(label, statistic, est, lo, hi, criterion(margin, test), verdict(lo, hi, margin, test), unit,
-                      kind, *_over_replications(v, None, "mean", label))
+                      kind, *_over_replications(v, None, "mean", label, boot))

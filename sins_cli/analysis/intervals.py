@@ -173,6 +173,12 @@ def intervals_many(a: np.ndarray, b: np.ndarray | None, name: str, idx: np.ndarr
 
 def intervals(a, b, name: str, key: str, resamples: int = BOOTSTRAP_RESAMPLES,
               seed: int = BOOTSTRAP_SEED) -> dict:
+    """method -> (lo, hi) of one comparison (``_intervals``)."""
+    return _intervals(a, b, name, key, resamples, seed)
+
+
+def _intervals(a, b, name: str, key: str, resamples: int = BOOTSTRAP_RESAMPLES,
+               seed: int = BOOTSTRAP_SEED, boot=None) -> dict:
     """method -> (lo, hi) of one comparison of per-replication values a (and b, None for a mean); the
     percentile interval is exactly ``paired_bootstrap``'s (the same seeded indices, means and quantiles).
     NaN with fewer than 2 replications."""
@@ -185,7 +191,8 @@ def intervals(a, b, name: str, key: str, resamples: int = BOOTSTRAP_RESAMPLES,
     idx = _indices(n, key, int(resamples), int(seed))
     with np.errstate(divide="ignore", invalid="ignore"):
         est = float(_stat(name, np.float64(a.mean()), np.float64(b_.mean())))
-        boot = np.asarray(_stat(name, a[idx].mean(axis=1), b_[idx].mean(axis=1)), float)
+        if boot is None:  # else the caller's, of the same indices and values (comparisons.compare)
+            boot = np.asarray(_stat(name, a[idx].mean(axis=1), b_[idx].mean(axis=1)), float)
     if np.isnan(boot).any() or math.isnan(est):
         return {m: nan for m in METHODS}
     q_lo, q_hi = _bca_levels(boot[None, :], np.array([est]), _jackknife(a[:, None], b_[:, None], name))
