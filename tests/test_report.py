@@ -316,8 +316,15 @@ def test_claim_numbers_are_computed(report, results):
     b = _per_rep(results, "set1", "static50", "c50").groupby("replication")["virtual_collisions"].mean()
     diff = (a - b)
     assert row["estimate"] == pytest.approx(diff.mean(), rel=1e-9)
-    # a bootstrap over 3 replications: the CI lies within the range of the per-replication differences
-    assert diff.min() - 1e-9 <= row["ci_lo"] <= row["ci_hi"] <= diff.max() + 1e-9
+    # the percentile bootstrap over 3 replications lies within the range of the per-replication differences
+    assert diff.min() - 1e-9 <= row["percentile_lo"] <= row["percentile_hi"] <= diff.max() + 1e-9
+    # Student's t is the mean -+ t(n-1) x the standard error of the paired differences
+    from scipy import stats
+
+    half = stats.t.ppf(0.975, len(diff) - 1) * diff.std(ddof=1) / len(diff) ** 0.5
+    assert (row["t_lo"], row["t_hi"]) == pytest.approx((diff.mean() - half, diff.mean() + half), rel=1e-9, abs=1e-12)
+    # the deciding method's interval is the one the verdict reads (ci_lo, ci_hi)
+    assert (row["ci_lo"], row["ci_hi"]) == (row[f"{row['method']}_lo"], row[f"{row['method']}_hi"])
     assert row["unit"] == f"replications (n={REPS})"
 
 
