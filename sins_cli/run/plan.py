@@ -177,7 +177,12 @@ def run_paths(cfg, plans: list[Plan]) -> list[tuple[str, str, Path]]:
     results, reports = Path(cfg.results_dir).absolute(), Path(cfg.reports_dir).absolute()
     out = []
     for _stage, _sov, tasks in plans:
+        longest: dict = {}  # the replications of a grid point differ in length only by their number
         for t in tasks:
+            k = (t.experiment, t.system, t.sequence, t.point)
+            if k not in longest or len(t.task_id) > len(longest[k].task_id):
+                longest[k] = t
+        for t in longest.values():
             key = "experiment.sequences" if len(t.sequence) >= len(t.point) else "system"
             for rel in (f"metrics/experiment={t.experiment}/{t.file}", f"traces/experiment={t.experiment}/{t.file}",
                         f"cases/experiment={t.experiment}/{t.task_id}.parquet"):
