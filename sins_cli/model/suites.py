@@ -18,10 +18,12 @@ import numpy as np
 
 from sins_cli.model.seeding import label_key
 from sins_cli.model.files import InputFileError, read_regular
-from sins_cli.model.world import World, WorldFileError, read_world_bytes, world_from_bytes, world_from_dict
+from sins_cli.model.world import (World, WorldFileError, check_world_file_size, read_world_bytes, world_from_bytes,
+                                  world_from_dict)
 
 MAX_SUITE = 100_000  # files in a suite
 MAX_LIST_BYTES = 16 * 2 ** 20  # a suite's list file (100,000 names of 160 characters)
+MAX_SUITE_BYTES = 2 ** 30  # all of a suite's files together (they are held in memory and sent with the tasks)
 
 
 class SuiteError(WorldFileError):
@@ -57,8 +59,18 @@ def suite_files(spec: str) -> list[Path]:
 def read_suite(spec: str) -> list[tuple[Path, bytes]]:
     """The bytes of every world file of the suite: each a regular file within the world file's size
     limit, checked before it is read (D42). A file that is not raises SuiteError naming it."""
+    files = suite_files(spec)
+    total = 0
+    for p in files:  # every limit from the files' metadata, before the first is read
+        try:
+            total += check_world_file_size(p)
+        except WorldFileError as exc:
+            raise SuiteError(f"suite {spec!r}: {exc}") from None
+    if total > MAX_SUITE_BYTES:
+        raise SuiteError(f"suite {spec!r}: its files hold {total:,} bytes together, more than the "
+                         f"{MAX_SUITE_BYTES:,} a suite may have")
     out = []
-    for p in suite_files(spec):
+    for p in files:
         try:
             out.append((p, read_world_bytes(p)))
         except WorldFileError as exc:

@@ -316,11 +316,11 @@ def _refused(path, exc: InputFileError) -> WorldFileError:
     return WorldFileError(f"world file {str(path)!r}: {detail}")
 
 
-def check_world_file_size(path: str | Path) -> None:
-    """WorldFileError unless a world file is a regular file of at most ``MAX_WORLD_FILE_BYTES``,
+def check_world_file_size(path: str | Path) -> int:
+    """A world file's size; WorldFileError unless it is a regular file of at most ``MAX_WORLD_FILE_BYTES``,
     from its metadata, before it is read (a device or a FIFO is refused, never opened)."""
     try:
-        check_regular(path, MAX_WORLD_FILE_BYTES)
+        return check_regular(path, MAX_WORLD_FILE_BYTES)
     except InputFileError as exc:
         raise _refused(path, exc) from None
 
