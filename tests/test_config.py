@@ -18,7 +18,7 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 
 def _leaves(data, prefix=""):
     for k, v in data.items():
-        if isinstance(v, dict) and k not in ("systems", "sequences", "sins_grid"):
+        if isinstance(v, dict) and k not in ("systems", "sequences", "sins_grid", "readings"):
             yield from _leaves(v, f"{prefix}{k}.")
         else:
             yield f"{prefix}{k}"
