@@ -43,7 +43,7 @@ class Builder:
     def __init__(self):
         self.calls = 0
 
-    def __call__(self, results_dir, experiments, name, reports_dir="reports") -> Path:
+    def __call__(self, results_dir, experiments, name, reports_dir="reports", interval="auto") -> Path:
         from sins_cli.analysis.estimators import ratio_over
 
         self.calls += 1
