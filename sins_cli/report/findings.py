@@ -97,7 +97,7 @@ def findings_markdown(claims: list, summary=None, decision=None) -> str:
         out.append(head)
         if cs:
             out.append("\n".join(_line(c, robust) for c in cs))
-        elif head.endswith(":"):
+        elif not head.startswith("The robustness grid is stale"):
             out.append("- none")
     return "\n\n".join(out) + "\n"
 
