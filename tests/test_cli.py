@@ -341,6 +341,7 @@ def test_cached_composition_equals_hydra_compose():
         assert got[0] == got[1], ov
 
 
+@pytest.mark.slow  # about 90 s: it compiles every kernel twice in fresh caches (compile_s, compile_2_workers_s)
 def test_bench_quick_writes_every_key(tmp_path):
     """`sins bench --quick` runs and writes bench.json with the keys the performance section lists (its
     numbers are measurements, so only their presence and sign are checked here)."""
