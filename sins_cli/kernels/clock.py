@@ -21,21 +21,28 @@ def monotonic_ns() -> int:
     return time.perf_counter_ns()
 
 
-@intrinsic
-def _clock_gettime_ns(typingctx):
-    def codegen(context, builder, signature, args):
-        i32 = ir.IntType(32)
-        i64 = ir.IntType(64)
-        timespec = ir.LiteralStructType([i64, i64])
-        fnty = ir.FunctionType(i32, [i32, timespec.as_pointer()])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "clock_gettime")
-        ts = cgutils.alloca_once(builder, timespec)
-        builder.call(fn, [ir.Constant(i32, CLOCK_MONOTONIC), ts])
-        sec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 0))
-        nsec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 1))
-        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
+def clock_intrinsic(clock_id: int):
+    """A jitted ``clock_gettime(clock_id)`` in nanoseconds, calling the C library directly."""
+    @intrinsic
+    def _clock_ns(typingctx):
+        def codegen(context, builder, signature, args):
+            i32 = ir.IntType(32)
+            i64 = ir.IntType(64)
+            timespec = ir.LiteralStructType([i64, i64])
+            fnty = ir.FunctionType(i32, [i32, timespec.as_pointer()])
+            fn = cgutils.get_or_insert_function(builder.module, fnty, "clock_gettime")
+            ts = cgutils.alloca_once(builder, timespec)
+            builder.call(fn, [ir.Constant(i32, clock_id), ts])
+            sec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 0))
+            nsec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 1))
+            return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
 
-    return types.int64(), codegen
+        return types.int64(), codegen
+
+    return _clock_ns
+
+
+_clock_gettime_ns = clock_intrinsic(CLOCK_MONOTONIC)
 
 
 @overload(monotonic_ns, jit_options={"cache": True})

@@ -10,12 +10,10 @@ process that shares the core. ``navigate_timed`` runs one world of a packed sequ
 import sys
 import time
 
-from llvmlite import ir
 from numba import njit
-from numba.core import cgutils, types
-from numba.extending import intrinsic, overload
+from numba.extending import overload
 
-from sins_cli.kernels.clock import monotonic_ns
+from sins_cli.kernels.clock import clock_intrinsic, monotonic_ns
 from sins_cli.kernels.control import navigate
 
 CLOCK_THREAD_CPUTIME_ID = 3  # Linux's clock id, the clock of time.thread_time_ns
@@ -26,21 +24,7 @@ def thread_cpu_ns() -> int:
     return time.thread_time_ns()
 
 
-@intrinsic
-def _thread_cputime_ns(typingctx):
-    def codegen(context, builder, signature, args):
-        i32 = ir.IntType(32)
-        i64 = ir.IntType(64)
-        timespec = ir.LiteralStructType([i64, i64])
-        fnty = ir.FunctionType(i32, [i32, timespec.as_pointer()])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "clock_gettime")
-        ts = cgutils.alloca_once(builder, timespec)
-        builder.call(fn, [ir.Constant(i32, CLOCK_THREAD_CPUTIME_ID), ts])
-        sec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 0))
-        nsec = builder.load(cgutils.gep_inbounds(builder, ts, 0, 1))
-        return builder.add(builder.mul(sec, ir.Constant(i64, 1_000_000_000)), nsec)
-
-    return types.int64(), codegen
+_thread_cputime_ns = clock_intrinsic(CLOCK_THREAD_CPUTIME_ID)
 
 
 @overload(thread_cpu_ns, jit_options={"cache": True})
