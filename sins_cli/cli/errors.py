@@ -17,6 +17,8 @@ import sys
 import typer
 from typer.core import TyperGroup
 
+from sins_cli.run.interrupts import deliver
+
 INTERRUPTED = "interrupted: finished tasks are saved; run the same command again to resume"
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
@@ -39,12 +41,12 @@ def _ignore_stops() -> None:
 
 def _terminate(signum, _frame):
     _ignore_stops()
-    raise Terminated(signum)
+    deliver(Terminated(signum))
 
 
 def _interrupt(_signum, _frame):
     _ignore_stops()
-    raise KeyboardInterrupt
+    deliver(KeyboardInterrupt())
 
 
 def stop_on_signals() -> None:

@@ -16,8 +16,10 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import time
 from collections.abc import Callable, Iterator
 
+from sins_cli.run.interrupts import POLL_S, at_safe_points, stop_point
 from sins_cli.run.tasks import WARM_GROUPS, Task, TaskResult, run_task, task_groups, warm_up
 
 
@@ -31,7 +33,30 @@ def _workers(n: int) -> int:
 
 def run_serial(tasks: list[Task]) -> Iterator[TaskResult]:
     for task in tasks:
+        stop_point()
         yield run_task(task)
+
+
+def wait_some(futures: set, poll_s: float = POLL_S) -> tuple[set, set]:
+    """(done, not done): blocks until one of ``futures`` finishes, looking for a stop signal every
+    ``poll_s`` (see ``interrupts``: no signal is raised inside ``concurrent.futures``)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    while True:
+        done, rest = wait(futures, timeout=poll_s, return_when=FIRST_COMPLETED)
+        stop_point()
+        if done or not rest:
+            return done, rest
+
+
+def _map(pool, fn: Callable, items) -> list:
+    """``pool.map`` whose waiting a stop signal ends promptly and safely."""
+    with at_safe_points():
+        futures = [pool.submit(fn, item) for item in items]
+        rest = set(futures)
+        while rest:
+            _done, rest = wait_some(rest)
+        return [f.result() for f in futures]
 
 
 def _pool(n: int, groups: tuple = WARM_GROUPS):
@@ -62,7 +87,7 @@ def worker_map(workers: int) -> Iterator[Callable]:
         signal.signal(signal.SIGINT, old_handler)
     stop = True
     try:
-        yield lambda fn, items: list(pool.map(fn, items))
+        yield lambda fn, items: _map(pool, fn, items)
         stop = False
     finally:
         _close(pool, stop)
@@ -147,8 +172,6 @@ def _local_pool(n: int, needed: set):
 
 
 def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
-    from concurrent.futures import FIRST_COMPLETED, wait
-
     n = min(_workers(workers), max(1, len(tasks)))
     if _SHARED.get("on"):
         n = _workers(workers)  # the same pool for every call, whatever its number of tasks
@@ -173,7 +196,7 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
         while queue or pending:
             while queue and len(pending) < 2 * n:
                 pending.add(pool.submit(run_task, queue.pop(0)))
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            done, pending = wait_some(pending)
             for fut in done:
                 yield fut.result()
         finished = True
@@ -205,8 +228,13 @@ def run_dask(tasks: list[Task], workers: int, address: str | None, timeout: floa
         client.run(warm_up)
         futures = [client.submit(run_task, t, pure=False, key=f"sins-{t.experiment}-{t.task_id}-{t.config_hash}")
                    for t in tasks]
-        for fut in as_completed(futures):
-            yield fut.result()
+        arriving = as_completed(futures)
+        while not arriving.is_empty():
+            if not arriving.has_ready():
+                stop_point()
+                time.sleep(POLL_S)
+                continue
+            yield next(arriving).result()
     finally:
         client.close()
         if cluster is not None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import json
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from concurrent.futures import ThreadPoolExecutor
 import sys
 import time
 from dataclasses import dataclass
@@ -22,7 +22,8 @@ import pyarrow.parquet as pq
 from sins_cli.run import journal, store
 from sins_cli.model.library import Library, library_of_arrays, save_library
 from sins_cli.config import compose_config, settings_of
-from sins_cli.run.executors import run_tasks
+from sins_cli.run.executors import run_tasks, wait_some
+from sins_cli.run.interrupts import at_safe_points, stop_point
 from sins_cli.run.tasks import plan_tasks
 
 
@@ -237,20 +238,22 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     def harvest(block: bool) -> None:
         if not writing:
             return
-        ready, _ = wait(list(writing), return_when=FIRST_COMPLETED) if block else \
-            ([f for f in writing if f.done()], None)
+        ready = wait_some(set(writing))[0] if block else [f for f in writing if f.done()]
         for fut in sorted(ready, key=lambda f: writing[f][2]):
             task, wall_s, _order = writing.pop(fut)
             record(task, fut.result(), wall_s)
 
     writers = ThreadPoolExecutor(max_workers=WRITERS, thread_name_prefix="sins-write")
     try:
-        for order, result in enumerate(run_tasks(todo, dict(cfg.executor))):
-            task = by_id[result.task_id]
-            writing[writers.submit(_write_result, cfg, task, result, prov)] = (task, result.wall_s, order)
-            harvest(block=len(writing) >= 2 * WRITERS)
-        while writing:
-            harvest(block=True)
+        # a stop signal is raised only between waits (see run.interrupts: never inside concurrent.futures)
+        with at_safe_points():
+            for order, result in enumerate(run_tasks(todo, dict(cfg.executor))):
+                task = by_id[result.task_id]
+                writing[writers.submit(_write_result, cfg, task, result, prov)] = (task, result.wall_s, order)
+                harvest(block=len(writing) >= 2 * WRITERS)
+                stop_point()
+            while writing:
+                harvest(block=True)
     except BaseException:
         # an interrupted stage keeps every task it finished: the writes under way complete and are recorded
         with contextlib.suppress(BaseException):
