@@ -9,6 +9,7 @@ defaults:
   - experiment: paper
   - executor: local
   - robustness: default
+  - beyond: default
 
 # root seed; every world, system stream and replication is spawned from it
 seed: 0

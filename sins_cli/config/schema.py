@@ -34,7 +34,7 @@ MAX_ATTEMPTS = 10_000_000  # world.max_attempts
 MAX_WORKERS = 1_024        # executor.workers
 MIN_DIRECTIONS = 0.05      # fraction of directions in which start and goal must fit
 GRID_KEYS = ("sins.max_cases", "sins.max_size", "sins.control_interval")
-GROUPS = ("world", "robot", "system", "experiment", "executor", "robustness")
+GROUPS = ("world", "robot", "system", "experiment", "executor", "robustness", "beyond")
 
 
 def key(doc: str, default=MISSING, **check):
@@ -232,6 +232,46 @@ class RobustnessConfig:
 
 
 @dataclass
+class BeyondSearch:
+    """The static-best search of the beyond stage: random points, local refinement, a final selection, all on
+    training worlds (docs/beyond.md)."""
+
+    points: int = key("random points drawn uniformly in params.* (persistence an integer), beside the calibrated "
+                      "static15 and static50", lo=0, hi=MAX_WORLDS)
+    refine_rounds: int = key("rounds of local refinement around the best point so far", lo=0, hi=MAX_CASES)
+    refine_points: int = key("Gaussian perturbations of the best point per refinement round", lo=1, hi=MAX_WORLDS)
+    refine_sd: float = key("a perturbation's standard deviation, as a fraction of each parameter's range", gt=0.0,
+                           hi=1.0)
+    worlds: int = key("training worlds per clutter on which every point is evaluated", lo=1, hi=MAX_WORLDS)
+    finalists: int = key("the best points re-evaluated on the selection worlds", lo=1, hi=MAX_WORLDS)
+    select_worlds: int = key("fresh training worlds of the final selection (the lowest objective wins)", lo=1,
+                             hi=MAX_WORLDS)
+    seed: int = key("root of the search's own random stream", lo=0)
+    workers: int = key("processes of the search (1 leaves the other cores free; changes no result)", lo=1,
+                       hi=MAX_WORKERS)
+
+
+@dataclass
+class BeyondBootstrap:
+    """The bootstrap of the beyond report's comparisons."""
+
+    resamples: int = key("bootstrap resamples of every comparison", lo=1, hi=MAX_WORLDS)
+    seed: int = key("root seed of the bootstrap's resampling", lo=0)
+
+
+@dataclass
+class BeyondConfig:
+    """The beyond stage's own settings (``sins beyond``, docs/beyond.md; ``conf/beyond/``): the static-best
+    search, the bootstrap and the parts to run. They change no task of any stage."""
+
+    search: BeyondSearch = part(BeyondSearch, "the static-best search")
+    bootstrap: BeyondBootstrap = part(BeyondBootstrap, "the bootstrap of the report")
+    parts: List[str] = key("the parts to run (beyond_main's own runs and the report always run)",
+                           what="a list of parts",
+                           item={"choices": ("shortest", "static_best", "transfer", "ablations", "unseen")})
+
+
+@dataclass
 class TraceConfig:
     """Per-step traces (position and parameters), stored as Parquet."""
 
@@ -366,6 +406,7 @@ class SinsConfig:
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
     claims: ClaimsConfig = part(ClaimsConfig, "how the claims are decided")
     robustness: RobustnessConfig = part(RobustnessConfig, "the robustness grid")
+    beyond: BeyondConfig = part(BeyondConfig, "the beyond stage's own settings")
     trace: TraceConfig = part(TraceConfig, "per-step traces")
     world: WorldConfig = part(WorldConfig, "random worlds, section 3.1")
     robot: RobotConfig = part(RobotConfig, "the robot, section 2.2")
