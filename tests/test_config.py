@@ -150,9 +150,13 @@ def test_schema_words_are_the_kernels():
 
     choices = {f.name: f.metadata.get("choices") for f in dataclasses.fields(SinsSettings)}
     assert PARAM_NAMES == names.PARAM_NAMES
-    assert set(choices["rho_velocity"]) == set(names.RHO_READINGS)
-    assert set(choices["reinforce_weights"]) == set(names.WEIGHT_READINGS)
-    assert set(choices["reinforce_align"]) == set(names.ALIGN_READINGS)
+    assert set(choices["rho_velocity"]) == set(names.RHO_CHOICES)
+    assert set(choices["reinforce_weights"]) == set(names.WEIGHT_CHOICES)
+    assert set(choices["reinforce_align"]) == set(names.ALIGN_CHOICES)
     assert set(choices["retrieval"]) == set(names.RETRIEVAL_MODES)
-    kinds = {f.name: f.metadata.get("choices") for f in dataclasses.fields(SystemSpec)}["kind"]
-    assert set(kinds) == set(names.SYSTEM_KINDS)
+    from sins_cli.kernels import records
+    from sins_cli.model.kinds import kinds
+
+    coded = {k.name: k.code for k in kinds().values() if k.code is not None}
+    assert coded == {"static": records.STATIC, "random": records.RANDOM, "sins": records.SINS, "lm": records.LM,
+                     "bandit": records.BANDIT}

@@ -20,7 +20,7 @@ from functools import lru_cache
 
 from sins_cli.config.errors import ConfigError, show, suggest
 from sins_cli.config.schema import (GRID_KEYS, MAX_OBSTACLES, MIN_DIRECTIONS, PARAM_NAMES, SinsConfig,
-                                    SinsSettings, BanditSettings, MomentumSettings, required)
+                                    SinsSettings, required)
 
 
 def _is_int(v) -> bool:
@@ -192,39 +192,38 @@ def check_sins_setting(name: str, v, key: str) -> None:
     check_value(hints(SinsSettings)[name], meta[name], v, key)
 
 
+def _section_schema(section: str):
+    """The structured config of a root section (``sins`` -> SinsSettings), None if it is not one."""
+    tp = hints(SinsConfig).get(section)
+    return tp if dataclasses.is_dataclass(tp) else None
+
+
 def check_system(v, key: str) -> None:
     """A system spec: its kind decides its keys (a static system has the four parameters; a SINS
-    variant may pin sins.* settings, e.g. a frozen learner; a peer variant its own lm.* or bandit.*)."""
+    variant may pin sins.* settings, e.g. a frozen learner; a peer variant its own lm.* or bandit.*).
+    The kinds, and the keys each allows, are the registry's (``sins_cli.model.kinds``)."""
+    from sins_cli.model.kinds import kinds, listed
+
     if not isinstance(v, dict):
         raise ConfigError(f"{key}: must be a mapping with a kind, got {show(v)}")
     kind = v.get("kind")
-    if kind not in ("static", "random", "sins", "lm", "bandit"):
-        raise ConfigError(f"{key}.kind: must be static, random or sins, or a peer: lm or bandit, got {show(kind)}")
-    allowed = {"kind", *PARAM_NAMES} if kind == "static" else {"kind", kind} if kind != "random" else {"kind"}
-    _unknown(v, allowed, key, f"key for a {kind} system")
-    if kind == "lm" and v.get("lm") is not None:  # a Learning Momentum variant's own lm.* settings (e.g. its start)
-        pinned = v["lm"]
+    if kind not in kinds():
+        raise ConfigError(f"{key}.kind: must be a system kind: {listed()}, got {show(kind)}"
+                          f"{suggest(kind, list(kinds())) if isinstance(kind, str) else ''}")
+    spec_keys = kinds()[kind].spec_keys
+    _unknown(v, {"kind", *spec_keys}, key, f"key for a {kind} system")
+    for section in [k for k in spec_keys if _section_schema(k) is not None and v.get(k) is not None]:
+        # a variant's own settings of its section (a frozen learner's sins.learning, an lm variant's start)
+        pinned, schema = v[section], _section_schema(section)
         if not isinstance(pinned, dict):
-            raise ConfigError(f"{key}.lm: must be a mapping of lm settings, got {show(pinned)}")
-        _unknown(pinned, hints(MomentumSettings), f"{key}.lm", "lm setting")
-        meta = {f.name: dict(f.metadata) for f in dataclasses.fields(MomentumSettings)}
+            raise ConfigError(f"{key}.{section}: must be a mapping of {section} settings, got {show(pinned)}")
+        _unknown(pinned, hints(schema), f"{key}.{section}", f"{section} setting")
         for k, x in pinned.items():
-            check_value(hints(MomentumSettings)[k], meta[k], x, f"{key}.lm.{k}")
-    if kind == "bandit" and v.get("bandit") is not None:  # a bandit variant's own bandit.* settings
-        pinned = v["bandit"]
-        if not isinstance(pinned, dict):
-            raise ConfigError(f"{key}.bandit: must be a mapping of bandit settings, got {show(pinned)}")
-        _unknown(pinned, hints(BanditSettings), f"{key}.bandit", "bandit setting")
-        meta = {f.name: dict(f.metadata) for f in dataclasses.fields(BanditSettings)}
-        for k, x in pinned.items():
-            check_value(hints(BanditSettings)[k], meta[k], x, f"{key}.bandit.{k}")
-    if kind == "sins" and v.get("sins") is not None:
-        pinned = v["sins"]
-        if not isinstance(pinned, dict):
-            raise ConfigError(f"{key}.sins: must be a mapping of sins settings, got {show(pinned)}")
-        _unknown(pinned, hints(SinsSettings), f"{key}.sins", "sins setting")
-        for k, x in pinned.items():
-            check_sins_setting(k, x, f"{key}.sins.{k}")
+            if section == "sins":
+                check_sins_setting(k, x, f"{key}.sins.{k}")
+            else:
+                meta = {f.name: dict(f.metadata) for f in dataclasses.fields(schema)}
+                check_value(hints(schema)[k], meta[k], x, f"{key}.{section}.{k}")
     if kind == "static":
         for p in PARAM_NAMES:
             if p not in v:

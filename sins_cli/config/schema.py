@@ -69,7 +69,8 @@ class SystemSpec:
     """One navigation system: ``static`` (fixed parameters), ``random`` or ``sins`` (section 3.1), or a peer of
     SINS: ``lm`` (Learning Momentum, ``lm.*``) or ``bandit`` (a contextual bandit, ``bandit.*``)."""
 
-    kind: str = key("static, random, sins, lm or bandit", choices=("static", "random", "sins", "lm", "bandit"))
+    kind: str = key("the system kind: static, random, sins, lm, bandit, policy, or a kind an installed package "
+                    "registers (entry points sins.systems; `sins systems` lists them)")
     obstacle_gain: Optional[float] = key("a static system's obstacle gain", None)
     goal_gain: Optional[float] = key("a static system's goal gain", None)
     noise_gain: Optional[float] = key("a static system's noise gain", None)

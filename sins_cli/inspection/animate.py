@@ -23,6 +23,7 @@ import numpy as np
 from sins_cli.config import ConfigError
 from sins_cli.inspection.worlds import check_experiment, check_system, chosen_world, describe, replay
 from sins_cli.model.files import atomic_write_bytes
+from sins_cli.model.kinds import kind_of
 from sins_cli.model.names import PARAM_NAMES
 from sins_cli.model.simulate import TRACE_COLUMNS
 
@@ -229,7 +230,7 @@ def replay_world(overrides: list[str], out: Path, experiment: str = "set1", sequ
     title = (f"{system} on world_seed {ws}: " if ws is not None else f"{system} on {file.name}: ") + \
         ("solved" if row["solved"] else "not solved") + f" in {row['steps']} steps, " \
         f"{row['virtual_collisions']} virtual collisions"
-    with_cases = cfg.systems[system].kind == "sins"
+    with_cases = kind_of(cfg.systems[system].kind).case_library
     shown = animate_run(world, trace, out, frames, reach, ranges, title, with_cases)
     return [describe(ws, world),
             f"{system}: solved={row['solved']} steps={row['steps']} distance={row['distance']:.1f} "

@@ -3,7 +3,6 @@ association's values (section 2.4.1), and the config words for the kernels'
 switches (section 3, ``docs/decisions.md``)."""
 
 from sins_cli.kernels import learning as _L
-from sins_cli.kernels import records as _R
 
 # the four schema parameters, in the kernels' order (section 2.2)
 PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
@@ -14,11 +13,10 @@ LM_SITUATIONS = ("no_movement", "progress", "no_progress_obstacles", "no_progres
 # an association's eight values: the inputs, then the outputs (the parameters, normalised)
 VALUE_NAMES = INPUT_NAMES + PARAM_NAMES
 
-# config word -> kernel code
-SYSTEM_KINDS = {"static": _R.STATIC, "random": _R.RANDOM, "sins": _R.SINS, "lm": _R.LM, "bandit": _R.BANDIT}
-RHO_READINGS = {"text": _L.RHO_TEXT, "literal": _L.RHO_LITERAL}                       # sins.rho_velocity (D8)
-WEIGHT_READINGS = {"printed": _L.WEIGHTS_PRINTED, "recency": _L.WEIGHTS_RECENCY}      # sins.reinforce_weights (D10)
-ALIGN_READINGS = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}                 # sins.reinforce_align (D11)
+# config word -> kernel code (the system kinds are sins_cli.model.kinds' registry)
+RHO_CHOICES = {"text": _L.RHO_TEXT, "literal": _L.RHO_LITERAL}                       # sins.rho_velocity (D8)
+WEIGHT_CHOICES = {"printed": _L.WEIGHTS_PRINTED, "recency": _L.WEIGHTS_RECENCY}      # sins.reinforce_weights (D10)
+ALIGN_CHOICES = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}                 # sins.reinforce_align (D11)
 RETRIEVAL_MODES = {"incremental": True, "exhaustive": False}                          # sins.retrieval (D15)
 
 

@@ -18,9 +18,10 @@ from sins_cli.kernels.bandit import n_contexts
 from sins_cli.kernels.batch import navigate_worlds
 from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.seeds import system_states
+from sins_cli.model.kinds import kind_of
 from sins_cli.model.library import Library, new_library
-from sins_cli.model.names import (ALIGN_READINGS, LM_SITUATIONS, PARAM_NAMES, RETRIEVAL_MODES, RHO_READINGS,
-                                  SYSTEM_KINDS, WEIGHT_READINGS, AttrDict)
+from sins_cli.model.names import (ALIGN_CHOICES, LM_SITUATIONS, PARAM_NAMES, RETRIEVAL_MODES, RHO_CHOICES,
+                                  WEIGHT_CHOICES, AttrDict)
 from sins_cli.model.packed import finite_ratio, pack_worlds, random_worlds, sequence_world_seeds
 from sins_cli.model.seeding import label_key, system_seed, world_seed, world_seed_sequence  # noqa: F401 - system_seed for callers
 from sins_cli.model.suites import suite_order, suite_worlds
@@ -62,33 +63,31 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     # a virtual collision within radius + collision_distance; null = the safety margin (D28)
     cd = robot.get("collision_distance")
     cfg.collision_distance = robot["safety_margin"] if cd is None else cd
-    cfg.kind = SYSTEM_KINDS[system["kind"]]
-    cfg.control_interval = settings["lm"]["interval"] if cfg.kind == S.LM else sins["control_interval"]
+    kind = kind_of(system["kind"])
+    if kind.code is None:
+        raise ValueError(f"system kind {kind.name!r} runs from Python (model.adaptive), not in the control loop")
+    cfg.kind = kind.code
+    interval = kind.interval(settings)
+    # a static system has no interval of its own; the record keeps SINS's (it is never reached)
+    cfg.control_interval = interval if interval > 0 else sins["control_interval"]
     cfg.max_steps = settings["max_steps"]
     cfg.tracing = bool(trace)
-    start = settings["systems"][sins["initial_system"]] if cfg.kind == S.SINS else system
-    if cfg.kind == S.LM:
-        start = settings["lm"]["start"]
-    cfg.initial_params[:] = [float(start.get(n, 0.0) or 0.0) for n in PARAM_NAMES]
+    kind.fill(settings, cfg)
     cfg.params_lo[:], cfg.params_hi[:] = param_ranges(settings)
     cfg.learning = bool(sins["learning"])
     cfg.alpha = sins["alpha"]
     cfg.beta = sins["beta"]
     cfg.lam = sins["lam"]
     cfg.good_motion = sins["good_motion"]
-    cfg.rho_velocity = RHO_READINGS[sins["rho_velocity"]]
-    cfg.reinforce_weights = WEIGHT_READINGS[sins["reinforce_weights"]]
-    cfg.reinforce_align = ALIGN_READINGS[sins["reinforce_align"]]
+    cfg.rho_velocity = RHO_CHOICES[sins["rho_velocity"]]
+    cfg.reinforce_weights = WEIGHT_CHOICES[sins["reinforce_weights"]]
+    cfg.reinforce_align = ALIGN_CHOICES[sins["reinforce_align"]]
     cfg.incremental = RETRIEVAL_MODES[sins["retrieval"]]
     cfg.explore = bool(sins.get("explore", True))
     cfg.extend = bool(sins.get("extend", True))
     cfg.explore_case_range = sins.get("explore_range", "full") == "case"
     cfg.create_min_uses = int(sins.get("create_min_uses", 1))
     cfg.replacement = sins.get("replacement", "none") == "least_used"
-    if cfg.kind == S.LM:
-        momentum_settings(settings, cfg)
-    if cfg.kind == S.BANDIT:
-        cfg.bandit_bins = settings["bandit"]["bins"]
     return rec
 
 
@@ -224,7 +223,8 @@ def run_columns(settings: dict, experiment: str, sequence_label: str, segments: 
     if library is None:
         library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
     # the bandit's posteriors live across the sequence's worlds, as SINS's library does
-    peer = new_bandit(settings) if settings["system"]["kind"] == "bandit" else None
+    state = kind_of(settings["system"]["kind"]).state
+    peer = state(settings) if state is not None else None
     packed, files = sequence_worlds(settings, experiment, sequence_label, segments, replication, world_override,
                                     suite)
     n = packed.which.shape[0]

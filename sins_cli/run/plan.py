@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sins_cli.config import ConfigError, compose_config, parse_address, parse_override
+from sins_cli.model.kinds import kind_of
 from sins_cli.model.simulate import world_at
 from sins_cli.run.executors import ExecutorError
 from sins_cli.run.store import StoreError, load_manifest
@@ -364,7 +365,7 @@ def estimate(cfg, plans: list[Plan]) -> Estimate:
             tasks += 1
             worlds += t.n_worlds
             size += FILE_BYTES + ROW_BYTES * t.n_worlds
-            if t.settings["system"]["kind"] == "sins":
+            if kind_of(t.settings["system"]["kind"]).case_library:
                 size += FILE_BYTES
             size += TRACE_ROW_BYTES * (int(t.settings["max_steps"]) + 1) * len(t.trace_worlds)
     workers = 1 if cfg.executor.name == "serial" else (int(cfg.executor.workers) or os.cpu_count() or 1)

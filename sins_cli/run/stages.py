@@ -21,6 +21,7 @@ import pyarrow.parquet as pq
 
 from sins_cli.run import journal, store
 from sins_cli.model.library import Library, library_of_arrays, save_library
+from sins_cli.model.kinds import kind_of
 from sins_cli.config import compose_config, settings_of
 from sins_cli.run.executors import run_tasks, wait_some
 from sins_cli.run.interrupts import at_safe_points, stop_point
@@ -129,7 +130,7 @@ def _expected_files(task) -> dict:
     out = {}
     if any(0 <= int(w) < task.n_worlds for w in task.trace_worlds):
         out["trace"] = f"traces/experiment={task.experiment}/{task.file}"
-    if task.settings["system"]["kind"] == "sins" and task.settings["sins"]["save_cases"]:
+    if kind_of(task.settings["system"]["kind"]).case_library and task.settings["sins"]["save_cases"]:
         out["cases"] = f"cases/experiment={task.experiment}/{task.task_id}.parquet"
     return out
 

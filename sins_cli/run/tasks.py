@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 
 from sins_cli.config import compose_config, config_hash, settings_of
+from sins_cli.model.kinds import kind_of, kinds
 
 try:
     import fcntl
@@ -73,7 +74,7 @@ class TaskResult:
 
 def _point_name(settings: dict) -> str:
     sysname = settings["system"]["name"]
-    if settings["system"]["kind"] != "sins":
+    if not kind_of(settings["system"]["kind"]).case_library:
         return sysname
     s = settings["sins"]
     return f"{sysname}-mc{s['max_cases']}-ms{s['max_size']}-ci{s['control_interval']}"
@@ -85,22 +86,18 @@ def _hashed_settings(settings: dict) -> dict:
         data["world"] = {k: v for k, v in data["world"].items() if k not in ("suite", "suite_order")}
     # world.shortest_max_obstacles only refuses a world before the run, it never changes a row (D42)
     data["world"] = {k: v for k, v in data["world"].items() if k != "shortest_max_obstacles"}
-    kind = settings["system"]["kind"]
-    if kind == "static":
-        data.pop("sins")
-    elif kind == "random":
-        data["sins"] = {"control_interval": settings["sins"]["control_interval"]}
-    elif kind == "lm":
-        data.pop("sins")
-    elif kind == "bandit":
-        data["sins"] = {k: settings["sins"][k] for k in ("control_interval", "good_motion")}
-    # the peers' settings and systems change only their own results (and the hashes before them hold)
-    for peer in ("lm", "bandit"):
-        if kind != peer:
-            data.pop(peer, None)
+    kind = kind_of(settings["system"]["kind"])
+    # a kind's hash holds only the kind sections it uses (and a new kind's section changes no other hash)
+    kind.hashed_settings(data, settings)
+    # the paper's systems are in every hash (SINS starts from a static one, the bandit's arms are static
+    # ones); any other system only in its own
     data["systems"] = {name: spec for name, spec in data["systems"].items()
-                       if spec.get("kind") not in ("lm", "bandit") or name == settings["system"]["name"]}
+                       if _paper_kind(spec.get("kind")) or name == settings["system"]["name"]}
     return data
+
+
+def _paper_kind(name) -> bool:
+    return name in kinds() and kinds()[name].paper
 
 
 def task_hash(settings: dict, segments: list, replication: int, sequence: str, stream: str, trace: list) -> str:
@@ -118,7 +115,7 @@ def grid_points(cfg, overrides: list[str]) -> list[dict]:
         base = list(overrides) + [f"system={sysname}"]
         pinned = {f"sins.{k}" for k in (cfg.systems[sysname].get("sins") or {})}
         keys = [k for k in exp.sins_grid.keys() if k not in pinned]  # a variant's own settings are not swept
-        if cfg.systems[sysname].kind == "sins" and keys:
+        if kind_of(cfg.systems[sysname].kind).case_library and keys:
             for values in itertools.product(*[list(exp.sins_grid[k]) for k in keys]):
                 extra = [f"{k}={v}" for k, v in zip(keys, values)]
                 points.append(settings_of(compose_config(base + extra, shared=True)))
@@ -182,7 +179,7 @@ def _inputs(settings: dict, loaded: dict) -> dict:
     if settings["world"].get("suite"):
         out["suite"] = _load_suite(settings["world"]["suite"], loaded)
     sins = settings["sins"]
-    if settings["system"]["kind"] == "sins" and sins.get("initial_cases"):
+    if kind_of(settings["system"]["kind"]).case_library and sins.get("initial_cases"):
         key = ("cases", sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
         if key not in loaded:
             lib = load_library(sins["initial_cases"], int(sins["max_cases"]), int(sins["max_size"]))
@@ -360,16 +357,13 @@ def run_task(task: Task) -> TaskResult:
                                        task.point, library=library, trace_worlds=task.trace_worlds,
                                        world_override=world_override, suite=inputs.get("suite"))
     df = pd.DataFrame(columns)
-    kind = settings["system"]["kind"]
+    kind = kind_of(settings["system"]["kind"])
     df.insert(0, "point", task.point)
     df.insert(1, "sequence", task.sequence)
     df.insert(2, "config_hash", task.config_hash)
     df.insert(3, "replication", task.replication)
-    df["max_cases"] = int(sins["max_cases"]) if kind == "sins" else 0
-    df["max_size"] = int(sins["max_size"]) if kind == "sins" else 0
-    df["control_interval"] = (int(settings["lm"]["interval"]) if kind == "lm" else
-                              int(sins["control_interval"]) if kind != "static" else 0)
-    lib_arrays = None
-    if kind == "sins":
-        lib_arrays = library_arrays(lib)
+    df["max_cases"] = int(sins["max_cases"]) if kind.case_library else 0
+    df["max_size"] = int(sins["max_size"]) if kind.case_library else 0
+    df["control_interval"] = kind.interval(settings)
+    lib_arrays = library_arrays(lib) if kind.case_library else None
     return TaskResult(task.task_id, df, lib_arrays, traces, time.perf_counter() - t0)

@@ -34,7 +34,8 @@ from sins_cli.kernels.seeds import system_states
 from sins_cli.model.library import new_library
 from sins_cli.model.packed import random_worlds
 from sins_cli.model.seeding import label_key
-from sins_cli.model.simulate import build_kernel, new_bandit
+from sins_cli.model.kinds import kind_of
+from sins_cli.model.simulate import build_kernel
 
 TIMING = "timing"          # the experiment group whose tasks are planned here
 KIND = "timing"            # the system kind of a timing task (it runs every system of the experiment)
@@ -48,6 +49,12 @@ COLUMNS = ("point", "sequence", "config_hash", "replication", "world_index", "wo
            "time_ms", "cpu_ms", "wall_ms")
 
 _NO_PEER = (np.zeros((0, N_OUTPUTS)), np.zeros((0, 0, 2)))
+
+
+def _state(settings: dict):
+    """A kind's state carried across the worlds (the bandit's posteriors), or no state."""
+    state = kind_of(settings["system"]["kind"]).state
+    return state(settings) if state is not None else _NO_PEER
 _NO_TRACE = np.zeros((1, 6))
 
 
@@ -96,7 +103,7 @@ def _fresh(settings: dict, name: str, packed) -> dict:
     system_states(packed.world_seeds, label_key(name), states)
     sins = settings["sins"]
     return {"states": states, "library": new_library(int(sins["max_cases"]), int(sins["max_size"])).arrays(),
-            "peer": new_bandit(settings) if settings["system"]["kind"] == "bandit" else _NO_PEER,
+            "peer": _state(settings),
             "outcomes": np.zeros(n, dtype=OUTCOME), "cpu": np.zeros(n, dtype=np.int64),
             "wall": np.zeros(n, dtype=np.int64)}
 
