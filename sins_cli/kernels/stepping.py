@@ -35,6 +35,7 @@ from numba import njit
 from sins_cli.kernels.learning import is_good_outcome
 from sins_cli.kernels.navigation import avoid_and_sense, execute_step
 from sins_cli.kernels.perception import N_VALUES, perceive
+from sins_cli.kernels.seeds import POOL_SIZE, generate_words, pcg_seed, seed_int, seed_pool
 
 STATE = ("vec", "noise", "counts", "totals", "sums", "hist", "hist_meta", "rng")
 # the columns of ``sums``
@@ -187,3 +188,25 @@ def reset_robots(spans, obs_x, obs_y, obs_r, scenes, settings, params, bounds, s
             b = spans[i, 1]
             reset_robot((obs_x[a:b], obs_y[a:b], obs_r[a:b]), scenes[i:i + 1], settings, params[i], bounds, state,
                         i)
+
+
+@njit(cache=True)
+def indexed_seeds(root, key_a, key_b, replication, indices, world_seeds, pcg_states):
+    """``seeds.sequence_seeds`` for the world indices ``indices`` (any, in any order) instead
+    of 0 .. n - 1: the same lines with world index ``indices[j]``, so an environment draws the
+    worlds of any episode numbers in one call, as ``seeding.world_seed`` and
+    ``world.generate_world`` would."""
+    words = np.zeros(16, dtype=np.int64)
+    pool = np.zeros(POOL_SIZE, dtype=np.int64)
+    out = np.zeros(8, dtype=np.int64)
+    spawn = np.zeros(4, dtype=np.int64)
+    spawn[0] = key_a
+    spawn[1] = key_b
+    spawn[2] = replication
+    for j in range(indices.shape[0]):
+        spawn[3] = indices[j]
+        ws = seed_int(root, spawn, np.int64(4), words, pool, out)
+        world_seeds[j] = ws
+        seed_pool(ws, spawn, np.int64(0), words, pool)
+        generate_words(pool, out)
+        pcg_seed(out, pcg_states[j])
