@@ -78,21 +78,23 @@ def _ov(key: str, value) -> str:
 def _run(args):
     """One SINS variant on one calibration sequence: per-replication estimators and library sizes."""
     label, overrides, clutter, rep, worlds, system = args
+    from dataclasses import replace
+
     from sins_cli.config import compose_config, settings_of
-    from sins_cli.analysis.estimators import estimators_of, use_ratio_over
+    from sins_cli.analysis.estimators import EstimatorSettings, estimators_of
     from sins_cli.model.simulate import run_sequence
 
-    settings = settings_of(compose_config(["experiment=single", f"system={system}", "world.shortest_path=false"]
-                                          + overrides))
+    cfg = compose_config(["experiment=single", f"system={system}", "world.shortest_path=false"] + overrides)
+    settings = settings_of(cfg)
     rows, _, _ = run_sequence(settings, STREAM, f"c{clutter}", [{"clutter": clutter, "worlds": worlds}], rep,
                               system)
     df = pd.DataFrame(rows)
     out = {"variant": label, "clutter": clutter, "replication": rep}
-    for reading in ("all", "solved"):
-        use_ratio_over(reading)
-        out[f"ratio_{reading}"] = estimators_of(df)["avg_actual_optimal"]
-    use_ratio_over("all")
-    out.update(estimators_of(df))
+    est = EstimatorSettings.of(cfg.estimators)  # the config's; each averaging of actual/optimal beside it
+    for ratio_over in ("all", "solved"):
+        out[f"ratio_{ratio_over}"] = estimators_of(df, settings=replace(est, ratio_over=ratio_over))[
+            "avg_actual_optimal"]
+    out.update(estimators_of(df, settings=est))
     full = df.index[df["n_cases"] >= int(settings["sins"]["max_cases"])]
     out["final_cases"] = int(df["n_cases"].iloc[-1])
     out["created"] = int(df["created"].sum())

@@ -13,17 +13,18 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
     cfg = compose_config(own + [f"experiment={base}"] if base in _groups() else own)
     kind = "peers" if str(cfg.experiment.report) == "peers" else "paper"
 
-    def build(results_dir, experiments, name, reports_dir):  # imported and set only when the report is rebuilt
-        from sins_cli.analysis.estimators import use_estimators
+    def build(results_dir, experiments, name, reports_dir):  # imported only when the report is rebuilt
+        from sins_cli.analysis.estimators import EstimatorSettings
 
-        use_estimators(cfg.estimators)
+        settings = EstimatorSettings.of(cfg.estimators)
         if kind == "peers":
             from sins_cli.report.peers import build_peers_report as builder
         else:
             from sins_cli.report.paper import build_report as builder
         if kind == "peers":
-            return builder(results_dir, experiments, name, reports_dir=reports_dir)
-        return builder(results_dir, experiments, name, reports_dir=reports_dir, interval=str(cfg.claims.interval))
+            return builder(results_dir, experiments, name, reports_dir=reports_dir, settings=settings)
+        return builder(results_dir, experiments, name, reports_dir=reports_dir, interval=str(cfg.claims.interval),
+                       settings=settings)
 
     from sins_cli.report.cache import cached_report  # rebuilt only when its inputs or outputs changed (D53)
 

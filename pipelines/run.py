@@ -64,10 +64,10 @@ def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOut
         if not q:
             log(outcome.summaries[-1].line())
     if single:
-        from sins_cli.analysis.estimators import final_table, use_estimators
+        from sins_cli.analysis.estimators import EstimatorSettings, final_table
 
-        use_estimators(cfg.estimators)
-        outcome.table = final_table(read_metrics(cfg.results_dir, cfg.experiment.name))
+        outcome.table = final_table(read_metrics(cfg.results_dir, cfg.experiment.name),
+                                    settings=EstimatorSettings.of(cfg.estimators))
         outcome.title = f"{cfg.experiment.name}: the six estimators"
         return outcome
     name = cfg.experiment.name + suffix if staged else cfg.experiment.name

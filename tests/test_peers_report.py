@@ -19,13 +19,6 @@ from sins_cli.run.tasks import plan_tasks
 from helpers import assert_one_line_error, good_world, invoke
 
 
-@pytest.fixture(autouse=True)
-def _barn_defaults():
-    est.use_barn(2.0, True)
-    yield
-    est.use_barn(2.0, True)
-
-
 def _rows(steps, solved, collisions, ot):
     return pd.DataFrame({"steps": steps, "solved": solved, "virtual_collisions": collisions, "optimal_time": ot})
 
@@ -36,23 +29,23 @@ def test_barn_score_clips_the_time_between_k_and_8_optimal_times():
     # OT = 10 steps: 5 steps (faster than k x OT) scores 1/k; 40 scores 10/40; 100 (over 8 x OT) scores 1/8
     s = est.barn_scores(_rows([5, 20, 40, 100], [True] * 4, [0] * 4, [10.0] * 4))
     assert s.tolist() == [0.5, 0.5, 0.25, 0.125]
-    est.use_barn(4.0)
-    assert est.barn_scores(_rows([5, 40], [True, True], [0, 0], [10.0, 10.0])).tolist() == [0.25, 0.25]
+    k4 = est.EstimatorSettings(barn_k=4.0)
+    assert est.barn_scores(_rows([5, 40], [True, True], [0, 0], [10.0, 10.0]), settings=k4).tolist() == [0.25, 0.25]
 
 
 def test_barn_score_is_zero_when_unsolved_or_collided_and_nan_without_a_reference():
     s = est.barn_scores(_rows([20, 20, 20, 20], [False, True, True, True], [0, 2, 0, 0], [10.0, 10.0, np.inf, np.nan]))
     assert s[0] == 0.0 and s[1] == 0.0 and np.isnan(s[2]) and np.isnan(s[3])
-    est.use_barn(2.0, collision_fails=False)
-    assert est.barn_scores(_rows([20], [True], [2], [10.0]))[0] == 0.5
+    lenient = est.EstimatorSettings(barn_k=2.0, barn_collision_fails=False)
+    assert est.barn_scores(_rows([20], [True], [2], [10.0]), settings=lenient)[0] == 0.5
 
 
 def test_barn_k_is_a_checked_config_value():
     assert compose_config([]).estimators.barn_k == 2.0
     with pytest.raises(ConfigError, match="estimators.barn_k"):
         compose_config(["estimators.barn_k=0"])
-    with pytest.raises(ValueError):
-        est.use_barn(9.0)
+    with pytest.raises(ValueError, match="estimators.barn_k"):
+        est.EstimatorSettings(barn_k=9.0)
 
 
 def test_the_estimators_gain_the_barn_score_only_with_a_reference():

@@ -260,18 +260,15 @@ def test_ratio_over_solved_averages_the_solved_worlds_only():
     rows = pd.DataFrame({"solved": [True, False, True], "steps": [10, 1000, 30], "distance": [8.0, 400.0, 24.0],
                          "actual_optimal_ratio": [1.0, 50.0, 3.0], "virtual_collisions": [0, 5, 1],
                          "time_ms": [1.0, 2.0, 3.0]})
-    try:
-        E.use_ratio_over("solved")
-        assert E.estimators_of(rows)["avg_actual_optimal"] == pytest.approx(2.0)
-        E.use_ratio_over("all")
-        assert E.estimators_of(rows)["avg_actual_optimal"] == pytest.approx(18.0)
-        # with the ratio over all worlds, distance / ratio is the mean optimal distance (8 / 1 = 8 here)
-        est = E.estimators_of(rows)
-        assert est["avg_distance"] / est["avg_actual_optimal"] == pytest.approx(8.0)
-        with pytest.raises(ValueError):
-            E.use_ratio_over("some")
-    finally:
-        E.use_ratio_over("all")
+    solved = E.EstimatorSettings(ratio_over="solved")
+    assert E.estimators_of(rows, settings=solved)["avg_actual_optimal"] == pytest.approx(2.0)
+    assert E.estimators_of(rows, settings=E.EstimatorSettings(ratio_over="all"))["avg_actual_optimal"] == \
+        pytest.approx(18.0)
+    # with the ratio over all worlds (the default), distance / ratio is the mean optimal distance (8 / 1 = 8 here)
+    est = E.estimators_of(rows)
+    assert est["avg_distance"] / est["avg_actual_optimal"] == pytest.approx(8.0)
+    with pytest.raises(ValueError, match="estimators.ratio_over"):
+        E.EstimatorSettings(ratio_over="some")
 
 
 def test_final_table_of_set2_matches_pandas(report, results):

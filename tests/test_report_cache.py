@@ -14,6 +14,7 @@ import pytest
 
 import sins_cli.report.paper as paper
 from pipelines import report as report_stage
+from sins_cli.analysis.estimators import DEFAULT_SETTINGS
 from sins_cli.report import cache
 from sins_cli.report.results import load_results
 from sins_cli.run import store
@@ -43,15 +44,14 @@ class Builder:
     def __init__(self):
         self.calls = 0
 
-    def __call__(self, results_dir, experiments, name, reports_dir="reports", interval="auto") -> Path:
-        from sins_cli.analysis.estimators import ratio_over
-
+    def __call__(self, results_dir, experiments, name, reports_dir="reports", interval="auto", *,
+                 settings=DEFAULT_SETTINGS) -> Path:
         self.calls += 1
         res = load_results(results_dir, experiments)
         out = Path(reports_dir) / name
         (out / "figures").mkdir(parents=True, exist_ok=True)
         (out / "figures" / "f.png").write_bytes(b"png")
-        lines = [f"{e}: {len(res.frames[e])} rows" for e in res.present()] + [f"ratio over {ratio_over()}"]
+        lines = [f"{e}: {len(res.frames[e])} rows" for e in res.present()] + [f"ratio over {settings.ratio_over}"]
         (out / "report.md").write_text("\n".join(lines) + "\n")
         return out / "report.md"
 

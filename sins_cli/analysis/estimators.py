@@ -23,6 +23,7 @@ replication, then summarised by its mean and a 95% confidence interval
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -40,54 +41,58 @@ LABELS = {
 }
 
 
-RATIO_READINGS = ("all", "solved")
-# the reading of the actual/optimal average in effect (the config key estimators.ratio_over, D32)
-_READING = {"ratio_over": "all"}
-
-
-def use_ratio_over(reading: str) -> None:
-    """Set how the actual/optimal distance is averaged: over ``all`` worlds or the ``solved`` ones."""
-    if reading not in RATIO_READINGS:
-        raise ValueError(f"estimators.ratio_over: must be one of {', '.join(RATIO_READINGS)}, got {reading!r}")
-    _READING["ratio_over"] = reading
-
-
-def ratio_over() -> str:
-    return _READING["ratio_over"]
-
-
+RATIO_OVER = ("all", "solved")
 BARN = "barn_score"
 LABELS[BARN] = "BARN score (0-1/k)"
-# the BARN score's settings in effect (the config keys estimators.barn_k and estimators.barn_collision_fails)
-_BARN = {"k": 2.0, "collision_fails": True}
 
 
-def use_barn(k: float, collision_fails: bool = True) -> None:
-    """Set the BARN score's k and whether a virtual collision fails a world."""
-    if not 0.0 < float(k) <= 8.0:
-        raise ValueError(f"estimators.barn_k: must be > 0 and <= 8, got {k!r}")
-    _BARN.update(k=float(k), collision_fails=bool(collision_fails))
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """How the estimators are read (the config's ``estimators`` section): the actual/optimal average
+    over ``all`` worlds or the ``solved`` ones (D32), the BARN score's k and whether a virtual collision
+    fails a world (D52). A value passed to each function that reads it, so that a result depends on its
+    arguments alone, in whichever process it is computed."""
+
+    ratio_over: str = "all"
+    barn_k: float = 2.0
+    barn_collision_fails: bool = True
+
+    def __post_init__(self):
+        if self.ratio_over not in RATIO_OVER:
+            raise ValueError(f"estimators.ratio_over: must be one of {', '.join(RATIO_OVER)}, "
+                             f"got {self.ratio_over!r}")
+        try:
+            k = float(self.barn_k)
+        except (TypeError, ValueError):
+            k = float("nan")
+        if not 0.0 < k <= 8.0:
+            raise ValueError(f"estimators.barn_k: must be > 0 and <= 8, got {self.barn_k!r}")
+        object.__setattr__(self, "barn_k", k)
+        object.__setattr__(self, "barn_collision_fails", bool(self.barn_collision_fails))
+
+    @classmethod
+    def of(cls, section) -> "EstimatorSettings":
+        """The settings of a config's ``estimators`` section (ratio_over, barn_k, barn_collision_fails)."""
+        return cls(str(section.ratio_over), float(section.barn_k), bool(section.barn_collision_fails))
 
 
-def use_estimators(section) -> None:
-    """Apply the config's ``estimators`` section (ratio_over, barn_k, barn_collision_fails)."""
-    use_ratio_over(str(section.ratio_over))
-    use_barn(float(section.barn_k), bool(section.barn_collision_fails))
+DEFAULT_SETTINGS = EstimatorSettings()  # the config's defaults
 
 
-def barn_scores(rows: pd.DataFrame, optimal_time="optimal_time") -> np.ndarray:
+def barn_scores(rows: pd.DataFrame, optimal_time="optimal_time", *,
+                settings: EstimatorSettings = DEFAULT_SETTINGS) -> np.ndarray:
     """The BARN score of each world: success x OT / clip(AT, k x OT, 8 x OT), OT = ``optimal_time``
     (a column name, or an array: the reference path at full speed [steps]), AT = steps; success =
-    solved (and no virtual collision unless estimators.barn_collision_fails=false). NaN where the
+    solved (and no virtual collision unless ``settings.barn_collision_fails`` is false). NaN where the
     world has no finite positive reference (an enclosed goal, no reference)."""
     ot = np.asarray(rows[optimal_time] if isinstance(optimal_time, str) else optimal_time, dtype=float)
     at = rows["steps"].to_numpy(dtype=float)
     success = rows["solved"].to_numpy(dtype=bool)
-    if _BARN["collision_fails"]:
+    if settings.barn_collision_fails:
         success = success & (rows["virtual_collisions"].to_numpy() == 0)
     valid = np.isfinite(ot) & (ot > 0)
     safe = np.where(valid, ot, 1.0)
-    score = np.where(success, safe / np.clip(at, _BARN["k"] * safe, 8.0 * safe), 0.0)
+    score = np.where(success, safe / np.clip(at, settings.barn_k * safe, 8.0 * safe), 0.0)
     return np.where(valid, score, np.nan)
 
 
@@ -96,16 +101,16 @@ def has_reference(rows: pd.DataFrame) -> bool:
     return "optimal_time" in rows.columns and bool(np.isfinite(rows["optimal_time"].to_numpy(dtype=float)).any())
 
 
-def estimators_of(rows: pd.DataFrame) -> dict:
-    """The six final estimators of one group of worlds."""
+def estimators_of(rows: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> dict:
+    """The six final estimators of one group of worlds (and the BARN score with a reference)."""
     solved = rows["solved"].astype(bool)
-    if ratio_over() == "all":
+    if settings.ratio_over == "all":
         ratio = rows["actual_optimal_ratio"].mean()
     else:
         ratio = rows.loc[solved, "actual_optimal_ratio"].mean() if solved.any() else float("nan")
     extra = {}
     if has_reference(rows):
-        scores = barn_scores(rows)
+        scores = barn_scores(rows, settings=settings)
         extra[BARN] = float(np.nanmean(scores)) if np.isfinite(scores).any() else float("nan")
     return {
         "percent_solved": 100.0 * solved.mean(),
@@ -118,12 +123,13 @@ def estimators_of(rows: pd.DataFrame) -> dict:
     }
 
 
-def per_replication(df: pd.DataFrame, keys=("experiment", "sequence", "point")) -> pd.DataFrame:
+def per_replication(df: pd.DataFrame, keys=("experiment", "sequence", "point"), *,
+                    settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """One row per (keys, replication) with the six estimators."""
     keys = [k for k in keys if k in df.columns]
     out = []
     for key, group in df.groupby(list(keys) + ["replication"], sort=True):
-        out.append({**dict(zip(list(keys) + ["replication"], key)), **estimators_of(group)})
+        out.append({**dict(zip(list(keys) + ["replication"], key)), **estimators_of(group, settings=settings)})
     return pd.DataFrame(out)
 
 
@@ -142,9 +148,9 @@ def mean_ci(values) -> tuple[float, float]:
     return float(v.mean()), float(t_quantile(len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
 
 
-def final_table(df: pd.DataFrame) -> pd.DataFrame:
+def final_table(df: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """Per (sequence, point): each estimator's mean over replications (and its CI)."""
-    reps = per_replication(df)
+    reps = per_replication(df, settings=settings)
     rows = []
     for (seq, point), g in reps.groupby(["sequence", "point"], sort=True):
         row = {"sequence": seq, "system": point, "replications": len(g)}
@@ -157,7 +163,7 @@ def final_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def cumulative(df: pd.DataFrame, estimator: str) -> pd.DataFrame:
+def cumulative(df: pd.DataFrame, estimator: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """Cumulative average of an estimator over the world sequence, per replication.
 
     Returns columns point, sequence, replication, world_index, value.
@@ -168,7 +174,7 @@ def cumulative(df: pd.DataFrame, estimator: str) -> pd.DataFrame:
         n = np.arange(1, len(g) + 1)
         if estimator == "percent_solved":
             val = 100.0 * np.cumsum(g["solved"].astype(float).to_numpy()) / n
-        elif estimator == "avg_actual_optimal" and ratio_over() == "all":
+        elif estimator == "avg_actual_optimal" and settings.ratio_over == "all":
             val = np.cumsum(g["actual_optimal_ratio"].astype(float).to_numpy()) / n
         elif estimator == "avg_actual_optimal":
             s = g["solved"].astype(bool).to_numpy()

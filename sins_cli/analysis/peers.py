@@ -40,7 +40,8 @@ import numpy as np
 import pandas as pd
 
 from sins_cli.analysis.bootstrap import paired_bootstrap
-from sins_cli.analysis.estimators import BARN, ESTIMATORS, has_reference, per_replication, t_quantile
+from sins_cli.analysis.estimators import (BARN, DEFAULT_SETTINGS, ESTIMATORS, EstimatorSettings, has_reference,
+                                          per_replication, t_quantile)
 from sins_cli.analysis.verdicts import BETTER, NA, UNCLEAR, WORSE, direction_verdict
 from sins_cli.analysis.worlds import SINS_POINT
 
@@ -82,9 +83,9 @@ def estimators_in(df: pd.DataFrame) -> list[str]:
     return list(ESTIMATORS) + ([BARN] if has_reference(df) else [])
 
 
-def replication_table(df: pd.DataFrame) -> pd.DataFrame:
+def replication_table(df: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """One row per (sequence, system, replication) with every estimator."""
-    reps = per_replication(df, keys=("sequence", "point"))
+    reps = per_replication(df, keys=("sequence", "point"), settings=settings)
     reps.insert(1, "system", reps["point"].map(system_of))
     return reps
 

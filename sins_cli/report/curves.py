@@ -17,7 +17,8 @@ import pandas as pd
 from matplotlib.ticker import MaxNLocator
 
 from sins_cli.analysis.evidence import library_growth
-from sins_cli.analysis.estimators import ESTIMATORS, LABELS, cumulative, mean_ci, per_replication, t_quantile
+from sins_cli.analysis.estimators import (DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, cumulative, mean_ci,
+                                          per_replication, t_quantile)
 from sins_cli.analysis.worlds import sequence_of, sins_grid, sins_points, switch_index
 from sins_cli.report.figures import plt, save_figure
 from sins_cli.report.results import PAPER_SYSTEMS, set1_systems, sorted_points
@@ -99,13 +100,14 @@ def save_both(fig, figures: Path, stem: str) -> None:
     save_figure(fig, figures / f"{stem}.png")
 
 
-def fig6(df: pd.DataFrame, sequence: str, figures: Path, stem: str) -> Figure:
+def fig6(df: pd.DataFrame, sequence: str, figures: Path, stem: str, *,
+         settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figure 6: cumulative average of each of the six estimators over the world sequence, five systems
     (mean over replications, 95% CI band)."""
     systems = set1_systems(df)
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
     for ax, est in zip(axes.flat, ESTIMATORS):
-        cum = cumulative(df[df["sequence"] == sequence], est)
+        cum = cumulative(df[df["sequence"] == sequence], est, settings=settings)
         for name in PAPER_SYSTEMS:
             if name in systems:
                 plot_band(ax, curves(cum, sequence, [systems[name]]), name, COLORS[name])
@@ -122,8 +124,9 @@ class _Reps:
     """``per_replication`` of the rows of a sequence and some points, computed once for every estimator
     (a figure asks for several)."""
 
-    def __init__(self, df: pd.DataFrame):
+    def __init__(self, df: pd.DataFrame, settings: EstimatorSettings):
         self.df = df
+        self.settings = settings
         self.memo: dict = {}
 
     def __call__(self, sequence: str, points) -> pd.DataFrame:
@@ -131,7 +134,7 @@ class _Reps:
         if key not in self.memo:
             df = self.df
             self.memo[key] = per_replication(df[(df["sequence"] == sequence) & df["point"].isin(list(points))],
-                                             keys=("point",))
+                                             keys=("point",), settings=self.settings)
         return self.memo[key]
 
 
@@ -139,7 +142,6 @@ def _baselines(ax, df: pd.DataFrame, sequence: str, est: str, cum: pd.DataFrame 
                reps: _Reps | None = None) -> None:
     """The four baselines: as cumulative curves (cum given) or as horizontal lines of their final value."""
     present = set(df["point"].unique())  # not set(column): iterating Arrow strings one by one is slow
-    reps = reps or _Reps(df)
     for name in PAPER_SYSTEMS[:4]:
         if name not in present:
             continue
@@ -156,7 +158,8 @@ def _final_by(reps: _Reps, sequence: str, points, est: str):
     return mean_ci(per_rep)
 
 
-def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: int) -> Figure:
+def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: int, *,
+             settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figures 7 (15%) and 8 (50%): effect of max-cases and max-size on average steps and average virtual
     collisions. Top: final value vs max_size, one line per max_cases (95% CI error bars), baselines dashed;
     middle: cumulative curves per max_cases (averaged over max_size); bottom: per max_size (over max_cases)."""
@@ -165,7 +168,7 @@ def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: 
     mss = sorted({g[1] for g in grid.values()})
     ests = ("avg_steps", "avg_virtual_collisions")
     fig, axes = plt.subplots(3, 2, figsize=(11, 12), layout="constrained")
-    reps = _Reps(df)
+    reps = _Reps(df, settings)
     mc_col = sins_colors([f"mc{m}" for m in mcs])
     ms_col = sins_colors([f"ms{m}" for m in mss])
     for j, est in enumerate(ests):
@@ -187,7 +190,7 @@ def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: 
         _style(ax, est, xlabel="max-size")
         ax.set_xticks(mss)
         ax.set_title(f"final {LABELS[est].lower()}", fontsize=9)
-        cum = cumulative(df[df["sequence"] == sequence], est)
+        cum = cumulative(df[df["sequence"] == sequence], est, settings=settings)
         for mc in mcs:
             plot_band(axes[1, j], curves(cum, sequence, [p for p, g in grid.items() if g[0] == mc]),
                       f"max-cases {mc}", mc_col[f"mc{mc}"])
@@ -242,7 +245,7 @@ def fig_library_growth(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
                         "show the slower learning of large libraries that Figures 7-8 describe.")
 
 
-def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
+def fig9(df: pd.DataFrame, figures: Path, stem: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figure 9: effect of control-interval on 50% cluttered worlds (max-cases 20, max-size 15): cumulative
     curves per control interval (top) and final values per control interval (bottom)."""
     grid = sins_grid(df)
@@ -251,9 +254,9 @@ def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
     colors = sins_colors([p for p, _ in by_ci])
     ests = ("percent_solved", "avg_steps", "avg_virtual_collisions")
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
-    reps = _Reps(df)
+    reps = _Reps(df, settings)
     for j, est in enumerate(ests):
-        cum = cumulative(df[df["sequence"] == seq], est)
+        cum = cumulative(df[df["sequence"] == seq], est, settings=settings)
         for p, g in by_ci:
             plot_band(axes[0, j], curves(cum, seq, [p]), f"control-interval {g[2]}", colors[p])
         _baselines(axes[0, j], df, seq, est, cum)
@@ -280,7 +283,7 @@ def fig9(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
                         "steps and time per control interval (95% CI over replications).")
 
 
-def fig10(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
+def fig10(df: pd.DataFrame, figures: Path, stem: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figure 10: a sudden change in clutter (15% then 50% after the switch world): cumulative average steps
     and virtual collisions (and percent solved) over the whole sequence, SINS configs and baselines."""
     seq = sorted(df["sequence"].unique())[0]
@@ -290,7 +293,7 @@ def fig10(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
     colors = sins_colors(pts)
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.5), layout="constrained")
     for ax, est in zip(axes, ("avg_steps", "avg_virtual_collisions", "percent_solved")):
-        cum = cumulative(d, est)
+        cum = cumulative(d, est, settings=settings)
         for p in pts:
             plot_band(ax, curves(cum, seq, [p]), p, colors[p])
         _baselines(ax, d, seq, est, cum)
@@ -304,13 +307,14 @@ def fig10(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
                         "(mean and 95% CI band over replications).")
 
 
-def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: Path, stem: str) -> Figure:
+def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: Path, stem: str, *,
+                   settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Cumulative curves of the six estimators of every point of an experiment without a paper figure."""
     pts = sorted_points(df[df["sequence"] == sequence])
     sins_col = sins_colors([p for p in pts if p not in COLORS])
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
     for ax, est in zip(axes.flat, ESTIMATORS):
-        cum = cumulative(df[df["sequence"] == sequence], est)
+        cum = cumulative(df[df["sequence"] == sequence], est, settings=settings)
         for p in pts:
             plot_band(ax, curves(cum, sequence, [p]), p, COLORS.get(p, sins_col.get(p)))
         _style(ax, est)

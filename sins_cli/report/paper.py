@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.estimators import ratio_over
+from sins_cli.analysis.estimators import DEFAULT_SETTINGS, EstimatorSettings
 from sins_cli.analysis.evidence import library_growth  # noqa: F401  (public: the library's life in set 2)
 from sins_cli.analysis.worlds import NotRun, sequence_of, sins_grid
 from sins_cli.model.simulate import PARAM_NAMES
@@ -46,18 +46,21 @@ FIGURE_GROUPS = {"set1": "Experiment set 1 (Figures 2, 5, 6)", "set2": "Experime
                  "set3": "Experiment set 3 (Figure 9)", "set4": "Experiment set 4 (Figure 10)"}
 
 
-def build_report(results_dir, experiments, name, reports_dir="reports", interval: str = "auto") -> Path:
-    """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results; returns report.md."""
+def build_report(results_dir, experiments, name, reports_dir="reports", interval: str = "auto", *,
+                 settings: EstimatorSettings = DEFAULT_SETTINGS) -> Path:
+    """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results, its estimators read
+    with ``settings`` (the config's ``estimators``); returns report.md."""
     res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
     doc = Document(f"SINS re-implementation: report {name}")
-    with Pending(*figure_jobs(res, figures)) as drawn:  # the figures are drawn by two workers meanwhile (D53)
+    # the figures are drawn by two workers meanwhile (D53)
+    with Pending(*figure_jobs(res, figures, settings=settings)) as drawn:
         doc.p(prose("paper_intro"))
         doc.h(2, "Provenance")
         provenance_section(doc, res)
         write_task_tables(res, tables)
         claims_section(doc, res, tables, figures, interval)
-        tables_section(doc, res, tables)
-        finals = {e: final_estimators(res.frames[e]) for e in res.present()}
+        tables_section(doc, res, tables, settings=settings)
+        finals = {e: final_estimators(res.frames[e], settings=settings) for e in res.present()}
         figures_section(doc, drawn.results())
     doc.h(2, "Final estimators of every experiment")
     for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
@@ -68,14 +71,15 @@ def build_report(results_dir, experiments, name, reports_dir="reports", interval
             doc.h(3, f"{e}: final estimators")
             doc.p("Not run: no results for this experiment.")
     doc.h(2, "Method")
-    ratio = "all worlds, like the distance" if ratio_over() == "all" else "the solved worlds only"
+    ratio = "all worlds, like the distance" if settings.ratio_over == "all" else "the solved worlds only"
     doc.p(prose("paper_method", ratio_over=ratio))
     tolerances_section(doc)
     calibration_section(doc, res)
     return doc.write(out)
 
 
-def tables_section(doc: Document, res: Results, tables: Path) -> None:
+def tables_section(doc: Document, res: Results, tables: Path, *,
+                   settings: EstimatorSettings = DEFAULT_SETTINGS) -> None:
     """Tables 2 (15% clutter) and 3 (50% clutter) of set 1, ours beside the paper's."""
     roles = res.by_role()
     if "set1" not in roles:
@@ -83,7 +87,7 @@ def tables_section(doc: Document, res: Results, tables: Path) -> None:
     doc.h(2, "Experiment set 1: Tables 2 and 3")
     for clutter, no in ((0.15, 2), (0.5, 3)):
         try:
-            t = paper_table(roles["set1"], clutter, no)
+            t = paper_table(roles["set1"], clutter, no, settings=settings)
         except NotRun as exc:
             doc.p(f"Table {no}: {exc}.")
             continue
@@ -91,47 +95,49 @@ def tables_section(doc: Document, res: Results, tables: Path) -> None:
         write_csv(t, tables / f"table{no}.csv")
 
 
-def figure_jobs(res: Results, figures: Path) -> tuple[list, list]:
+def figure_jobs(res: Results, figures: Path, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> tuple[list, list]:
     """The figures of the results as jobs for ``parallel.Pending``, in the report's order, and their weights
     (the set-2 figures are the heaviest). A job returns (group, Figure), or (None, the line that says why
-    Figure 10 is missing). Whatever reads the store (the sample runs' traces) is read here."""
+    Figure 10 is missing). Whatever reads the store (the sample runs' traces) is read here; each job carries
+    the estimator ``settings`` it draws with, so a worker needs no state of this process."""
     roles = res.by_role()
     jobs, weights = [], []
 
-    def job(weight, group, draw, *args):
-        jobs.append(lambda: (group, draw(*args)))
+    def job(weight, group, draw, *args, **kwargs):
+        jobs.append(lambda: (group, draw(*args, **kwargs)))
         weights.append(weight)
 
     if "set1" in roles:
         df = roles["set1"]
         for clutter, stem in ((0.5, "fig6_c50"), (0.15, "fig6_c15")):
             if np.isclose(df["clutter"], clutter).any():
-                job(2, "set1", fig6, df, sequence_of(df, clutter), figures, stem)
+                job(2, "set1", fig6, df, sequence_of(df, clutter), figures, stem, settings=settings)
         for draw in sample_figure_jobs(res, figures):
             job(1, "set1", draw)
     if "set2" in roles and sins_grid(roles["set2"]):
         df = roles["set2"]
         for clutter, stem, no in ((0.15, "fig7_set2_c15", 7), (0.5, "fig8_set2_c50", 8)):
             if np.isclose(df["clutter"], clutter).any():
-                job(3, "set2", fig_set2, df, sequence_of(df, clutter), figures, stem, no)
+                job(3, "set2", fig_set2, df, sequence_of(df, clutter), figures, stem, no, settings=settings)
         job(1, "set2", fig_library_growth, df, figures, "library_growth")
     if "set3" in roles and sins_grid(roles["set3"]) and np.isclose(roles["set3"]["clutter"], 0.5).any():
-        job(1, "set3", fig9, roles["set3"], figures, "fig9_set3")
+        job(1, "set3", fig9, roles["set3"], figures, "fig9_set3", settings=settings)
     if "set4" in roles:
-        jobs.append(lambda: _fig10_or_why(roles["set4"], figures))
+        jobs.append(lambda: _fig10_or_why(roles["set4"], figures, settings))
         weights.append(1)
     role_exps = {res.experiment_of(r) for r in roles}
     for e in res.present():
         if e not in role_exps:
             df = res.frames[e]
             for seq in sorted(df["sequence"].unique()):
-                job(1, e, fig_cumulative, df, e, seq, figures, f"cumulative_{safe_name(e)}_{safe_name(seq)}")
+                job(1, e, fig_cumulative, df, e, seq, figures, f"cumulative_{safe_name(e)}_{safe_name(seq)}",
+                    settings=settings)
     return jobs, weights
 
 
-def _fig10_or_why(df, figures: Path):
+def _fig10_or_why(df, figures: Path, settings: EstimatorSettings):
     try:
-        return "set4", fig10(df, figures, "fig10_set4")
+        return "set4", fig10(df, figures, "fig10_set4", settings=settings)
     except NotRun as exc:
         return None, f"Figure 10: {exc}."
 

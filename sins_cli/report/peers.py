@@ -15,7 +15,8 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.estimators import BARN, ESTIMATORS, LABELS, cumulative, mean_ci
+from sins_cli.analysis.estimators import (BARN, DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, cumulative,
+                                          mean_ci)
 from sins_cli.analysis.peers import (PEERS, TWIN_RATE_MAX, choose_method, comparisons, control_summary, controls,
                                      estimators_in, ordered, replication_table, system_of, verdict_counts,
                                      with_reference)
@@ -43,8 +44,10 @@ def _max_step(manifest: dict) -> float:
     return float(manifest.get("provenance", {}).get("config", {}).get("robot", {}).get("max_step", 1.0))
 
 
-def build_peers_report(results_dir, experiments, name, reports_dir="reports") -> Path:
-    """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results; returns report.md."""
+def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
+                       settings: EstimatorSettings = DEFAULT_SETTINGS) -> Path:
+    """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results, its estimators read
+    with ``settings`` (the config's ``estimators``); returns report.md."""
     res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
     sets = []  # (world set, experiment, sequence, rows, replication table, estimators)
     for e in res.present():
@@ -52,7 +55,8 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports") ->
         df = df.assign(system=df["point"].map(system_of))
         for seq in sorted(df["sequence"].unique()):
             rows = df[df["sequence"] == seq]
-            sets.append((world_set_name(e, seq), e, seq, rows, replication_table(rows), estimators_in(rows)))
+            sets.append((world_set_name(e, seq), e, seq, rows, replication_table(rows, settings=settings),
+                         estimators_in(rows)))
     ctrl = pd.concat([controls(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
     method = choose_method(control_summary(ctrl)["twin_rate"])  # the rule of D52, before any comparison
     if method != "bootstrap":
@@ -73,7 +77,7 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports") ->
     glance_section(doc, comp, [ws for ws, *_ in sets])
     controls_section(doc, ctrl, method)
     for ws, e, seq, rows, reps, est in sets:
-        world_set_section(doc, ws, e, seq, rows, reps, est, comp, figures, tables, method)
+        world_set_section(doc, ws, e, seq, rows, reps, est, comp, figures, tables, method, settings=settings)
     time_section(doc, sets, systems)
     doc.h(2, "Method")
     doc.p(prose("peers_method"))
@@ -151,7 +155,8 @@ def _estimator_rows(reps: pd.DataFrame, est, systems) -> list[list[str]]:
     return rows
 
 
-def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figures, tables, method) -> None:
+def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figures, tables, method, *,
+                      settings: EstimatorSettings = DEFAULT_SETTINGS) -> None:
     systems = ordered(reps["system"])
     doc.h(2, f"World set: {ws}")
     n_worlds = rows.groupby(["point", "replication"])["world_index"].nunique()
@@ -162,7 +167,8 @@ def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figu
     doc.table(["system", "reps"] + [SHORT_ALL[e] for e in est], _estimator_rows(reps, est, systems),
               right=set(range(1, len(est) + 2)))
     write_csv(reps, tables / f"replications_{safe_name(experiment)}_{safe_name(sequence)}.csv")
-    f = fig_peers(rows, ws, systems, figures, f"curves_{safe_name(experiment)}_{safe_name(sequence)}")
+    f = fig_peers(rows, ws, systems, figures, f"curves_{safe_name(experiment)}_{safe_name(sequence)}",
+                  settings=settings)
     doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
     c = comp[comp["world_set"] == ws]
     if c.empty:
@@ -184,12 +190,13 @@ def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figu
     doc.table(["SINS minus"] + [SHORT_ALL[e] for e in est], table, right=set(range(1, len(est) + 1)))
 
 
-def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: Path, stem: str) -> Figure:
+def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: Path, stem: str, *,
+              settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Learning curves: the cumulative average of each estimator over the world sequence, every system."""
     sequence = str(rows["sequence"].iloc[0])
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
     for ax, est in zip(axes.flat, ESTIMATORS):
-        cum = cumulative(rows, est)
+        cum = cumulative(rows, est, settings=settings)
         cum["system"] = cum["point"].map(system_of)
         for s in systems:
             pts = sorted(cum.loc[cum["system"] == s, "point"].unique())

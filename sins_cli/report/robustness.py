@@ -20,7 +20,6 @@ from sins_cli.analysis import claims as C
 from sins_cli.analysis import robustness as A
 from sins_cli.analysis.comparisons import decided_by  # noqa: F401  (the claims' intervals, as decided)
 from sins_cli.analysis.deciding import decide
-from sins_cli.analysis.estimators import use_estimators
 from sins_cli.analysis.intervals import LABELS
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN
 from sins_cli.model.files import write_table
@@ -39,33 +38,18 @@ def store_path(results_dir, name: str) -> Path:
     return Path(results_dir) / STORE / f"{name}.parquet"
 
 
-def _estimators_of(cfg, cond) -> object:
-    """The condition's estimators section (a reading may change it: estimators.ratio_over)."""
-    from omegaconf import OmegaConf
-
-    sec = OmegaConf.create(OmegaConf.to_container(cfg.estimators, resolve=True))
-    for ov in cond.overrides:
-        key, _, value = ov.partition("=")
-        if key.startswith("estimators."):
-            OmegaConf.update(sec, key[len("estimators."):], OmegaConf.from_dotlist([f"v={value}"]).v, merge=False)
-    return sec
-
-
 def evaluate_conditions(cfg, conditions, derived) -> tuple[pd.DataFrame, pd.DataFrame, str]:
-    """Every condition's verdicts and comparisons, and the deciding method (the baseline's, D56)."""
+    """Every condition's verdicts and comparisons, and the deciding method (the baseline's, D56). The claims
+    read per-world columns, not the estimator settings: a reading of ``estimators.*`` changes no verdict."""
     verdicts, comps = [], []
     method = None
     for cond in conditions:
         experiments = [e for _s, e, _t in derived[cond.name]]
         data = load_results(cfg.results_dir, experiments).by_role()
-        use_estimators(_estimators_of(cfg, cond))
-        try:
-            claims = C.evaluate(data)
-            if method is None:  # the baseline comes first: its rule decides for every condition
-                method = decide(claims, data, str(cfg.claims.interval)).method
-            claims = C.decided(claims, method, data)
-        finally:
-            use_estimators(cfg.estimators)
+        claims = C.evaluate(data)
+        if method is None:  # the baseline comes first: its rule decides for every condition
+            method = decide(claims, data, str(cfg.claims.interval)).method
+        claims = C.decided(claims, method, data)
         verdicts += A.verdict_rows(cond.name, cond.kind, claims)
         comps += A.comparison_rows(cond.name, cond.kind, claims)
     return (pd.DataFrame(verdicts, columns=A.VERDICT_COLUMNS), pd.DataFrame(comps, columns=A.COMPARISON_COLUMNS),

@@ -16,7 +16,8 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.estimators import ESTIMATORS, LABELS, mean_ci, per_replication
+from sins_cli.analysis.estimators import (DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, mean_ci,
+                                          per_replication)
 from sins_cli.analysis.worlds import sequence_of
 from sins_cli.report.document import Document, prose
 from sins_cli.report.results import (PAPER_SYSTEMS, Results, paper_tables, point_key, safe_name, set1_systems,
@@ -105,14 +106,15 @@ def write_task_tables(res: Results, tables: Path) -> None:
 
 # --- Tables 2 and 3 ----------------------------------------------------------------------------------
 
-def paper_table(df: pd.DataFrame, clutter: float, table_no: int) -> pd.DataFrame:
+def paper_table(df: pd.DataFrame, clutter: float, table_no: int, *,
+                settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """Table 2 (15%) or Table 3 (50%): each estimator x system, our mean and 95% CI over replications
     (``mean_ci`` of ``per_replication``) beside the paper's value."""
     paper = paper_tables()
     paper = paper[paper["table"] == table_no].set_index("estimator")
     seq = sequence_of(df, clutter)
     systems = set1_systems(df)
-    reps = per_replication(df[df["sequence"] == seq], keys=("point",))
+    reps = per_replication(df[df["sequence"] == seq], keys=("point",), settings=settings)
     rows = []
     for est in ESTIMATORS:
         for name in PAPER_SYSTEMS:
@@ -146,9 +148,9 @@ def paper_table_section(doc: Document, table: pd.DataFrame, table_no: int, clutt
 
 # --- final tables of every experiment ---------------------------------------------------------------
 
-def final_estimators(df: pd.DataFrame) -> pd.DataFrame:
+def final_estimators(df: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """Per (sequence, point): each estimator's mean and 95% CI over replications."""
-    reps = per_replication(df, keys=("sequence", "point"))
+    reps = per_replication(df, keys=("sequence", "point"), settings=settings)
     rows = []
     for (seq, point), g in reps.groupby(["sequence", "point"], sort=True):
         row = {"sequence": seq, "point": point, "replications": int(len(g))}

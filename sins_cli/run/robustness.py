@@ -26,9 +26,9 @@ SUFFIX = "__robust-"
 BASELINE = "baseline"
 # settings a reading may not change: what makes the run the paper's (the sets' sizes and grids, the seed,
 # which is the other axis), where it goes, and how it is decided; world files would change the tasks' inputs
-NOT_A_READING = ("seed", "worlds", "replications", "max_steps", "experiment", "system", "systems", "results_dir",
-                 "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "robustness", "claims",
-                 "trace", "world.file", "world.suite", "sins.initial_cases") + GRID_KEYS
+FIXED_SETTINGS = ("seed", "worlds", "replications", "max_steps", "experiment", "system", "systems", "results_dir",
+                  "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "robustness", "claims",
+                  "trace", "world.file", "world.suite", "sins.initial_cases") + GRID_KEYS
 # leaves of the resolved config that are not a task's settings, or are its own
 _NOT_DERIVED = ("experiment", "system", "robustness", "claims", "executor", "results_dir", "reports_dir", "overwrite",
                 "quiet", "force", "wait_for_lock")
@@ -110,7 +110,7 @@ def check_reading(cond: Condition, base_overrides: list[str], base: dict | None 
             key = parse_override(ov).key_or_group
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
-        if cond.kind == "reading" and any(key == k or key.startswith(k + ".") for k in NOT_A_READING):
+        if cond.kind == "reading" and any(key == k or key.startswith(k + ".") for k in FIXED_SETTINGS):
             raise ConfigError(f"{where}: {key} cannot be a reading (it changes what the paper runs, not how a "
                               "step of it is read)")
     a = base_leaves(base_overrides) if base is None else base
