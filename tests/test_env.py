@@ -137,7 +137,7 @@ def test_actions_outside_the_range_are_clamped_and_counted(static_h):
     obs, *_, info = env.step(np.array([lo[0] - 1.0, hi[1] + 1.0, lo[2], hi[3]]))
     assert info["clamped"] == 2 and info["clamps"] == 2
     assert np.array_equal(obs[4:], [lo[0], hi[1], lo[2], hi[3]])
-    with pytest.raises(ValueError, match="not finite"):
+    with pytest.raises(ValueError, match="not a number"):
         env.step(np.array([np.nan, 1.0, 1.0, 1.0]))
 
 

@@ -164,7 +164,7 @@ def run_interval(obstacles, scene, settings, params, bounds, state, i):
     return interval_steps
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def run_intervals(spans, obs_x, obs_y, obs_r, scenes, settings, params, bounds, state, active):
     """``run_interval`` for every robot i with ``active[i]``, in one call: robot i's world has
     its obstacles at ``spans[i, 0]:spans[i, 1]`` of the flat ``obs_*`` and its ``scenes[i]``,
@@ -210,3 +210,18 @@ def indexed_seeds(root, key_a, key_b, replication, indices, world_seeds, pcg_sta
         seed_pool(ws, spawn, np.int64(0), words, pool)
         generate_words(pool, out)
         pcg_seed(out, pcg_states[j])
+
+
+@njit(cache=True, _nrt=False)
+def clamp_params(action, bounds, params):
+    """``action`` (float64[4]) into ``params``, each value kept within ``bounds`` = (lowest,
+    highest); returns how many were clamped, or -1 (``params`` unchanged) for a NaN."""
+    for k in range(params.shape[0]):
+        if action[k] != action[k]:
+            return -1
+    clamped = 0
+    for k in range(params.shape[0]):
+        value = min(max(action[k], bounds[0, k]), bounds[1, k])
+        clamped += value != action[k]
+        params[k] = value
+    return clamped

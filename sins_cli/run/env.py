@@ -13,8 +13,9 @@ system's results, bit for bit).
   at the start (the density sensed there, 0, 0, 0.5) and the parameters the settings'
   starting ones (a static system's own, SINS's ``sins.initial_system``'s), kept in range.
 - Action: Box float64[4], the parameters (Obstacle-Gain, Goal-Gain, Noise-Gain,
-  Noise-Persistence) within ``params.*``; values outside are clamped, each clamped value
-  counted in ``info["clamped"]`` (this step) and ``info["clamps"]`` (the episode).
+  Noise-Persistence) within ``params.*``; values outside (infinities too) are clamped, each
+  clamped value counted in ``info["clamped"]`` (this step) and ``info["clamps"]`` (the
+  episode); NaN is refused (ValueError).
 - Reward: SINS's good-outcome signal of the interval (``learning.is_good_outcome``: no
   virtual collision and a net speed of at least ``sins.good_motion`` x max step), 1.0 or
   0.0, plus ``goal_bonus`` (default 0) on the step that reaches the goal.
@@ -139,10 +140,10 @@ class WorldSource:
 def clamp(action, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(the action clamped into [lo, hi], float64; how many values were clamped, per row)."""
     a = np.asarray(action, dtype=np.float64)
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"the action {a.tolist()} has a value that is not finite")
-    params = np.clip(a, lo, hi)
-    return params, np.count_nonzero(params != a, axis=-1)
+    params = np.minimum(np.maximum(a, lo), hi)
+    if np.isnan(params.sum()):  # the bounds are finite: NaN only from the action
+        raise ValueError(f"the action {a.tolist()} has a value that is not a number")
+    return params, (params != a).sum(axis=-1)
 
 
 class _Spaces:
@@ -212,8 +213,13 @@ class NavigationEnv(_Spaces, gym.Env):
 
     def step(self, action):
         """Run one control interval with the parameters ``action``."""
-        self.params, clamped = clamp(action, self.lo, self.hi)
-        self.clamps += int(clamped)
+        action = np.ascontiguousarray(action, dtype=np.float64)
+        if action.shape != self.params.shape:
+            raise ValueError(f"an action is {self.params.shape[0]} parameters, not an array of shape {action.shape}")
+        clamped = K.clamp_params(action, self.bounds, self.params)
+        if clamped < 0:
+            clamp(action, self.lo, self.hi)  # its error
+        self.clamps += clamped
         K.run_interval(self.obstacles, self.scene, self.kernel, self.params, self.bounds, self.state, 0)
         counts = self.state[COUNTS][0]
         solved = bool(counts[2])
