@@ -6,6 +6,8 @@ world of SINS at the recommended setting (max-cases 20, max-size 15,
 control-interval 4) with static15 at 15% and static50 at 50% on the same worlds,
 in the same run. ``retrieval_us`` times retrieve_best_case alone on the library
 SINS learned there (a new random association and one changed case per call).
+``env_steps_per_s`` and ``vector_env_steps_per_s`` are the Gymnasium environments'
+control intervals per second (``sins_cli.run.env.env_rates``).
 The jit speedup compares the same small workload with numba
 disabled (``NUMBA_DISABLE_JIT=1``, in a subprocess). Compile time is measured in
 a subprocess with an empty kernel cache, apart from every run time: one process compiling every
@@ -232,6 +234,9 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     result["pure_python_steps_per_s"] = pure["steps_per_s"]
     result["jit_steps_per_s_small"] = jit["steps_per_s"]
     result["jit_speedup"] = jit["steps_per_s"] / pure["steps_per_s"]
+    from sins_cli.run.env import env_rates
+
+    result.update(env_rates(quick))  # the Gymnasium environments' control intervals per second
     if not quick:  # the pipeline: minutes (four runs of the paper's commands)
         result.update(_pipeline(extra))
     targets = {"static_steps_per_s_15": (">=", 10e6), "static_steps_per_s_50": (">=", 2e6),
