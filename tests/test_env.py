@@ -171,6 +171,8 @@ def test_the_vector_env_plays_the_single_envs_episodes(static_h):
             assert played == rows[:len(played)]
             compared += len(played) == len(rows)
     assert compared >= n  # whole episodes, ended and autoreset
+    assert venv.reset()[1]["world_index"].tolist() == [w[-1] + n for w in worlds.values()]
+    assert NavigationVectorEnv(n, settings).reset()[1]["world_index"].tolist() == [0, 1, 2]
 
 
 def test_a_static_policy_gives_the_rows_of_the_static_system(static_h):

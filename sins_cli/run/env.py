@@ -233,8 +233,9 @@ class NavigationVectorEnv(_Spaces, VectorEnv):
     the other arguments as ``NavigationEnv``'s.
 
     Sub-environment i plays world indices s + i, s + i + num_envs, s + i + 2 num_envs, ...
-    after ``reset(seed=s)`` (s = 0 without a seed; a list of seeds gives each its first world),
-    each episode the same as ``NavigationEnv``'s ``reset(seed=index)``. Autoreset is
+    after ``reset(seed=s)`` (a list of seeds gives each its first world; a ``reset()`` without
+    a seed goes on with each one's next world, 0 .. num_envs - 1 first), each episode the same
+    as ``NavigationEnv``'s ``reset(seed=index)``. Autoreset is
     Gymnasium's default, next-step (``metadata["autoreset_mode"]``): the step after an
     episode ends resets that sub-environment, ignores its action and returns its new first
     observation with reward 0 and neither terminated nor truncated."""
@@ -295,7 +296,7 @@ class NavigationVectorEnv(_Spaces, VectorEnv):
             first = np.asarray(seed, dtype=np.int64)
             super().reset(seed=int(first[0]))
         else:
-            first = np.arange(n, dtype=np.int64) + (0 if seed is None else int(seed))
+            first = self.world_index + n if seed is None else np.arange(n, dtype=np.int64) + int(seed)
             super().reset(seed=seed)
         self.world_index = first.copy()
         self.autoreset[:] = False
