@@ -205,6 +205,12 @@ def test_a_world_file_env_follows_the_override_sequence(static_h, tmp_path):
             (cols["steps"][k], cols["virtual_collisions"][k], cols["distance"][k])
     assert len(set(cols["steps"].tolist())) > 1  # the same world, each index its own random stream
     assert packed.which.tolist() == [0, 0, 0]
+    _, other = world_at(static_h, "single", "main", 0, 5, 0.15)
+    save_world(other, tmp_path / "x.json")
+    suite = NavigationEnv(static_h, worlds=str(tmp_path))  # a directory of world files, in name order
+    for k, start in ((0, world.start), (1, other.start), (2, world.start)):
+        suite.reset(seed=k)
+        assert np.array_equal(suite.scene[0]["start"], start)
 
 
 def test_env_rates_measures_both(static_h):

@@ -26,7 +26,8 @@ system's results, bit for bit).
   random world of (``seed``, ``stream``, ``sequence``, ``replication``) at ``clutter``, the
   world ``simulate.world_at`` gives (``stream="single"`` gives the worlds of
   ``sins run experiment=single``), or, given ``worlds`` (a world file, a suite or World
-  objects), the world k modulo their number. The robot's random stream in a world is the
+  objects; by default the settings' ``world.file`` or ``world.suite``, if any), world k modulo
+  their number, in name order. The robot's random stream in a world is the
   pipeline's for that world index and ``system_label`` (``seeds.system_states``), so a
   seed gives the same episode every time. Gymnasium's ``np_random`` plays no part.
 
@@ -57,7 +58,6 @@ from sins_cli.model.suites import load_suite, suite_worlds
 from sins_cli.model.world import World, covered_fraction, load_world, obstacle_bound
 
 VEC, NOISE, COUNTS, TOTALS, SUMS, HIST, HIST_META, RNG = range(len(K.STATE))
-INFO_KEYS = ("steps", "collisions", "distance", "solved", "world_index", "clamped", "clamps")
 
 
 def env_settings(settings: dict | None = None, overrides: list[str] | None = None) -> dict:
@@ -87,6 +87,8 @@ class WorldSource:
         self.keys = (label_key(stream), label_key(sequence), int(replication))
         self.system_key = label_key(system_label or settings["system"]["name"])
         self.clutter = float(settings["world"]["clutter"] if clutter is None else clutter)
+        if worlds is None:  # the settings' own world file or suite, if they name one
+            worlds = settings["world"].get("file") or settings["world"].get("suite")
         if isinstance(worlds, (str, Path)):
             spec = str(worlds)
             worlds = [load_world(spec)] if Path(spec).is_file() and spec.lower().endswith(".json") else \
@@ -94,6 +96,8 @@ class WorldSource:
         elif isinstance(worlds, World):
             worlds = [worlds]
         self.worlds = None if worlds is None else list(worlds)
+        if self.worlds == []:
+            raise ValueError("an environment needs at least one world")
         w = settings["world"]
         if self.worlds is None:
             self.capacity = obstacle_bound(float(w["width"]), float(w["height"]), self.clutter,
