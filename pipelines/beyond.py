@@ -20,9 +20,10 @@ Then ``sins_cli.report.extensions`` writes ``<reports_dir>/beyond/report.md`` an
 from the results alone (plus the search's JSON).
 
 Run: ``python -m pipelines.beyond [overrides]`` (for example ``replications=10``,
-``worlds=200``, ``executor=serial``, ``results_dir=out/``). The stage's own settings
-(``DEFAULTS`` below: the search budget, the bootstrap) take ``beyond.``-prefixed
-overrides, e.g. ``beyond.search.points=64``. From code: ``run(overrides, quiet=None)``
+``worlds=200``, ``executor=serial``, ``results_dir=out/``). The stage's own settings (the
+search budget, the bootstrap, the parts) are the config's ``beyond`` section
+(``conf/beyond/default.yaml``, checked like every key), e.g. ``beyond.search.points=64``; they
+are in no task's config hash. From code: ``run(overrides, quiet=None)``
 returns the report's path. Every sub-run is resumable like any stage: finished
 tasks with the same config hash are skipped.
 """
@@ -38,11 +39,12 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+from omegaconf import OmegaConf
 
 from sins_cli.run import stages as stage
 from sins_cli.run.stages import StageSummary, run_stage
 from sins_cli.run import store
-from sins_cli.config import compose_config, config_hash, settings_of
+from sins_cli.config import compose_config, conf_dir, config_hash, settings_of
 from sins_cli.model.names import PARAM_NAMES
 from sins_cli.run.executors import worker_map
 from sins_cli.run.tasks import plan_tasks
@@ -50,30 +52,8 @@ from sins_cli.run.tasks import plan_tasks
 TRAIN_STREAM = "beyond-training"
 TEST_STREAM = "beyond-test"
 
-# the stage's own settings; override with beyond.<key>=<value> (e.g. beyond.search.points=64)
-DEFAULTS = {
-    "search": {
-        # random points drawn uniformly in `params` (persistence an integer), plus the calibrated
-        # static15 and static50; gains rounded to 3 decimals so what is evaluated is what is reported
-        "points": 1024,
-        # local refinement: rounds x Gaussian perturbations (sd = refine_sd x range) of the best so far
-        "refine_rounds": 8,
-        "refine_points": 32,
-        "refine_sd": 0.1,
-        # training worlds per clutter for the search
-        "worlds": 200,
-        # the best `finalists` are re-evaluated on `select_worlds` fresh training worlds; lowest wins
-        "finalists": 16,
-        "select_worlds": 1000,
-        # root of the search's own random stream
-        "seed": 8,
-        # processes for the search (1 leaves the other core free)
-        "workers": 1,
-    },
-    "bootstrap": {"resamples": 2000, "seed": 1993},
-    # the parts to run (all by default)
-    "parts": ["shortest", "static_best", "transfer", "ablations", "unseen"],
-}
+# the beyond section's defaults as conf/beyond/default.yaml writes them (the run reads the composed config)
+DEFAULTS = OmegaConf.to_container(OmegaConf.load(conf_dir() / "beyond" / "default.yaml"))
 
 SEARCH_CLUTTERS = {"c15": 0.15, "c50": 0.5}
 
@@ -106,18 +86,12 @@ def _log(msg: str, quiet: bool) -> None:
 
 
 def split_overrides(overrides: list[str]) -> tuple[list[str], dict]:
-    """(Hydra overrides, the stage's own settings with its beyond.* overrides applied)."""
-    from omegaconf import OmegaConf
-
-    own = [o[len("beyond."):] for o in overrides if o.startswith("beyond.")]
-    hydra = [o for o in overrides if not o.startswith("beyond.") and not o.startswith("experiment=")]
-    base = OmegaConf.create(copy.deepcopy(DEFAULTS))
-    for item in own:
-        key, _, value = item.partition("=")
-        if OmegaConf.select(base, key, default=None) is None:
-            raise ValueError(f"beyond.{key}: unknown key (known: search.*, bootstrap.*, parts)")
-        OmegaConf.update(base, key, OmegaConf.from_dotlist([f"v={value}"]).v, merge=False)
-    return hydra, OmegaConf.to_container(base, resolve=True)
+    """(the overrides of the sub-runs, the stage's own settings): the config composed with every
+    override, so a bad ``beyond.*`` value fails here with its one-line ConfigError, before anything
+    runs; the sub-runs get the overrides but the ``beyond.*`` and ``experiment=`` ones."""
+    cfg = compose_config([o for o in overrides if not o.startswith("experiment=")] + ["experiment=beyond_main"])
+    hydra = [o for o in overrides if not o.startswith(("beyond.", "experiment="))]
+    return hydra, OmegaConf.to_container(cfg.beyond, resolve=True)
 
 
 def beyond_dir(results_dir) -> Path:
@@ -159,10 +133,11 @@ def _training_worlds(settings: dict, clutter: float, n: int, sequence: str):
 
 def _evaluate_chunk(args):
     settings, clutter, n, sequence, points = args
-    from pipelines.calibrate import _evaluate
+    from sins_cli.run.calibration import evaluate_points
 
     worlds = _training_worlds(settings, clutter, n, sequence)
-    return _evaluate(worlds, settings, [np.asarray(p, dtype=float) for p in points], "static-best")
+    res = evaluate_points(worlds, settings, [np.asarray(p, dtype=float) for p in points], ("static-best",))
+    return res[:, [0, 1, 4]]  # solved fraction, steps, virtual collisions
 
 
 def _evaluate(settings, clutter, n, sequence, points, workers):
@@ -364,4 +339,10 @@ def run(overrides: list[str], quiet: bool | None = None) -> Path:
 
 
 if __name__ == "__main__":
-    run(sys.argv[1:])
+    from sins_cli.config import ConfigError
+
+    try:
+        run(sys.argv[1:])
+    except ConfigError as exc:  # the CLI's one line and exit code, without the CLI
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
