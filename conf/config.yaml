@@ -57,6 +57,8 @@ systems:
   bandit: {kind: bandit}
   # the bandit without context: what the contextual bandit gains from perceiving the situation
   bandit_nocontext: {kind: bandit, bandit: {bins: 1}}
+  # a policy (a callable from observation to action, policy.target) as a system
+  policy: {kind: policy}
 
 # SINS, section 2.4 (docs/decisions.md explains every choice)
 sins:
@@ -139,6 +141,18 @@ bandit:
   grid: [0.25, 0.75]
   # Beta(prior, prior) for every arm in every context
   prior: 1.0
+
+# a policy as a system (system=policy): a callable from the observation (the four perceived inputs, then
+# the four parameters) to the action (the next four parameters), every control interval (README, "Your own
+# navigator")
+policy:
+  # module:function, an importable callable
+  target: null
+  # the static system whose parameters each world starts with (SINS's start)
+  start: staticH
+
+# the settings of the systems installed packages register (entry points sins.systems), by system name
+plugins: {}
 
 # how the tables average the estimators (section 3.1)
 estimators:

@@ -68,11 +68,12 @@ def user_errors() -> tuple[type, ...]:
     Imported when a command runs, so that ``sins --help`` does not load numba."""
     from sins_cli.config import ConfigError
     from sins_cli.model.library import CaseFileError
+    from sins_cli.model.plugins import PluginError
     from sins_cli.model.world import WorldFileError
     from sins_cli.run.executors import ExecutorError
     from sins_cli.run.store import StoreError
 
-    return ConfigError, WorldFileError, CaseFileError, StoreError, ExecutorError
+    return ConfigError, WorldFileError, CaseFileError, StoreError, ExecutorError, PluginError
 
 
 def label(text) -> str:

@@ -252,6 +252,29 @@ def float_keys(cls=SinsConfig, prefix: str = "") -> list[str]:
 
 # --- relations between keys --------------------------------------------------------------------------
 
+def _check_plugins(sections: dict) -> None:
+    """``plugins.<name>``: the settings of a registered controller, each a key of its defaults and of
+    their type (a number where the default is a number)."""
+    from sins_cli.model.kinds import kinds
+
+    for name, section in sections.items():
+        kind = kinds().get(name)
+        if kind is None or kind.controller is None:
+            known = [k.name for k in kinds().values() if k.controller is not None]
+            raise ConfigError(f"plugins.{name}: no installed package registers a system {show(name)} (installed: "
+                              f"{', '.join(known) or 'none'})")
+        if not isinstance(section, dict):
+            raise ConfigError(f"plugins.{name}: must be a mapping of its settings, got {show(section)}")
+        defaults = kind.controller.settings
+        _unknown(section, defaults, f"plugins.{name}", f"setting of {name}")
+        for k, v in section.items():
+            d = defaults[k]
+            if isinstance(d, bool) != isinstance(v, bool) or (_is_num(d) and not _is_num(v)) or \
+                    (isinstance(d, str) and not isinstance(v, str)):
+                raise ConfigError(f"plugins.{name}.{k}: must be a {type(d).__name__} like its default "
+                                  f"{show(d)}, got {show(v)}")
+
+
 def cross_checks(c: dict, experiments: list[str]) -> None:
     """The checks between keys of a config (plain data) whose every value passed check_section."""
     w, params = c["world"], c["params"]
@@ -263,6 +286,7 @@ def cross_checks(c: dict, experiments: list[str]) -> None:
                 lo, hi = params[p]
                 if not lo <= spec[p] <= hi:
                     raise ConfigError(f"systems.{sname}.{p}: must lie in params.{p} [{lo}, {hi}], got {spec[p]}")
+    _check_plugins(c.get("plugins") or {})
     systems = c["systems"]
     if c["system"]["name"] not in systems:
         raise ConfigError(f"system: unknown system {show(c['system']['name'])} (known: {', '.join(systems)})")

@@ -47,8 +47,38 @@ def conf_dir() -> Path:
 
 
 def group_options(group: str) -> list[str]:
-    """The options of a config group (``conf/<group>/*.yaml``)."""
-    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
+    """The options of a config group (``conf/<group>/*.yaml``; for ``system``, also the systems the
+    installed packages register, ``model.plugins``)."""
+    found = {p.stem for p in (conf_dir() / group).glob("*.yaml")}
+    if group == "system":
+        found |= set(_plugin_defaults())
+    return sorted(found)
+
+
+def _plugin_defaults() -> dict:
+    """{system name: its settings' defaults} of every controller an installed package registers."""
+    from sins_cli.model.kinds import kinds
+
+    return {k.name: dict(k.controller.settings) for k in kinds().values() if k.controller is not None}
+
+
+def _with_plugins(cfg: DictConfig) -> DictConfig:
+    """A composed config with every registered controller's system (``systems.<name>: {kind: <name>}``)
+    and its settings' defaults (``plugins.<name>``), unless the config has its own."""
+    extra = _plugin_defaults()
+    if not extra:
+        return cfg
+    with open_dict(cfg):
+        for name, defaults in extra.items():
+            if name not in cfg.systems:
+                cfg.systems[name] = {"kind": name}
+            if name not in cfg.plugins:
+                cfg.plugins[name] = defaults
+            # a peers experiment compares SINS with every navigator installed
+            if cfg.experiment.get("report") == "peers" and cfg.experiment.get("systems") is not None \
+                    and name not in cfg.experiment.systems:
+                cfg.experiment.systems.append(name)
+    return cfg
 
 
 # --- overrides -------------------------------------------------------------------------------------
@@ -101,8 +131,11 @@ def check_overrides(overrides: list[str], sweep: bool = False) -> None:
                 values = [ov.value()]
             for v in values:
                 if not isinstance(v, str) or v not in options:
-                    raise ConfigError(f"{key}: unknown {key} {show(v)} (known: {', '.join(options)})"
-                                      f"{suggest(v, options)}")
+                    from sins_cli.model.plugins import load_errors
+
+                    broken = [e for e in load_errors() if key == "system" and e.startswith(f"system {v}:")]
+                    raise ConfigError(broken[0] if broken else f"{key}: unknown {key} {show(v)} (known: "
+                                      f"{', '.join(options)}){suggest(v, options)}")
 
 
 def _compose_error(exc: Exception, overrides: list[str]) -> ConfigError:
@@ -186,7 +219,8 @@ def _plain_option(group: str, option) -> dict | None:
     try:
         text = path.read_text()
     except OSError:
-        return None
+        # a system an installed package registers has no file: its node is its name
+        return {"name": option} if group == "system" and option in _plugin_defaults() else None
     if "@package" in text:
         return None
     data = OmegaConf.to_container(OmegaConf.create(text))
@@ -223,14 +257,14 @@ def _group_config(groups: tuple) -> DictConfig:
         else:
             rest.append(g)
     if tuple(rest) not in _GROUP_CFG:
-        _GROUP_CFG[tuple(rest)] = _hydra_compose(rest)
+        _GROUP_CFG[tuple(rest)] = _with_plugins(_hydra_compose(rest))
     base = _GROUP_CFG[tuple(rest)]
     if not swaps:
         return base
     cfg = copy.deepcopy(base)
     for group, data, default in swaps:
         if OmegaConf.to_container(cfg[group], resolve=False) != default:
-            cfg = _hydra_compose(list(groups))  # another group touched the node: let Hydra merge
+            cfg = _with_plugins(_hydra_compose(list(groups)))  # another group touched the node: let Hydra merge
             break
         with open_dict(cfg):
             cfg[group] = data

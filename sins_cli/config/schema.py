@@ -196,6 +196,15 @@ class BanditSettings:
 
 
 @dataclass
+class PolicySettings:
+    """A policy as a system (``system=policy``): a callable from the observation (the four perceived inputs,
+    then the four parameters) to the action (the next four parameters), called every control interval."""
+
+    target: Optional[str] = key("the policy, module:function (an importable callable), or null", None)
+    start: str = key("the static system whose parameters each world starts with", kind="name")
+
+
+@dataclass
 class EstimatorsConfig:
     """How the tables average the estimators (section 3.1)."""
 
@@ -404,6 +413,9 @@ class SinsConfig:
     sins: SinsSettings = part(SinsSettings, "SINS, section 2.4")
     lm: MomentumSettings = part(MomentumSettings, "Learning Momentum, a peer of SINS (D45)")
     bandit: BanditSettings = part(BanditSettings, "a contextual bandit, a peer of SINS (D46)")
+    policy: PolicySettings = part(PolicySettings, "a policy as a system (system=policy)")
+    plugins: Dict[str, Any] = key("the settings of the systems installed packages register, by system name "
+                                  "(plugins.<name>.<key>; README, \"Your own navigator\")", what="a mapping")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
     claims: ClaimsConfig = part(ClaimsConfig, "how the claims are decided")
     robustness: RobustnessConfig = part(RobustnessConfig, "the robustness grid")

@@ -17,8 +17,8 @@ import pandas as pd
 from sins_cli.analysis import formatting
 from sins_cli.analysis.estimators import (BARN, DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, cumulative,
                                           mean_ci)
-from sins_cli.analysis.peers import (PEERS, TWIN_RATE_MAX, choose_method, comparisons, control_summary, controls,
-                                     estimators_in, ordered, replication_table, system_of, verdict_counts,
+from sins_cli.analysis.peers import (ORDER, PEERS, TWIN_RATE_MAX, choose_method, comparisons, control_summary,
+                                     controls, estimators_in, ordered, replication_table, system_of, verdict_counts,
                                      with_reference)
 from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band, save_both
@@ -102,7 +102,7 @@ def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> 
     doc.p(prose("peers_glance"))
     doc.table(["SINS against", *world_sets], rows, right=set(range(1, len(world_sets) + 1)))
     lines = []
-    for peer in [p for p in peers if p in PEERS]:
+    for peer in [p for p in peers if p in PEERS or p not in ORDER]:  # the peers, and any navigator installed
         g = comp[comp["peer"] == peer]
         lines.append(f"against `{peer}`: SINS is better in {int((g['verdict'] == BETTER).sum())} and worse in "
                      f"{int((g['verdict'] == WORSE).sum())} of {len(g)} comparisons")

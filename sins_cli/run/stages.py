@@ -179,11 +179,23 @@ def run_stage(experiment: str, overrides: list[str], quiet: bool | None = None, 
                        cfg.quiet if quiet is None else quiet)
 
 
+def _check_python_driven(tasks: list) -> None:
+    """A controller or a policy runs its first world here once per system, before anything is written."""
+    seen = set()
+    for t in tasks:
+        if kind_of(t.settings["system"]["kind"]).code is None and t.system not in seen:
+            from sins_cli.run.adaptive import check_first_world
+
+            seen.add(t.system)
+            check_first_world(t)
+
+
 def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     """The stage loop over tasks planned (and possibly edited) by the caller: skip the tasks the
     manifest lists with the same config hash, run the rest, write each as it finishes."""
     t0 = time.perf_counter()
     experiment = cfg.experiment.name
+    _check_python_driven(tasks)
     store.check_writable(cfg.results_dir)
     manifest = store.load_manifest(cfg.results_dir, experiment)
     old_prov = manifest.get("provenance")

@@ -353,9 +353,16 @@ def run_task(task: Task) -> TaskResult:
     if "initial_cases" in inputs:
         library = library_of_arrays(inputs["initial_cases"], copy=True)
     world_override = world_from_dict(inputs["world"]) if "world" in inputs else None
-    columns, lib, traces = run_columns(settings, task.stream, task.sequence, task.segments, task.replication,
-                                       task.point, library=library, trace_worlds=task.trace_worlds,
-                                       world_override=world_override, suite=inputs.get("suite"))
+    if kind_of(settings["system"]["kind"]).code is None:  # a controller or a policy, driven from Python
+        from sins_cli.run.adaptive import run_adaptive_columns
+
+        columns = run_adaptive_columns(settings, task.stream, task.sequence, task.segments, task.replication,
+                                       task.point, world_override=world_override, suite=inputs.get("suite"))
+        lib, traces = None, {}
+    else:
+        columns, lib, traces = run_columns(settings, task.stream, task.sequence, task.segments, task.replication,
+                                           task.point, library=library, trace_worlds=task.trace_worlds,
+                                           world_override=world_override, suite=inputs.get("suite"))
     df = pd.DataFrame(columns)
     kind = kind_of(settings["system"]["kind"])
     df.insert(0, "point", task.point)

@@ -1,0 +1,2 @@
+# select a policy (policy.target=module:function, a callable from observation to action) as the system of single runs
+name: policy
