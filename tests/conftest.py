@@ -6,14 +6,11 @@ import socket
 
 import pytest
 
-# one system on one short sequence: seconds, not hours
-QUICK = ["experiment=single", "system=sins", "worlds=2", "replications=1", "max_steps=300", "executor=serial",
-         "quiet=true"]
-
 
 @pytest.fixture(scope="session")
 def cfg_global():
-    """The quick config, composed and checked once per session; do not change it (use ``cfg``)."""
+    """The quick config (helpers.QUICK), composed and checked once per session; do not change it (use ``cfg``)."""
+    from helpers import QUICK
     from sins_cli.config import compose_config
 
     return compose_config(QUICK)

@@ -17,6 +17,22 @@ LINE = re.compile(r"^error: \S.*?: .+$")
 SINS = Path(sys.executable).parent / "sins"
 
 
+def quick(system: str | None = "sins", *, worlds: int = 2, replications: int | None = 1, max_steps: int | None = 300,
+          executor: str | None = "serial", quiet: bool = True) -> list[str]:
+    """The quick-run overrides: one system on one short sequence of ``experiment=single``, seconds
+    rather than hours. A variant names its system, step limit or executor; None leaves that key to
+    the config (as a test that never set it), quiet=False leaves the progress lines on."""
+    out = ["experiment=single"] + ([f"system={system}"] if system is not None else []) + [f"worlds={worlds}"]
+    out += [f"replications={replications}"] if replications is not None else []
+    out += [f"max_steps={max_steps}"] if max_steps is not None else []
+    out += [f"executor={executor}"] if executor is not None else []
+    return out + (["quiet=true"] if quiet else [])
+
+
+# the quick run itself (the fixtures' cfg): SINS on 2 worlds of at most 300 steps, serial, quiet
+QUICK = quick()
+
+
 def settings_for(system: str, *extra: str) -> dict:
     from sins_cli.config import compose_config, settings_of
 

@@ -18,10 +18,11 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
+from helpers import quick
 from sins_cli.cli import app
 
 LINE = re.compile(r"^error: \S.*?: .+$")
-SMALL = ["experiment=single", "worlds=2", "executor=serial", "quiet=true", "max_steps=200"]
+SMALL = quick(None, replications=None, max_steps=200)
 
 
 def invoke(*args: str):

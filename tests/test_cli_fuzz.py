@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from helpers import TRIED, check, good_library, good_world, invoke
+from helpers import TRIED, check, good_library, good_world, invoke, quick
 from sins_cli.config import compose_config
 from sins_cli.model.library import library_table
 
@@ -119,7 +119,7 @@ def test_random_overrides_config_show(overrides):
 @given(overrides=OVERRIDES)
 def test_random_overrides_run(no_run, overrides):
     results = no_run / "fuzz-results"
-    base = ["experiment=single", "worlds=2", "executor=serial", f"results_dir={results}",
+    base = [*quick(None, replications=None, max_steps=None, quiet=False), f"results_dir={results}",
             f"reports_dir={no_run / 'fuzz-reports'}"]
     check("overrides (random and near-default): run", invoke("run", *base, *overrides), results if not any(
         o.lstrip("+").startswith(("results_dir", "reports_dir")) for o in overrides) else None)

@@ -22,7 +22,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from helpers import (CRASH_GRID, TRIED, assert_one_line_error, invoke, resume_set1, run_config,
+from helpers import (CRASH_GRID, TRIED, assert_one_line_error, invoke, quick, resume_set1, run_config,
                      set1_metrics, start_sins_run, tasks_done)
 from sins_cli.model.library import load_library
 from sins_cli.run import store
@@ -197,5 +197,5 @@ def test_damaged_manifest_is_one_line(cfg):
     man = store.experiment_dir(cfg.results_dir, "single") / store.MANIFEST
     for text in ("{", "[1, 2]", '{"tasks": 3}'):
         man.write_text(text)
-        assert_one_line_error(invoke("run", "experiment=single", "worlds=2", "executor=serial",
+        assert_one_line_error(invoke("run", *quick(None, replications=None, max_steps=None, quiet=False),
                                      f"results_dir={cfg.results_dir}"), "manifest")

@@ -14,7 +14,7 @@ from sins_cli.cli import app
 from sins_cli.run.executors import ExecutorError
 from sins_cli.run.plan import check_dask_handshake
 
-from helpers import LINE
+from helpers import LINE, quick
 
 
 @pytest.fixture
@@ -48,7 +48,7 @@ def silent_listener():
 def test_a_listener_that_is_no_scheduler_is_one_line_and_creates_nothing(tmp_path, silent_listener):
     results = tmp_path / "results"
     t0 = time.perf_counter()
-    res = CliRunner().invoke(app, ["run", "experiment=single", "system=static15", "worlds=2", "executor=dask",
+    res = CliRunner().invoke(app, ["run", *quick("static15", replications=None, max_steps=None, executor="dask", quiet=False),
                                    f"executor.address={silent_listener}", "executor.timeout=1",
                                    f"results_dir={results}", f"reports_dir={tmp_path / 'reports'}"])
     assert res.exit_code == 2

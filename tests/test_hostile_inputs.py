@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from helpers import LINE, SINS
+from helpers import LINE, SINS, quick
 from sins_cli.cli import app
 
-SMALL = ["experiment=single", "system=static15", "worlds=2", "executor=serial", "quiet=true", "max_steps=200"]
+SMALL = quick("static15", replications=None, max_steps=200)
 
 
 def invoke(*args):

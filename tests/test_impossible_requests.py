@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 
-from helpers import invoke
+from helpers import invoke, quick
 from sins_cli.run import store
 
 
@@ -24,8 +24,8 @@ def test_unreachable_clutter_runs_warns_and_records_achieved(tmp_path):
     assert len(df) == 3 and (df["clutter"] == 0.9).all()
     assert (df["achieved_clutter"] < 0.9).all() and (df["achieved_clutter"] > 0.3).all()
     # a reachable clutter gives no warning
-    r = invoke("run", "experiment=single", "system=static15", "world.clutter=0.5", "worlds=2", "max_steps=50",
-               "executor=serial", f"results_dir={tmp_path / 'r2'}")
+    r = invoke("run", *quick("static15", replications=None, max_steps=50, quiet=False), "world.clutter=0.5",
+               f"results_dir={tmp_path / 'r2'}")
     assert r.exit_code == 0 and "warning" not in r.stderr
 
 

@@ -2,7 +2,8 @@
 
 Layers, from the bottom up: kernels (numba, no files); model and analysis; config; run;
 report; inspection; cli. ``pipelines/`` declares the stages on top of the run layer and is
-used by the CLI alone. Every import counts, also those inside functions.
+used by the CLI alone: a thin top layer, short, that never reaches back into the CLI. Every
+import counts, also those inside functions.
 """
 
 import ast
@@ -58,6 +59,18 @@ def test_each_layer_imports_only_downward(path):
 @pytest.mark.parametrize("path", MODULES, ids=_name)
 def test_no_module_is_too_long_to_read(path):
     assert len(path.read_text().splitlines()) <= MAX_LINES
+
+
+PIPELINES = sorted((ROOT / "pipelines").glob("*.py"))
+
+
+@pytest.mark.parametrize("path", PIPELINES, ids=_name)
+def test_each_pipeline_is_a_thin_top_layer(path):
+    """A stage's orchestration only: as short as any module, and it uses the package, never the CLI
+    (the CLI calls the pipelines; the one-line errors and exit codes are the CLI's)."""
+    assert len(path.read_text().splitlines()) <= MAX_LINES, f"{_name(path)}: more than {MAX_LINES} lines"
+    for imp in _imports(path):
+        assert _layer(imp) != "cli", f"{_name(path)} imports {imp}: only the CLI is above the pipelines"
 
 
 def test_no_private_api_of_hydra_or_typer():

@@ -15,10 +15,9 @@ from sins_cli.cli import app
 from sins_cli.run.lock import results_lock
 from sins_cli.run.store import StoreError
 
-from helpers import LINE, SINS
+from helpers import LINE, SINS, quick
 
-QUICK = ["experiment=single", "system=static15", "worlds=2", "replications=1", "max_steps=200",
-         "executor=serial", "quiet=true"]
+QUICK = quick("static15", max_steps=200)
 
 HOLD = """
 import sys, time

@@ -11,7 +11,7 @@ import json
 import numpy as np
 import pytest
 
-from helpers import DROP, assert_one_line_error, good_world, invoke, world_with
+from helpers import DROP, assert_one_line_error, good_world, invoke, quick, world_with
 from sins_cli.config import ConfigError, compose_config, settings_of
 from sins_cli.model.world import WorldFileError, generate_world, load_world, save_world, world_from_dict
 
@@ -104,7 +104,7 @@ def test_bad_world_file_is_one_line_in_the_cli(tmp_path, name):
     p.write_text(json.dumps(BAD_WORLDS[name]))
     assert_one_line_error(invoke("world", "show", "--file", p), "--file: world file")
     results = tmp_path / "results"
-    r = invoke("run", "experiment=single", "system=sins", f"world.file={p}", "worlds=2", "executor=serial",
+    r = invoke("run", *quick("sins", replications=None, max_steps=None, quiet=False), f"world.file={p}",
                f"results_dir={results}")
     assert_one_line_error(r, "world.file: world file")
     assert not results.exists()
