@@ -155,3 +155,18 @@ def test_a_policy_of_static_parameters_is_the_static_system(tmp_path, monkeypatc
     # and the label is the random stream: another label, other noise
     other = run_adaptive_columns(policy, "single", "main", segments, 0, "policy")
     assert list(other["steps"]) != list(want["steps"])
+
+
+def test_sins_systems_lists_the_installed_system(site, tmp_path):
+    res = _sins(site, ["systems"], tmp_path)
+    assert res.returncode == 0, res.stderr
+    line = next(ln for ln in res.stdout.splitlines() if "cautious" in ln)
+    assert "python" in line and "sins.systems" in line
+    assert not (tmp_path / "results").exists()
+
+
+def test_the_example_runs_on_dask(site, tmp_path):
+    res = _sins(site, ["run", "experiment=single", "system=cautious", "executor=dask", "executor.workers=1",
+                       *SMALL], tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert list(_rows(tmp_path)["system"].unique()) == ["cautious"]

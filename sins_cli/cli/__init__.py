@@ -147,6 +147,19 @@ def world_import(path: Path = typer.Argument(..., help="A ROS map_server .yaml (
         typer.echo(f"wrote {target} ({len(world.obs_x)} obstacles, {world.width:g} x {world.height:g})")
 
 
+@app.command(context_settings=EXTRA)
+@guard
+def systems(ctx: typer.Context):
+    """List the systems a run can use (`system=<name>`) and their kinds: the paper's, the peers, a policy,
+    and those installed packages register (entry points `sins.systems`)."""
+    from sins_cli.inspection.systems import systems_table
+
+    table, errors = systems_table(overrides_of(ctx))
+    print_table(table)
+    for line in errors:
+        _log(f"warning: {line}")
+
+
 @cases_app.command("show")
 @guard
 def cases_show(path: Path = typer.Argument(..., help="A case library (Parquet) saved by a run.")):
