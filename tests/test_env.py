@@ -119,7 +119,11 @@ def test_the_same_seed_gives_the_same_episode(static_h):
     env = NavigationEnv(settings, goal_bonus=5.0)
     first = episode(env, 7, input_policy(lo, hi))
     other = episode(env, 8, input_policy(lo, hi))
-    assert episode(NavigationEnv(settings, goal_bonus=5.0), 7, input_policy(lo, hi)) == first
+    again = NavigationEnv(settings, goal_bonus=5.0)
+    assert episode(again, 7, input_policy(lo, hi)) == first
+    assert first[-1][2]  # the goal reached (with its bonus): a step after it takes no step, no reward
+    assert again.step(again.lo)[1:3] == (0.0, True) and again.state[2][0, 0] == first[-1][4]["steps"]
+    assert 6.0 in [r[1] for r in first]
     assert other != first
     assert env.reset()[1]["world_index"] == 9  # a reset without a seed plays the next world
     info = first[-1][4]

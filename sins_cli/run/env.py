@@ -224,10 +224,11 @@ class NavigationEnv(_Spaces, gym.Env):
         if clamped < 0:
             clamp(action, self.lo, self.hi)  # its error
         self.clamps += clamped
-        K.run_interval(self.obstacles, self.scene, self.kernel, self.params, self.bounds, self.state, 0)
+        moved = K.run_interval(self.obstacles, self.scene, self.kernel, self.params, self.bounds, self.state, 0)
         counts = self.state[COUNTS][0]
         solved = bool(counts[2])
-        reward = float(self.state[SUMS][0, 6]) + (self.goal_bonus if solved else 0.0)
+        # a step after the episode's end takes no step: reward 0, no second bonus
+        reward = float(self.state[SUMS][0, 6]) + (self.goal_bonus if solved and moved else 0.0)
         truncated = not solved and int(counts[0]) >= self.max_steps
         return self._observation(), reward, solved, truncated, self._info(clamped)
 
