@@ -18,6 +18,9 @@ The figures use cumulative averages over the world sequence; the tables use
 final values. With several replications, each estimator is computed per
 replication, then summarised by its mean and a 95% confidence interval
 (Student's t over replications).
+
+How they are read (the config's ``estimators`` section) is an ``EstimatorSettings`` argument of each
+function that depends on it, never state of this module.
 """
 
 from __future__ import annotations
@@ -71,7 +74,7 @@ class EstimatorSettings:
         object.__setattr__(self, "barn_collision_fails", bool(self.barn_collision_fails))
 
     @classmethod
-    def of(cls, section) -> "EstimatorSettings":
+    def of(cls, section) -> EstimatorSettings:
         """The settings of a config's ``estimators`` section (ratio_over, barn_k, barn_collision_fails)."""
         return cls(str(section.ratio_over), float(section.barn_k), bool(section.barn_collision_fails))
 
