@@ -170,3 +170,12 @@ def test_the_example_runs_on_dask(site, tmp_path):
                        *SMALL], tmp_path)
     assert res.returncode == 0, res.stderr
     assert list(_rows(tmp_path)["system"].unique()) == ["cautious"]
+
+
+@pytest.mark.slow
+def test_the_example_appears_in_the_peers_report(site, tmp_path):
+    res = _sins(site, ["run", "experiment=peers", "worlds=3", "replications=2", "max_steps=300", "quiet=true"],
+                tmp_path)
+    assert res.returncode == 0, res.stderr
+    text = (tmp_path / "reports" / "peers" / "report.md").read_text()
+    assert "| `cautious` |" in text and "against `cautious`: SINS is better in" in text
