@@ -202,14 +202,14 @@ def check_system(v, key: str) -> None:
     """A system spec: its kind decides its keys (a static system has the four parameters; a SINS
     variant may pin sins.* settings, e.g. a frozen learner; a peer variant its own lm.* or bandit.*).
     The kinds, and the keys each allows, are the registry's (``sins_cli.model.kinds``)."""
-    from sins_cli.model.kinds import kinds, listed
+    from sins_cli.model.kinds import kinds, listed, names
 
     if not isinstance(v, dict):
         raise ConfigError(f"{key}: must be a mapping with a kind, got {show(v)}")
     kind = v.get("kind")
-    if kind not in kinds():
+    if kind not in names():
         raise ConfigError(f"{key}.kind: must be a system kind: {listed()}, got {show(kind)}"
-                          f"{suggest(kind, list(kinds())) if isinstance(kind, str) else ''}")
+                          f"{suggest(kind, list(names())) if isinstance(kind, str) else ''}")
     spec_keys = kinds()[kind].spec_keys
     _unknown(v, {"kind", *spec_keys}, key, f"key for a {kind} system")
     for section in [k for k in spec_keys if _section_schema(k) is not None and v.get(k) is not None]:

@@ -42,8 +42,10 @@ class Kind:
     state: Callable | None = None
     case_library: bool = False
     paper: bool = False
-    # a kind run from Python (code None): how it runs a sequence (``model.adaptive.run_adaptive``'s controller)
+    # a kind run from Python (code None): the user's controller (``model.plugins.Controller``), or None
     controller: object = None
+    # not a kind a system can have: the timing run's tasks (``run.timing``), which run every system
+    internal: bool = False
 
     def hashed_settings(self, data: dict, settings: dict) -> None:
         """Drop from ``data`` (a task's hashed settings) every kind section this kind does not use."""
@@ -112,6 +114,8 @@ _BUILT_IN = (
     Kind("bandit", R.BANDIT, "a peer: a contextual bandit (D46)",
          hashed={"sins": ("control_interval", "good_motion"), "bandit": None}, spec_keys=("bandit",),
          fill=_fill_bandit, interval=_sins_interval, state=_bandit_state),
+    Kind("timing", None, "the timing run: every system of its experiment, timed by CPU clock (run.timing)",
+         interval=lambda s: 0, internal=True),
 )
 
 _KINDS: dict[str, Kind] = {k.name: k for k in _BUILT_IN}
@@ -140,7 +144,8 @@ def kind_of(name: str) -> Kind:
 
 
 def names() -> tuple[str, ...]:
-    return tuple(kinds())
+    """The kinds a system can have (``systems.<name>.kind``)."""
+    return tuple(name for name, k in kinds().items() if not k.internal)
 
 
 def listed() -> str:

@@ -183,7 +183,8 @@ def _check_python_driven(tasks: list) -> None:
     """A controller or a policy runs its first world here once per system, before anything is written."""
     seen = set()
     for t in tasks:
-        if kind_of(t.settings["system"]["kind"]).code is None and t.system not in seen:
+        kind = kind_of(t.settings["system"]["kind"])
+        if kind.code is None and not kind.internal and t.system not in seen:
             from sins_cli.run.adaptive import check_first_world
 
             seen.add(t.system)
