@@ -34,6 +34,7 @@ class RunOutcome:
     report: str | None = None
     table: pd.DataFrame | None = None  # the six estimators of a single experiment (no report)
     title: str = ""
+    experiment: str = ""  # the experiment's name (a sweep point's own)
 
 
 def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr) -> RunOutcome:
@@ -69,6 +70,7 @@ def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOut
         outcome.table = final_table(read_metrics(cfg.results_dir, cfg.experiment.name),
                                     settings=EstimatorSettings.of(cfg.estimators))
         outcome.title = f"{cfg.experiment.name}: the six estimators"
+        outcome.experiment = cfg.experiment.name
         return outcome
     name = cfg.experiment.name + suffix if staged else cfg.experiment.name
     experiments = [s.experiment for s in outcome.summaries] if staged else [cfg.experiment.name]

@@ -13,9 +13,20 @@ import json
 import time
 from pathlib import Path
 
+from enum import Enum
+
 import typer
 
 from sins_cli.cli.errors import OneLineGroup, guard, overrides_of, planning_status, stop_on_signals
+
+
+class Format(str, Enum):
+    """How ``sins run`` prints a single experiment's estimators."""
+
+    table = "table"
+    csv = "csv"
+    json = "json"
+
 
 EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 
@@ -31,9 +42,21 @@ app.add_typer(world_app, name="world")
 app.add_typer(cases_app, name="cases")
 
 
+def _console():
+    """A rich console as wide as the terminal (or $COLUMNS); piped output with no width set keeps its
+    rows whole rather than wrapping them at 80 columns (D80)."""
+    import os
+    import sys
+
+    from rich.console import Console
+
+    if os.environ.get("COLUMNS", "").strip().isdigit() or sys.stdout.isatty():
+        return Console()
+    return Console(width=200)
+
+
 def print_table(df, title: str | None = None) -> None:
     """A data frame as a rich table on stdout (floats to two decimals)."""
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title=title)
@@ -42,7 +65,47 @@ def print_table(df, title: str | None = None) -> None:
     floats = [df[c].dtype.kind == "f" for c in df.columns]
     for row in df.itertuples(index=False):  # itertuples keeps each column's own type
         table.add_row(*[f"{v:.2f}" if f else str(v) for v, f in zip(row, floats)])
-    Console(width=200).print(table)
+    _console().print(table)
+
+
+def print_estimators(df, title: str | None = None) -> None:
+    """A final estimators table turned on its side, so that it fits 80 columns: one row per estimator,
+    one column per (sequence, system), each cell the mean and, with several replications, its 95% CI."""
+    from rich.table import Table
+
+    names = [c for c in df.columns if c not in ("sequence", "system", "replications") and not c.endswith("_ci")]
+    table = Table(title=title)
+    table.add_column("estimator", no_wrap=True)
+    for _, row in df.iterrows():
+        table.add_column(f"{row['system']}\n{row['sequence']}", justify="right", no_wrap=True)
+    table.add_row("replications", *[str(int(r)) for r in df["replications"]])
+    for name in names:
+        cells = []
+        for _, row in df.iterrows():
+            ci = row.get(name + "_ci")
+            cells.append(f"{row[name]:.2f}" + (f" ± {ci:.2f}" if ci is not None and ci == ci else ""))
+        table.add_row(name, *cells)
+    _console().print(table)
+
+
+def print_machine(outcomes, fmt: str) -> None:
+    """The final estimators tables as CSV or JSON records on stdout, for scripts: the table's own
+    columns (each estimator and its ``_ci``) after the experiment's name."""
+    import pandas as pd
+
+    tables = [o.table.assign(experiment=o.experiment)[["experiment", *o.table.columns]]
+              for o in outcomes if o.table is not None]
+    if not tables:
+        return
+    df = pd.concat(tables, ignore_index=True)
+    if fmt == "csv":
+        typer.echo(df.to_csv(index=False), nl=False)
+    else:
+        def plain(v):  # numpy scalars as Python's, NaN (a CI of one replication) as null
+            v = v.item() if hasattr(v, "item") else v
+            return None if isinstance(v, float) and v != v else v
+
+        typer.echo(json.dumps([{k: plain(v) for k, v in r.items()} for r in df.to_dict("records")], indent=1))
 
 
 def _log(line: str) -> None:
@@ -54,7 +117,10 @@ def _log(line: str) -> None:
 def run(ctx: typer.Context,
         multirun: bool = typer.Option(False, "--multirun", "-m", help="Sweep: key=a,b,c runs each value (crossed "
                                       "with other swept keys) as its own experiment."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="Plain log lines only at the end, no progress bar.")):
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="Plain log lines only at the end, no progress bar."),
+        fmt: Format = typer.Option(Format.table, "--format",
+                                help="A single experiment's estimators: a table, or csv / json on stdout for "
+                                     "scripts (log lines stay on stderr).")):
     """Run an experiment: `sins run` alone runs the whole paper (sets 1-4 and the report).
 
     Examples: `sins run experiment=set3`; `sins run experiment=single system=static50 world.clutter=0.5
@@ -72,9 +138,11 @@ def run(ctx: typer.Context,
         from pipelines import run as pipeline
 
         outcomes = pipeline.multirun(overrides, quiet, log) if multirun else [pipeline.run(overrides, quiet, log=log)]
-    for outcome in outcomes:
+    if fmt is not Format.table:
+        print_machine(outcomes, fmt.value)
+    for outcome in outcomes if fmt is Format.table else ():
         if outcome.table is not None:
-            print_table(outcome.table, title=outcome.title)
+            print_estimators(outcome.table, title=outcome.title)
     typer.echo(f"done in {time.perf_counter() - t0:.1f} s", err=True)
 
 
