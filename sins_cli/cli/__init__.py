@@ -206,12 +206,14 @@ def world_import(path: Path = typer.Argument(..., help="A ROS map_server .yaml (
                  start: str = typer.Option(None, help="Start X,Y in the map's frame (else the map's or sidecar's)."),
                  goal: str = typer.Option(None, help="Goal X,Y in the map's frame (else the map's or sidecar's)."),
                  scale: float = typer.Option(1.0, help="Robot units per map metre."),
+                 reference_length: float = typer.Option(None, help="A reference path's length in map metres "
+                                                        "(else the map's or sidecar's), for the BARN score."),
                  out: Path = typer.Option(None, help="World file to write (a directory for a directory of maps).")):
     """Import occupancy maps as world files: each border cell of the occupied region becomes one
     circle through its corners (obstacles grow by at most 0.21 cells, never shrink)."""
     from sins_cli.model.importers import import_maps
 
-    for target, world in import_maps(path, out, resolution, start, goal, scale):
+    for target, world in import_maps(path, out, resolution, start, goal, scale, reference_length):
         typer.echo(f"wrote {target} ({len(world.obs_x)} obstacles, {world.width:g} x {world.height:g})")
 
 

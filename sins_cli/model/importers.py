@@ -52,6 +52,7 @@ class Grid:
     origin: tuple[float, float] = (0.0, 0.0)
     start: tuple[float, float] | None = None
     goal: tuple[float, float] | None = None
+    reference_length: float | None = None  # a reference path's length [map metres], if the map gives one
 
 
 def _positive(value, what: str, where: str) -> float:
@@ -62,6 +63,15 @@ def _positive(value, what: str, where: str) -> float:
     if not math.isfinite(v) or v <= 0:
         raise MapError(f"{where}: {what} must be a positive number, got {value!r}")
     return v
+
+
+def _reference(value, what: str, where: str) -> float | None:
+    """A reference path length [map metres]: None when not given, else a positive finite number."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        raise MapError(f"{where}: {what} must be a number, got {value!r}")
+    return _positive(value, what, where)
 
 
 def _point(value, what: str, where: str) -> tuple[float, float]:
@@ -85,7 +95,7 @@ def _read(path: Path, limit: int, what: str = "") -> bytes:
 
 
 def _sidecar(path: Path) -> dict:
-    """Start, goal (and for an array its resolution) from ``<stem>.json`` or ``<stem>.yaml`` beside it."""
+    """Start, goal, a reference length (and for an array its resolution) from ``<stem>.json`` or ``<stem>.yaml`` beside it."""
     import yaml
 
     for cand in (path.with_suffix(".json"), path.with_suffix(".yaml"), path.with_suffix(".yml")):
@@ -159,9 +169,11 @@ def read_map_server(path: Path) -> Grid:
     side = _sidecar(path) if "start" not in meta else {}
     start = meta.get("start", side.get("start"))
     goal = meta.get("goal", side.get("goal"))
+    reference = meta.get("reference_length", side.get("reference_length"))
     return Grid(occupancy > thresh, resolution, (ox, oy),
                 None if start is None else _point(start, "start", where),
-                None if goal is None else _point(goal, "goal", where))
+                None if goal is None else _point(goal, "goal", where),
+                _reference(reference, "reference_length", where))
 
 
 def _lightness(im, where) -> np.ndarray:
@@ -215,7 +227,8 @@ def read_array(path: Path, resolution: float | None) -> Grid:
     occupied = grid > 0.5 if grid.dtype.kind == "f" else grid != 0
     start, goal = side.get("start"), side.get("goal")
     return Grid(occupied, res, (0.0, 0.0), None if start is None else _point(start, "start", where),
-                None if goal is None else _point(goal, "goal", where))
+                None if goal is None else _point(goal, "goal", where),
+                _reference(side.get("reference_length"), "reference_length", where))
 
 
 def border_cells(occupied: np.ndarray) -> np.ndarray:
@@ -225,9 +238,10 @@ def border_cells(occupied: np.ndarray) -> np.ndarray:
     return occupied & ~interior
 
 
-def grid_to_world(grid: Grid, start=None, goal=None, scale: float = 1.0, name: str = "<map>") -> World:
+def grid_to_world(grid: Grid, start=None, goal=None, scale: float = 1.0, name: str = "<map>",
+                  reference_length: float | None = None) -> World:
     """The world of an occupancy grid (circles as in the module's docstring); start and goal in the
-    map's frame. Raises MapError when start or goal is missing, outside the map or inside an obstacle."""
+    map's frame, a reference path length (the argument's, else the map's) in map metres. Raises MapError when start or goal is missing, outside the map or inside an obstacle."""
     rows, cols = grid.occupied.shape
     s = grid.resolution * scale
     width, height = cols * s, rows * s
@@ -251,13 +265,17 @@ def grid_to_world(grid: Grid, start=None, goal=None, scale: float = 1.0, name: s
     data = {"format": "sins-world", "version": 1, "width": width, "height": height, "start": points["start"],
             "goal": points["goal"], "obstacles": [[float(x), float(y), radius] for x, y in zip(xs, ys)],
             "clutter": None, "achieved_clutter": float(grid.occupied.mean()), "seed": f"import:{Path(name).name}"}
+    reference = reference_length if reference_length is not None else grid.reference_length
+    if reference is not None:
+        data["reference_length"] = reference * scale
     try:
         return world_from_dict(data)
     except WorldFileError as exc:
         raise MapError(f"{name}: {exc}") from None
 
 
-def import_map(path: Path, resolution: float | None = None, start=None, goal=None, scale: float = 1.0) -> World:
+def import_map(path: Path, resolution: float | None = None, start=None, goal=None, scale: float = 1.0,
+               reference_length: float | None = None) -> World:
     """One map file (``.yaml``/``.yml`` map_server, or ``.npy`` array) as a world."""
     if path.suffix.lower() == ".npy":
         grid = read_array(path, resolution)
@@ -265,7 +283,8 @@ def import_map(path: Path, resolution: float | None = None, start=None, goal=Non
         grid = read_map_server(path)
     else:
         raise MapError(f"{path}: not a map (expected a map_server .yaml or an occupancy .npy)")
-    return grid_to_world(grid, start, goal, _positive(scale, "--scale", str(path)), str(path))
+    return grid_to_world(grid, start, goal, _positive(scale, "--scale", str(path)), str(path),
+                         _reference(reference_length, "--reference-length", str(path)))
 
 
 def maps_in(path: Path) -> list[Path]:
@@ -282,15 +301,17 @@ def maps_in(path: Path) -> list[Path]:
 
 
 def import_maps(path: Path, out: Path | None, resolution: float | None = None, start=None, goal=None,
-                scale: float = 1.0) -> list[tuple[Path, World]]:
+                scale: float = 1.0, reference_length: float | None = None) -> list[tuple[Path, World]]:
     """Import a map or a directory of maps (a directory gives a directory of world files).
-    Every map is read and checked before the first file is written."""
+    Every map is read and checked before the first file is written. ``reference_length`` [map metres],
+    like ``start`` and ``goal``, applies to every map and overrides the maps' own."""
     from sins_cli.model.world import save_world
 
     maps = maps_in(path)
     start = None if start is None else _point(start, "--start", str(path))
     goal = None if goal is None else _point(goal, "--goal", str(path))
-    worlds = [import_map(p, resolution, start, goal, scale) for p in maps]
+    reference_length = _reference(reference_length, "--reference-length", str(path))
+    worlds = [import_map(p, resolution, start, goal, scale, reference_length) for p in maps]
     if path.is_dir():
         target_dir = out if out is not None else path.with_name(path.name + "_worlds")
         if target_dir.exists() and not target_dir.is_dir():
