@@ -160,16 +160,20 @@ def config_show(ctx: typer.Context):
 @world_app.command("show", context_settings=EXTRA)
 @guard
 def world_show(ctx: typer.Context,
-               experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, peers_set1, ..., single)."),
+               experiment: str = typer.Option(None, help="Experiment whose world to show (set1-set4, peers_set1, ..., "
+                                              "single; default set1)."),
                sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
                replication: int = typer.Option(0, min=0, help="Replication."),
                index: int = typer.Option(0, min=0, help="World index in the sequence."),
                seed: int = typer.Option(None, min=0, help="A world_seed from a results row (overrides the above)."),
                file: Path = typer.Option(None, help="Draw this world file instead."),
-               system: str = typer.Option(None, help="Also run this system on the world and draw its path."),
+               system: str = typer.Option(None, help="Also run this system (or grid point) on the world and draw its "
+                                          "path: as the run did when results_dir holds the experiment's results."),
                out: Path = typer.Option(None, help="Write the drawing here (PNG or SVG)."),
                save: Path = typer.Option(None, help="Save the world as a JSON world file.")):
-    """Regenerate any world of any run from its seed (or load a world file), describe it, draw it."""
+    """Regenerate any world of any run from its seed (or load a world file), describe it, draw it. With
+    --system and the experiment's results under results_dir (give the run's overrides), the world is
+    replayed as the run played it and its row checked against the recorded one."""
     from sins_cli.inspection.worlds import show_world
 
     for line in show_world(overrides_of(ctx), experiment, sequence, replication, index, seed, file, system, out,
@@ -181,16 +185,19 @@ def world_show(ctx: typer.Context,
 @guard
 def world_replay(ctx: typer.Context,
                  out: Path = typer.Option(..., help="The animation: .gif, .html (offline player) or .mp4 (ffmpeg)."),
-                 experiment: str = typer.Option("set1", help="Experiment whose world to replay (set1-set4, peers_set1, ..., single)."),
+                 experiment: str = typer.Option(None, help="Experiment whose world to replay (set1-set4, peers_set1, "
+                                                "..., single; default set1)."),
                  sequence: str = typer.Option(None, help="World sequence of that experiment (default: its first)."),
                  replication: int = typer.Option(0, min=0, help="Replication."),
                  index: int = typer.Option(0, min=0, help="World index in the sequence."),
                  seed: int = typer.Option(None, min=0, help="A world_seed from a results row (overrides the above)."),
                  file: Path = typer.Option(None, help="Replay on this world file instead."),
-                 system: str = typer.Option("sins", help="The system to run on the world."),
+                 system: str = typer.Option("sins", help="The system (or grid point) to run on the world."),
                  frames: int = typer.Option(120, help="Frames, spread evenly over the steps (at least 2).")):
     """Animate one system's run on any world of any run: its path (coloured by SINS's case in use), the
-    obstacles it senses, its four schema parameters and, for SINS, the case's match position."""
+    obstacles it senses, its four schema parameters and, for SINS, the case's match position. With the
+    experiment's results under results_dir (give the run's overrides) it is the run: the task's settings,
+    seeds and case library, its row checked against the recorded one; a --seed or --file runs alone."""
     from sins_cli.inspection.animate import replay_world
 
     for line in replay_world(overrides_of(ctx), out, experiment, sequence, replication, index, seed, file,

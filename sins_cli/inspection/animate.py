@@ -1,7 +1,9 @@
 """Animate one system's run on one world (sections 2.2, 2.4 and 3.1): ``sins world replay``.
 
 The world is regenerated from its seed (or loaded from a file) as ``sins world show`` does
-(``sins_cli.inspection.worlds``), the system runs on it with its trace on
+(``sins_cli.inspection.worlds``); a world of a recorded run is replayed as the run played it
+(``worlds.replay_run``: its settings, seeds and the case library its earlier worlds built), any other
+world is run alone. The system runs on it with its trace on
 (``sins_cli.model.simulate.TRACE_COLUMNS``), and the animation shows, frame by frame: the
 robot's path growing, coloured by the SINS case in use; the obstacles within the sphere of
 influence (safety margin + sphere of influence beyond their surface, D1) highlighted; the
@@ -21,7 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from sins_cli.config import ConfigError
-from sins_cli.inspection.worlds import check_experiment, check_system, chosen_world, describe, replay
+from sins_cli.config import compose_config
+from sins_cli.inspection.worlds import (alone_note, check_experiment, check_system, chosen_world, describe,
+                                        recorded_task, replay, replay_run, run_lines)
 from sins_cli.model.files import atomic_write_bytes
 from sins_cli.model.kinds import kind_of
 from sins_cli.model.names import PARAM_NAMES
@@ -86,8 +90,9 @@ def offline_player(fragment: str) -> str:
 
 
 def animate_run(world, trace: np.ndarray, out: Path, frames: int, reach: float, ranges: dict, title: str,
-                with_cases: bool) -> int:
+                with_cases: bool, created: dict | None = None) -> int:
     """Write the animation of one run (``trace``: float64[steps + 1, len(TRACE_COLUMNS)]); returns the frames.
+    ``created`` maps each case the world created to the step it is first in use (labelled new).
 
     The still parts (the world, the axes, the whole run's traces in grey) are drawn once and each
     frame only adds what moves (blitting); the frames reach matplotlib's writer through a figure
@@ -166,7 +171,8 @@ def animate_run(world, trace: np.ndarray, out: Path, frames: int, reach: float, 
         circles.set_edgecolors([SENSED_EDGE if n else OBSTACLE for n in near])
         text = f"step {s} of {steps}, {int(near.sum())} obstacles sensed"
         if with_cases:
-            text += f"\ncase {cases[s]}, position {positions[s]}" if cases[s] >= 0 else "\nno case yet"
+            new = " (new in this world)" if created and cases[s] in created else ""
+            text += f"\ncase {cases[s]}{new}, position {positions[s]}" if cases[s] >= 0 else "\nno case yet"
             matched.set_offsets(np.column_stack([t[: s + 1], positions[: s + 1]]))
             matched.set_color(colours[: s + 1])
         label.set_text(text)
@@ -211,28 +217,40 @@ def animate_run(world, trace: np.ndarray, out: Path, frames: int, reach: float, 
     return len(shown)
 
 
-def replay_world(overrides: list[str], out: Path, experiment: str = "set1", sequence: str | None = None,
+def replay_world(overrides: list[str], out: Path, experiment: str | None = None, sequence: str | None = None,
                  replication: int = 0, index: int = 0, seed: int | None = None, file: Path | None = None,
                  system: str = "sins", frames: int = 120) -> list[str]:
-    """``sins world replay``: regenerate (or load) one world, run ``system`` on it and animate the run.
-    Returns the lines to print."""
+    """``sins world replay``: regenerate (or load) one world, run ``system`` on it and animate the run; a
+    world of a recorded run is the run's (``worlds.replay_run``). Returns the lines to print."""
     overrides = [o for o in overrides if not o.startswith("experiment=")]
+    experiment = experiment or "set1"
     check_experiment(experiment)
     check_animation_path(out, "--out")
     if frames < 2:
         raise ConfigError(f"--frames: {frames} must be at least 2")
-    cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)
-    check_system(cfg, system)
-    row, trace = replay(overrides, system, world)
+    task = recorded_task(overrides, experiment, sequence, system, replication) if file is None and seed is None \
+        else None
+    created = {}
+    if task is not None:
+        cfg = compose_config(overrides + [f"experiment={experiment}"])
+        run = replay_run(task, index, cfg.results_dir)
+        ws, world, row, trace = int(run.row["world_seed"]), run.world, run.row, run.trace
+        said, created = run_lines(run), dict(run.created)
+        kind = task.settings["system"]["kind"]
+    else:
+        cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)
+        check_system(cfg, system)
+        row, trace = replay(overrides, system, world)
+        said = [f"{system}: solved={row['solved']} steps={row['steps']} distance={row['distance']:.1f} "
+                f"virtual_collisions={row['virtual_collisions']} ({alone_note(file, seed, experiment)})"]
+        kind = cfg.systems[system].kind
     robot = cfg.robot
     reach = float(robot.safety_margin) + float(robot.sphere_of_influence)
     ranges = {n: (float(cfg.params[n][0]), float(cfg.params[n][1])) for n in PARAM_NAMES}
-    title = (f"{system} on world_seed {ws}: " if ws is not None else f"{system} on {file.name}: ") + \
+    name = task.point if task is not None else system
+    title = (f"{name} on world_seed {ws}: " if ws is not None else f"{name} on {file.name}: ") + \
         ("solved" if row["solved"] else "not solved") + f" in {row['steps']} steps, " \
         f"{row['virtual_collisions']} virtual collisions"
-    with_cases = kind_of(cfg.systems[system].kind).case_library
-    shown = animate_run(world, trace, out, frames, reach, ranges, title, with_cases)
-    return [describe(ws, world),
-            f"{system}: solved={row['solved']} steps={row['steps']} distance={row['distance']:.1f} "
-            f"virtual_collisions={row['virtual_collisions']} (its own noise stream, not that of the run)",
-            f"wrote {out} ({shown} frames, {out.stat().st_size / 1e6:.1f} MB)"]
+    with_cases = kind_of(kind).case_library
+    shown = animate_run(world, trace, out, frames, reach, ranges, title, with_cases, created)
+    return [describe(ws, world), *said, f"wrote {out} ({shown} frames, {out.stat().st_size / 1e6:.1f} MB)"]

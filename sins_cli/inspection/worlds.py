@@ -1,13 +1,24 @@
 """Replay any world of any run from its seed (section 3.1), or load a world file; describe,
-draw and save it, and optionally run one system on it."""
+draw and save it, and optionally run one system on it.
+
+A world named by its experiment, sequence and index, with that experiment's results under
+``results_dir``, is replayed as the run played it (``replay_run``): the task is planned again, its
+sequence re-run from world 0 with the task's settings, seeds and case library up to the chosen
+world, and that world's row checked against the recorded one. A world file or a seed runs the
+system alone on it, with its own noise stream and an empty library (``replay``).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from pathlib import Path
+
+import numpy as np
 
 from sins_cli.config import ConfigError, compose_config, group_options, settings_of
 from sins_cli.model.seeding import world_seed
-from sins_cli.model.simulate import run_sequence, world_of_seed
+from sins_cli.model.simulate import TRACE_COLUMNS, run_sequence, world_of_seed
 from sins_cli.model.world import World, WorldFileError, load_world, save_world
 
 IMAGE_SUFFIXES = (".png", ".svg", ".pdf")
@@ -63,6 +74,13 @@ def chosen_world(overrides: list[str], experiment: str, sequence: str | None, re
     return cfg, ws, world
 
 
+def alone_note(file, seed, experiment: str) -> str:
+    """Why a replay is not a run's: a world file or a seed names no run; else the run has no results here."""
+    why = "a world file" if file is not None else "a seed" if seed is not None else \
+        f"no recorded run of {experiment} under results_dir"
+    return f"{why}: {ALONE}"
+
+
 def check_experiment(experiment: str) -> None:
     known = group_options("experiment")
     if experiment not in known:
@@ -80,8 +98,163 @@ def describe(ws: int | None, world: World) -> str:
             f"start=({world.start[0]:.2f}, {world.start[1]:.2f}) goal=({world.goal[0]:.2f}, {world.goal[1]:.2f})")
 
 
+ALONE = "its own noise stream and an empty case library, not those of a run"
+UNCOMPARED = ("time_ms",)  # a row's wall time is the one column a replay cannot repeat
+
+
+def recorded_task(overrides: list[str], experiment: str, sequence: str | None, system: str, replication: int):
+    """The task of a recorded run that plays ``system`` (a system's or a grid point's name) on ``sequence`` in
+    ``replication``, planned again from ``overrides``; None when ``results_dir`` holds no results of
+    ``experiment``. A task the run did not record, or recorded under other settings, is a ConfigError."""
+    from sins_cli.run.store import load_manifest
+    from sins_cli.run.tasks import plan_tasks
+
+    full = overrides + [f"experiment={experiment}"]
+    cfg = compose_config(full)
+    manifest = load_manifest(cfg.results_dir, experiment, clean=False)
+    if not manifest["tasks"]:
+        return None
+    tasks = plan_tasks(cfg, full)
+    label = sequence or (tasks[0].sequence if tasks else None)
+    if label not in {t.sequence for t in tasks}:
+        raise ConfigError(f"--sequence: {label!r} is not a sequence of {experiment} "
+                          f"({', '.join(sorted({t.sequence for t in tasks}))})")
+    found = [t for t in tasks if t.sequence == label and t.replication == replication and system in (t.system, t.point)]
+    if not found:
+        known = sorted({t.system for t in tasks} | {t.point for t in tasks})
+        raise ConfigError(f"--system: {experiment} plays no {system!r} in replication {replication} "
+                          f"(known: {', '.join(known)})")
+    if len(found) > 1:
+        raise ConfigError(f"--system: {system!r} names {len(found)} grid points of {experiment}; give one of "
+                          f"{', '.join(t.point for t in found)}")
+    task = found[0]
+    entry = manifest["tasks"].get(task.task_id)
+    if entry is None:
+        raise ConfigError(f"--system: {experiment}'s results under {str(cfg.results_dir)!r} hold no task "
+                          f"{task.task_id} (run it, or give the run's overrides)")
+    if entry.get("config_hash") != task.config_hash:
+        changed = settings_changes(manifest.get("provenance", {}).get("config", {}), settings_of(cfg))
+        raise ConfigError(f"--experiment: task {task.task_id} was recorded under other settings"
+                          + (f" ({changed})" if changed else "") + "; give the run's overrides")
+    return task
+
+
+def settings_changes(recorded: dict, now: dict, limit: int = 3) -> str:
+    """The first few settings in which ``now`` differs from ``recorded``: 'key: recorded 20, here 200'."""
+    from sins_cli.run.tasks import _NOT_RESULTS
+
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in (d or {}).items():
+            if not prefix and k in _NOT_RESULTS:
+                continue
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+        return out
+
+    a, b = flat(recorded), flat(now)
+    keys = [k for k in sorted(set(a) | set(b)) if str(a.get(k)) != str(b.get(k))]
+    keys = [k for k in keys if k in a and k in b] or keys  # a setting both know first, then new ones
+    return "; ".join(f"{k}: recorded {a.get(k)}, here {b.get(k)}" for k in keys[:limit])
+
+
+@dataclasses.dataclass
+class RunReplay:
+    """A recorded world played again: the task, the replayed and the recorded rows, the columns in which they
+    differ (``time_ms`` aside), the world's trace, and the cases first in use in it that it created."""
+
+    task: object
+    world: World
+    row: dict
+    recorded: dict | None
+    differ: list
+    trace: np.ndarray
+    created: list  # (case, first step in use) of the cases this world created
+
+
+def _truncated(segments: list, n: int) -> list:
+    """The first ``n`` worlds of a sequence's segments (a world's seed depends on its index alone)."""
+    out = []
+    for seg in segments:
+        take = min(int(seg["worlds"]), n - sum(int(s["worlds"]) for s in out))
+        if take <= 0:
+            break
+        out.append({**seg, "worlds": take})
+    return out
+
+
+def task_world(task, index: int, world_seed_: int) -> World:
+    """World ``index`` of a task's sequence: its suite's file, its world file, or the random world of its seed."""
+    from sins_cli.model.suites import suite_order
+    from sins_cli.model.world import world_from_dict
+
+    inputs, settings = task.inputs, task.settings
+    if inputs.get("suite"):
+        files = suite_order(len(inputs["suite"]), index + 1, settings["world"].get("suite_order", "name"),
+                            settings["seed"], task.stream, task.sequence, task.replication)
+        return world_from_dict(inputs["suite"][int(files[index])]["world"])
+    if inputs.get("world"):
+        return world_from_dict(inputs["world"])
+    clutter = next(float(s["clutter"]) for s in _truncated(task.segments, index + 1)[-1:])
+    return world_of_seed(settings["world"], world_seed_, clutter)
+
+
+def same(a, b) -> bool:
+    a, b = (v.item() if hasattr(v, "item") else v for v in (a, b))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+def replay_run(task, index: int, results_dir) -> RunReplay:
+    """Re-run ``task``'s sequence from world 0 to world ``index`` (its settings, seeds, case library carried
+    across the worlds, the chosen world traced) and compare that world's row with the recorded one."""
+    from sins_cli.run.store import read_metrics
+    from sins_cli.run.tasks import run_task
+
+    if index >= task.n_worlds:
+        raise ConfigError(f"--index: {index} is beyond the {task.n_worlds} worlds of sequence {task.sequence!r}")
+    result = run_task(dataclasses.replace(task, segments=_truncated(task.segments, index + 1), trace_worlds=[index]))
+    if index not in result.traces:
+        raise ConfigError(f"--system: {task.point} runs from Python and records no trace to replay")
+    rows = result.rows
+    row = rows.iloc[index].to_dict()
+    stored = read_metrics(results_dir, task.experiment)
+    mine = stored[(stored["point"] == task.point) & (stored["sequence"] == task.sequence)
+                  & (stored["replication"] == task.replication) & (stored["world_index"] == index)]
+    recorded = mine.iloc[0].to_dict() if len(mine) else None
+    differ = ["the whole row (none recorded)"] if recorded is None else [
+        c for c in row if c not in UNCOMPARED and (c not in recorded or not same(row[c], recorded[c]))]
+    trace = result.traces[index]
+    before = int(rows["n_cases"].iloc[index - 1]) if index > 0 else _initial_cases(task)
+    cases = trace[:, TRACE_COLUMNS.index("case")].astype(int)
+    created = [(int(c), int(np.argmax(cases == c))) for c in np.unique(cases[cases >= before])] \
+        if int(row.get("created", 0)) > 0 else []
+    return RunReplay(task, task_world(task, index, int(row["world_seed"])), row, recorded, differ, trace, created)
+
+
+def _initial_cases(task) -> int:
+    lib = task.inputs.get("initial_cases")
+    return int(lib["meta"][0]) if isinstance(lib, dict) and "meta" in lib else 0
+
+
+def run_lines(r: RunReplay) -> list[str]:
+    """What a run's replay says: the task, the row, whether it is the recorded one, the cases it created."""
+    t, row = r.task, r.row
+    verdict = "identical to the recorded row" if not r.differ else \
+        f"differs from the recorded row in {', '.join(r.differ)}"
+    lines = [f"{t.point} ({t.experiment} {t.sequence} replication {t.replication}, world {int(row['world_index'])} "
+             f"of its run, {int(row['n_cases'])} cases after it): "
+             f"solved={row['solved']} steps={row['steps']} distance={row['distance']:.1f} "
+             f"virtual_collisions={row['virtual_collisions']}, {verdict}"]
+    if r.created:
+        lines.append(f"created {int(row['created'])} cases in this world; first in use: "
+                     + ", ".join(f"case {c} at step {s}" for c, s in r.created))
+    return lines
+
+
 def replay(overrides: list[str], system: str, world: World):
-    """Run ``system`` on one world with its own noise stream; returns (its row, its path)."""
+    """Run ``system`` alone on one world with its own noise stream and an empty case library; returns
+    (its row, its path)."""
     settings = settings_of(compose_config(overrides + ["experiment=single", f"system={system}"]))
     # the robot moves in the world's own rectangle (a world file brings its size)
     settings["world"]["width"], settings["world"]["height"] = float(world.width), float(world.height)
@@ -90,22 +263,31 @@ def replay(overrides: list[str], system: str, world: World):
     return rows[0], traces[0]
 
 
-def show_world(overrides: list[str], experiment: str = "set1", sequence: str | None = None, replication: int = 0,
+def show_world(overrides: list[str], experiment: str | None = None, sequence: str | None = None, replication: int = 0,
                index: int = 0, seed: int | None = None, file: Path | None = None, system: str | None = None,
                out: Path | None = None, save: Path | None = None) -> list[str]:
-    """``sins world show``: regenerate (or load), describe, replay, save and draw one world.
-    Returns the lines to print."""
+    """``sins world show``: regenerate (or load), describe, replay, save and draw one world; a world of a
+    recorded run is replayed as the run played it (``replay_run``). Returns the lines to print."""
     overrides = [o for o in overrides if not o.startswith("experiment=")]
+    experiment = experiment or "set1"
     check_experiment(experiment)
     check_image_path(out, "--out")
-    cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)
-    lines = [describe(ws, world)]
-    path = None
-    if system is not None:
+    task = None
+    if system is not None and file is None and seed is None:
+        task = recorded_task(overrides, experiment, sequence, system, replication)
+    if task is not None:
+        r = replay_run(task, index, compose_config(overrides + [f"experiment={experiment}"]).results_dir)
+        ws, world, path = int(r.row["world_seed"]), r.world, r.trace
+        lines = [describe(ws, world), *run_lines(r)]
+    else:
+        cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)
+        lines = [describe(ws, world)]
+        path = None
+    if system is not None and task is None:
         check_system(cfg, system)
         r, path = replay(overrides, system, world)
         lines.append(f"{system}: solved={r['solved']} steps={r['steps']} distance={r['distance']:.1f} "
-                     f"virtual_collisions={r['virtual_collisions']} (its own noise stream, not that of the run)")
+                     f"virtual_collisions={r['virtual_collisions']} ({alone_note(file, seed, experiment)})")
     if save is not None:
         save_world(world, save)
         lines.append(f"saved {save}")
