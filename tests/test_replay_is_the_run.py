@@ -69,3 +69,14 @@ def test_the_commands_say_whether_the_row_is_the_recorded_one(recorded, tmp_path
     res = invoke("world", "show", "--experiment", "set1", "--system", "sins", "--index", "3", "max_steps=50",
                  f"results_dir={tmp_path / 'none'}")
     assert res.exit_code == 0 and "no recorded run of set1 under results_dir" in res.stdout, res.output
+
+
+def test_a_single_runs_system_is_the_system_option(tmp_path):
+    from sins_cli.inspection.worlds import show_world
+    from sins_cli.run.stages import run_stage
+
+    overrides = ["system=static50", "worlds=5", "max_steps=300", "executor=serial", f"results_dir={tmp_path}"]
+    run_stage("single", overrides, quiet=True)
+    lines = show_world(overrides[1:], "single", None, 0, 3, system="static50")  # no system= override: --system's
+    assert lines[1].startswith("static50 (single main replication 0, world 3") and lines[1].endswith(
+        "identical to the recorded row")

@@ -140,6 +140,8 @@ def run(ctx: typer.Context,
         outcomes = pipeline.multirun(overrides, quiet, log) if multirun else [pipeline.run(overrides, quiet, log=log)]
     if fmt is not Format.table:
         print_machine(outcomes, fmt.value)
+        if all(o.table is None for o in outcomes):
+            _log(f"warning: --format {fmt.value}: this run wrote a report, it has no table to print")
     for outcome in outcomes if fmt is Format.table else ():
         if outcome.table is not None:
             print_estimators(outcome.table, title=outcome.title)

@@ -111,6 +111,10 @@ def recorded_task(overrides: list[str], experiment: str, sequence: str | None, s
 
     full = overrides + [f"experiment={experiment}"]
     cfg = compose_config(full)
+    if "selected" in cfg.experiment.systems and system in cfg.systems and \
+            not any(o.split("=", 1)[0].lstrip("+~") == "system" for o in overrides):
+        full = [*overrides, f"system={system}", f"experiment={experiment}"]  # a single run's system= choice
+        cfg = compose_config(full)
     manifest = load_manifest(cfg.results_dir, experiment, clean=False)
     if not manifest["tasks"]:
         return None
