@@ -83,7 +83,7 @@ BAD_VALUES = [
     ("params.noise_gain=[-1.0,2.0]", "params.noise_gain", ">= 0"),
     ("params.noise_persistence=[0.5,15.0]", "params.noise_persistence", ">= 1"),
     ("systems.static15.goal_gain=9", "systems.static15.goal_gain", "must lie in params.goal_gain"),
-    ("systems.static15.kind=fixed", "systems.static15.kind", "static, random or sins"),
+    ("systems.static15.kind=fixed", "systems.static15.kind", "must be a system kind: static, random, sins, lm, bandit or policy"),
     ("world.radius_min=9", "world.radius_min", "<= world.radius_max"),
     ("world.radius_min=0.001", "world.radius_min", "too small"),
     ("world.width=0", "world.width", "> 0.0"),

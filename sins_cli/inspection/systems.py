@@ -19,6 +19,6 @@ def systems_table(overrides: list[str]) -> tuple[pd.DataFrame, list[str]]:
         kind = registry[spec.kind]
         rows.append({"system": name, "kind": kind.name,
                      "loop": "kernel" if kind.code is not None else "python",
-                     "from": "a package (sins.systems)" if kind.controller is not None else "sins",
+                     "from": "sins.systems" if kind.controller is not None else "sins",
                      "summary": kind.summary})
     return pd.DataFrame(rows), load_errors()
