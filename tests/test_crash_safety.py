@@ -84,11 +84,14 @@ def _kill_at(proc, results, rng, phase):
     return round(time.perf_counter() - t0, 2), finished_before
 
 
-@pytest.mark.parametrize("executor,trials", [("serial", 2), ("local", 1)])
-def test_sigkill_at_random_moments_then_resume(tmp_path, reference, executor, trials):
+@pytest.mark.parametrize("executor,twice", [("serial", False), ("local", True)])
+def test_sigkill_at_random_moments_then_resume(tmp_path, reference, executor, twice):
+    """One trial per executor (more in the slow test): serial killed once and resumed by the same command
+    end to end; local killed twice (once a task is saved, then at any moment of the relaunch) and resumed
+    by the stage."""
     want = set1_metrics(reference)
     want_libs = _libraries(reference)
-    for trial in range(trials):
+    for trial in [1 if twice else 0]:
         rng = random.Random(1993 + 17 * trial + (0 if executor == "serial" else 1000))
         results = tmp_path / f"t{trial}" / "results"
         poller = Poller(results)

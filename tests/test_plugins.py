@@ -115,14 +115,17 @@ def two_args(a, b):
 '''
 
 
-@pytest.mark.parametrize("target,expected", [
+CASES = [
     ("broken_policies:raises", "raised RuntimeError: the rule broke"),
     ("broken_policies:nan", "non-finite"),
     ("broken_policies:outside", "outside params"),
     ("broken_policies:short", "not 4 parameters"),
     ("broken_policies:two_args", "cannot be called"),
     ("broken_policies:missing", "cannot import"),
-])
+]
+
+
+@pytest.mark.parametrize("target,expected", [CASES[0], CASES[4]])
 def test_a_broken_policy_is_one_line_and_writes_nothing(site, tmp_path, target, expected):
     mods = tmp_path / "mods"
     mods.mkdir()
@@ -132,6 +135,24 @@ def test_a_broken_policy_is_one_line_and_writes_nothing(site, tmp_path, target, 
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and expected in lines[0] and "policy" in lines[0], res.stderr
     assert not list((tmp_path / "results").rglob("*.parquet")) if (tmp_path / "results").exists() else True
+
+
+@pytest.mark.parametrize("target,expected", CASES)
+def test_a_broken_function_is_refused_on_the_first_world(tmp_path, monkeypatch, target, expected):
+    """What the planning process checks before anything is written (in this process: a policy needs no
+    entry point)."""
+    from sins_cli.config import compose_config, settings_of
+    from sins_cli.model.plugins import PluginError
+    from sins_cli.run.adaptive import run_adaptive_columns
+
+    (tmp_path / "broken_policies.py").write_text(BROKEN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    settings = settings_of(compose_config(["experiment=single", "system=policy", f"policy.target={target}",
+                                           "max_steps=200"]))
+    with pytest.raises(PluginError) as got:
+        run_adaptive_columns(settings, "single", "main", [{"clutter": 0.15, "worlds": 2}], 0, "policy",
+                             first_only=True)
+    assert expected in str(got.value) and "\n" not in str(got.value)
 
 
 def test_a_policy_of_static_parameters_is_the_static_system(tmp_path, monkeypatch):
@@ -165,6 +186,7 @@ def test_sins_systems_lists_the_installed_system(site, tmp_path):
     assert not (tmp_path / "results").exists()
 
 
+@pytest.mark.slow
 def test_the_example_runs_on_dask(site, tmp_path):
     res = _sins(site, ["run", "experiment=single", "system=cautious", "executor=dask", "executor.workers=1",
                        *SMALL], tmp_path)
