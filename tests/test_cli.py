@@ -180,7 +180,7 @@ def test_unknown_command_option_and_argument_errors_are_one_line():
     assert_one_line_error(invoke("world", "show", "--out", "w.txt"), "--out", ".png")
     assert_one_line_error(invoke("world", "show", "--sequence", "nope"), "--sequence")
     assert_one_line_error(invoke("world", "show", "--index", "100000"), "--index", "beyond")
-    assert_one_line_error(invoke("world", "show", "--system", "nope"), "--system", "unknown system")
+    assert_one_line_error(invoke("world", "show", "--system", "nope"), "--system", "'nope'")  # with or without results
 
 
 def test_help_still_works():
