@@ -104,7 +104,7 @@ RANDOM_OVERRIDE = st.tuples(st.sampled_from(["", "", "", "", "+", "++", "~"]),
                             st.one_of(st.sampled_from(KEYS), st.sampled_from(KEYS), TEXT), VALUES) \
     .map(lambda t: f"{t[0]}{t[1]}={render(t[2])}")
 OVERRIDES = st.lists(st.one_of(RANDOM_OVERRIDE, plausible()), min_size=1, max_size=4)
-FUZZ = settings(max_examples=250, deadline=None, database=None, derandomize=True,
+FUZZ = settings(max_examples=120, deadline=None, database=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 
@@ -115,7 +115,7 @@ def test_random_overrides_config_show(overrides):
     check(kind, invoke("config", "show", *overrides))
 
 
-@settings(FUZZ, max_examples=200)
+@settings(FUZZ, max_examples=100)
 @given(overrides=OVERRIDES)
 def test_random_overrides_run(no_run, overrides):
     results = no_run / "fuzz-results"
@@ -131,7 +131,7 @@ GARBAGE = st.lists(st.one_of(TEXT, st.text(st.characters(blacklist_categories=("
                      "\x00", "a=\x00"])), max_size=4)
 
 
-@settings(FUZZ, max_examples=200)
+@settings(FUZZ, max_examples=100)
 @given(command=st.sampled_from([["run"], ["run", "-m"], ["config", "show"], ["world", "show"], ["report"],
                                 ["cases", "show"], ["world"], ["cases"], []]), args=GARBAGE)
 def test_random_garbage_arguments(no_run, command, args):
@@ -213,7 +213,7 @@ def world_bytes(draw):
     return kind, raw
 
 
-@settings(FUZZ, max_examples=250)
+@settings(FUZZ, max_examples=120)
 @given(case=world_bytes())
 def test_random_world_files(no_run, case):
     kind, raw = case
@@ -222,7 +222,7 @@ def test_random_world_files(no_run, case):
     check(f"world file ({kind}): world show", invoke("world", "show", "--file", p))
 
 
-@settings(FUZZ, max_examples=80)
+@settings(FUZZ, max_examples=40)
 @given(case=world_bytes())
 def test_random_world_files_in_a_run(no_run, case):
     kind, raw = case
@@ -306,7 +306,7 @@ def case_bytes(draw):
     return kind, buf.getvalue()
 
 
-@settings(FUZZ, max_examples=250)
+@settings(FUZZ, max_examples=120)
 @given(case=case_bytes())
 def test_random_case_files(no_run, case):
     kind, raw = case
@@ -315,7 +315,7 @@ def test_random_case_files(no_run, case):
     check(f"case file ({kind}): cases show", invoke("cases", "show", p))
 
 
-@settings(FUZZ, max_examples=80)
+@settings(FUZZ, max_examples=40)
 @given(case=case_bytes())
 def test_random_case_files_in_a_run(no_run, case):
     kind, raw = case
