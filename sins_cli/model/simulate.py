@@ -9,6 +9,7 @@ library alive across the whole sequence.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 
 import numpy as np
@@ -37,6 +38,22 @@ TRACE_COLUMNS = ("x", "y", *PARAM_NAMES, "case", "position")
 _NO_PEER = (np.zeros((0, S.N_OUTPUTS)), np.zeros((0, 0, 2)))
 _NO_TRACE = np.zeros((1, 6))
 _ZERO = np.zeros(1, dtype=np.int64)
+
+
+class _Untimed:
+    """``run_columns``' phase timer until the run layer sets ``timer`` to its own (``sins_cli.run.phases``:
+    this layer imports nothing above it): it times nothing."""
+
+    @staticmethod
+    def phase(name: str):
+        return contextlib.nullcontext()
+
+    @staticmethod
+    def part(name: str, seconds: float) -> None:
+        return None
+
+
+timer = _Untimed
 
 
 def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -225,8 +242,9 @@ def run_columns(settings: dict, experiment: str, sequence_label: str, segments: 
     # the bandit's posteriors live across the sequence's worlds, as SINS's library does
     state = kind_of(settings["system"]["kind"]).state
     peer = state(settings) if state is not None else None
-    packed, files = sequence_worlds(settings, experiment, sequence_label, segments, replication, world_override,
-                                    suite)
+    with timer.phase("worlds"):
+        packed, files = sequence_worlds(settings, experiment, sequence_label, segments, replication,
+                                        world_override, suite)
     n = packed.which.shape[0]
     states = np.empty(n, dtype=np.int64)
     system_states(packed.world_seeds, label_key(system_label), states)
@@ -238,23 +256,26 @@ def run_columns(settings: dict, experiment: str, sequence_label: str, segments: 
     peer = _NO_PEER if peer is None else peer
     traces = {}
     first = 0
-    for stop in sorted(i for i in set(int(i) for i in trace_worlds) if 0 <= i < n) + [n]:
-        common = (packed.which, packed.offsets, packed.obs_x, packed.obs_y, packed.obs_r, packed.scenes)
-        if first < stop:
-            navigate_worlds(first, stop, *common, kernel, arrays, peer, states, _NO_TRACE, outcomes, n_cases,
-                            mean_length, time_ns)
-        if stop < n:  # a traced world runs alone, with its buffer
-            buf = np.zeros((int(settings["max_steps"]) + 1, len(TRACE_COLUMNS)))
-            navigate_worlds(stop, stop + 1, *common, build_kernel(settings, trace=True), arrays, peer, states, buf,
-                            outcomes, n_cases, mean_length, time_ns)
-            traces[stop] = buf[: int(outcomes[stop]["steps"]) + 1].copy()
-        first = stop + 1
+    with timer.phase("kernel_batch"):  # the kernel calls; the worlds' own time (time_ms) is phase kernel
+        for stop in sorted(i for i in set(int(i) for i in trace_worlds) if 0 <= i < n) + [n]:
+            common = (packed.which, packed.offsets, packed.obs_x, packed.obs_y, packed.obs_r, packed.scenes)
+            if first < stop:
+                navigate_worlds(first, stop, *common, kernel, arrays, peer, states, _NO_TRACE, outcomes, n_cases,
+                                mean_length, time_ns)
+            if stop < n:  # a traced world runs alone, with its buffer
+                buf = np.zeros((int(settings["max_steps"]) + 1, len(TRACE_COLUMNS)))
+                navigate_worlds(stop, stop + 1, *common, build_kernel(settings, trace=True), arrays, peer, states,
+                                buf, outcomes, n_cases, mean_length, time_ns)
+                traces[stop] = buf[: int(outcomes[stop]["steps"]) + 1].copy()
+            first = stop + 1
+        timer.part("kernel", float(time_ns.sum()) / 1e9)
     w = packed.which
     distance = outcomes["distance"].copy()
     optimal = packed.optimal[w]
     # the true shortest collision-free distance (sins_cli/kernels/shortest.py), outside the timed calls
     with_shortest = bool(settings["world"].get("shortest_path", False))
-    shortest = packed.shortest_distances()[w] if with_shortest else np.full(n, np.nan)
+    with timer.phase("shortest"):
+        shortest = packed.shortest_distances()[w] if with_shortest else np.full(n, np.nan)
     columns = {
         "clutter": packed.clutter[w],
         "achieved_clutter": packed.achieved[w],

@@ -19,6 +19,7 @@ import signal
 import time
 from collections.abc import Callable, Iterator
 
+from sins_cli.run import phases
 from sins_cli.run.interrupts import POLL_S, at_safe_points, stop_point
 from sins_cli.run.tasks import WARM_GROUPS, Task, TaskResult, run_task, task_groups, warm_up
 
@@ -172,6 +173,11 @@ def _local_pool(n: int, needed: set):
 
 
 def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
+    """The tasks on a local pool. Its workers' time that no task used (spawning and warming them up, the
+    results' way back, waiting for work or for the last task) is phase ``workers_idle``: the workers
+    times the wall time from the first submission to the last result, less the tasks' phases."""
+    t0 = time.perf_counter()
+    busy = 0.0
     n = min(_workers(workers), max(1, len(tasks)))
     if _SHARED.get("on"):
         n = _workers(workers)  # the same pool for every call, whatever its number of tasks
@@ -198,8 +204,11 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
                 pending.add(pool.submit(run_task, queue.pop(0)))
             done, pending = wait_some(pending)
             for fut in done:
-                yield fut.result()
+                result = fut.result()
+                busy += sum(result.phases.values())
+                yield result
         finished = True
+        phases.current().add("workers_idle", max(0.0, n * (time.perf_counter() - t0) - busy))
     finally:
         if own:
             _close(pool, stop=not finished)

@@ -13,13 +13,13 @@ import json
 from concurrent.futures import ThreadPoolExecutor
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 
-from sins_cli.run import journal, store
+from sins_cli.run import journal, phases, store
 from sins_cli.model.library import Library, library_of_arrays, save_library
 from sins_cli.model.kinds import kind_of
 from sins_cli.config import compose_config, settings_of
@@ -37,6 +37,7 @@ class StageSummary:
     worlds: int
     wall_s: float
     results: str
+    phases: dict = field(default_factory=dict)  # seconds per phase, of this process and its workers (run.phases)
 
     def line(self) -> str:
         return (f"[{self.experiment}] {self.tasks} tasks ({self.ran} run, {self.skipped} already done), "
@@ -193,12 +194,24 @@ def _check_python_driven(tasks: list) -> None:
 
 def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
     """The stage loop over tasks planned (and possibly edited) by the caller: skip the tasks the
-    manifest lists with the same config hash, run the rest, write each as it finishes."""
+    manifest lists with the same config hash, run the rest, write each as it finishes. Its summary
+    carries the seconds of its phases (its tasks', its writer threads' and its own, ``run.phases``),
+    which also go to the caller's."""
+    outer = phases.current()
+    with phases.collecting() as sums:
+        summary = _run_planned(cfg, tasks, quiet, sums)
+    summary.phases = sums.as_dict()
+    outer.merge(summary.phases)
+    return summary
+
+
+def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
     t0 = time.perf_counter()
     experiment = cfg.experiment.name
     _check_python_driven(tasks)
     store.check_writable(cfg.results_dir)
-    manifest = store.load_manifest(cfg.results_dir, experiment)
+    with phases.phase("manifest"):
+        manifest = store.load_manifest(cfg.results_dir, experiment)
     old_prov = manifest.get("provenance")
     as_read = _without_provenance(manifest)
     prov = store.provenance(settings_of(cfg), int(cfg.seed))
@@ -211,11 +224,12 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
         del done[stale]
     manifest["planned"] = sorted(planned_ids)
     # a finished task is skipped only if its files are the ones it wrote (D43); the others run again
-    for t in tasks:
-        entry = done.get(t.task_id)
-        if (entry is not None and not cfg.overwrite and entry["config_hash"] == t.config_hash
-                and not store.verify_entry(cfg.results_dir, experiment, entry, _expected_files(t))):
-            del done[t.task_id]
+    with phases.phase("manifest"):
+        for t in tasks:
+            entry = done.get(t.task_id)
+            if (entry is not None and not cfg.overwrite and entry["config_hash"] == t.config_hash
+                    and not store.verify_entry(cfg.results_dir, experiment, entry, _expected_files(t))):
+                del done[t.task_id]
     todo = [t for t in tasks if cfg.overwrite or done.get(t.task_id, {}).get("config_hash") != t.config_hash]
     worlds = sum(t.n_worlds for t in todo)
     root = store.experiment_dir(cfg.results_dir, experiment)
@@ -228,8 +242,9 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
         return StageSummary(experiment, len(tasks), 0, len(tasks), 0, time.perf_counter() - t0, str(root))
     progress = _Progress(experiment, len(todo), worlds, quiet)
     by_id = {t.task_id: t for t in todo}
-    store.save_manifest(cfg.results_dir, experiment, manifest)
-    set_aside_unlisted(cfg.results_dir, experiment, done, tasks)  # once the manifest no longer lists them
+    with phases.phase("manifest"):
+        store.save_manifest(cfg.results_dir, experiment, manifest)
+        set_aside_unlisted(cfg.results_dir, experiment, done, tasks)  # once the manifest no longer lists them
     state = {"unsaved": False, "saved_at": -MANIFEST_INTERVAL_S}
 
     def record(task, records, wall_s) -> None:
@@ -239,10 +254,13 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
                               "wall_s": round(wall_s, 3), **records}
         state["unsaved"] = True
         if time.perf_counter() - state["saved_at"] >= MANIFEST_INTERVAL_S:
-            store.save_manifest(cfg.results_dir, experiment, manifest)
+            with phases.phase("manifest"):
+                store.save_manifest(cfg.results_dir, experiment, manifest)
             state["unsaved"], state["saved_at"] = False, time.perf_counter()
         else:  # until the next rewrite, the entry is in the journal: a crash loses no finished task
-            journal.append(store.experiment_dir(cfg.results_dir, experiment), task.task_id, done[task.task_id])
+            with phases.phase("journal"):
+                journal.append(store.experiment_dir(cfg.results_dir, experiment), task.task_id,
+                               done[task.task_id])
         progress.advance(task.n_worlds)
 
     # a task's files are written by a few threads (Parquet encoding and fsync release the GIL), so the
@@ -263,7 +281,9 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
         with at_safe_points():
             for order, result in enumerate(run_tasks(todo, dict(cfg.executor))):
                 task = by_id[result.task_id]
-                writing[writers.submit(_write_result, cfg, task, result, prov)] = (task, result.wall_s, order)
+                sums.merge(result.phases)  # the task's, in the process that ran it
+                writing[writers.submit(phases.run_in, sums, "write", _write_result, cfg, task, result,
+                                       prov)] = (task, result.wall_s, order)
                 harvest(block=len(writing) >= 2 * WRITERS)
                 stop_point()
             while writing:
@@ -289,6 +309,7 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
         writers.shutdown(wait=True)
         progress.close()
     if state["unsaved"]:
-        store.save_manifest(cfg.results_dir, experiment, manifest)
+        with phases.phase("manifest"):
+            store.save_manifest(cfg.results_dir, experiment, manifest)
     return StageSummary(experiment, len(tasks), len(todo), len(tasks) - len(todo), worlds,
                         time.perf_counter() - t0, str(store.experiment_dir(cfg.results_dir, experiment)))

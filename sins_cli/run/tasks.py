@@ -23,6 +23,7 @@ import pandas as pd
 
 from sins_cli.config import compose_config, config_hash, settings_of
 from sins_cli.model.kinds import kind_of, kinds
+from sins_cli.run.phases import collecting, phase, timed
 
 try:
     import fcntl
@@ -70,6 +71,7 @@ class TaskResult:
     library: dict | None
     traces: dict
     wall_s: float
+    phases: dict = field(default_factory=dict)  # seconds per phase in the process that ran it (run.phases)
 
 
 def _point_name(settings: dict) -> str:
@@ -124,6 +126,7 @@ def grid_points(cfg, overrides: list[str]) -> list[dict]:
     return points
 
 
+@timed("plan")
 def plan_tasks(cfg, overrides: list[str]) -> list[Task]:
     """Every task of the experiment ``cfg.experiment`` (one per point x sequence x replication; the timing
     run, experiment=timing: one per sequence, ``sins_cli.run.timing``)."""
@@ -335,16 +338,27 @@ _WARM_UP_SETTINGS = {
 
 def run_task(task: Task) -> TaskResult:
     """Run one task: its system through its world sequence, one replication (a timing task: every
-    system of its experiment, ``sins_cli.run.timing``)."""
+    system of its experiment, ``sins_cli.run.timing``). Its phases' seconds come back with it."""
+    with collecting() as sums, phase("task_other"):
+        result = _run_task(task)
+    result.phases = sums.as_dict()
+    return result
+
+
+def _run_task(task: Task) -> TaskResult:
     if task.settings["system"]["kind"] == "timing":
         from sins_cli.run.timing import run_timing
 
         return run_timing(task)
+    from sins_cli.model import simulate
     from sins_cli.model.library import library_arrays, library_of_arrays
     from sins_cli.model.simulate import run_columns
     from sins_cli.model.world import world_from_dict
+    from sins_cli.run import phases
 
-    warm_up(task_groups(task.settings))
+    simulate.timer = phases  # the worlds, the kernel calls and the shortest path, timed in run_columns
+    with phase("warm_up"):
+        warm_up(task_groups(task.settings))
     t0 = time.perf_counter()
     settings = task.settings
     sins = settings["sins"]
@@ -363,14 +377,15 @@ def run_task(task: Task) -> TaskResult:
         columns, lib, traces = run_columns(settings, task.stream, task.sequence, task.segments, task.replication,
                                            task.point, library=library, trace_worlds=task.trace_worlds,
                                            world_override=world_override, suite=inputs.get("suite"))
-    df = pd.DataFrame(columns)
-    kind = kind_of(settings["system"]["kind"])
-    df.insert(0, "point", task.point)
-    df.insert(1, "sequence", task.sequence)
-    df.insert(2, "config_hash", task.config_hash)
-    df.insert(3, "replication", task.replication)
-    df["max_cases"] = int(sins["max_cases"]) if kind.case_library else 0
-    df["max_size"] = int(sins["max_size"]) if kind.case_library else 0
-    df["control_interval"] = kind.interval(settings)
+    with phase("rows"):
+        df = pd.DataFrame(columns)
+        kind = kind_of(settings["system"]["kind"])
+        df.insert(0, "point", task.point)
+        df.insert(1, "sequence", task.sequence)
+        df.insert(2, "config_hash", task.config_hash)
+        df.insert(3, "replication", task.replication)
+        df["max_cases"] = int(sins["max_cases"]) if kind.case_library else 0
+        df["max_size"] = int(sins["max_size"]) if kind.case_library else 0
+        df["control_interval"] = kind.interval(settings)
     lib_arrays = library_arrays(lib) if kind.case_library else None
     return TaskResult(task.task_id, df, lib_arrays, traces, time.perf_counter() - t0)
