@@ -116,10 +116,23 @@ def _checked(value, name: str, where: str) -> np.ndarray:
 def run_adaptive_columns(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
                          system_label: str, world_override=None, suite=None, first_only: bool = False) -> dict:
     """``run_columns``' columns of a Python-driven kind over one sequence (``first_only``: its first world
-    alone, the check a plan makes before any task runs). Raises PluginError naming the system and world."""
+    alone, the check a plan makes before any task runs). Raises PluginError naming the system and world.
+    A controller adapts at the end of every interval (the first runs with its start); a policy acts at
+    the start of every interval, the first included, as on ``NavigationEnv``."""
     decide, name = decider(settings)
     _probe(settings)
-    kernel = _kernel(settings)
+    first = kind_of(settings["system"]["kind"]).controller is None
+    return run_decided(settings, decide, name, _kernel(settings), experiment, sequence_label, segments,
+                       replication, system_label, world_override, suite, first_only, decide_first=first)
+
+
+def run_decided(settings: dict, decide, name: str, kernel: np.ndarray, experiment: str, sequence_label: str,
+                segments: list, replication: int, system_label: str, world_override=None, suite=None,
+                first_only: bool = False, decide_first: bool = False) -> dict:
+    """The loop of every Python-driven system: ``decide(inputs, params, outcome) -> next params`` each
+    control interval on the stepping kernel (``kernel``: its record, whose initial parameters each world
+    starts from), over the sequence's worlds and random streams; returns ``run_columns``' columns and
+    ``clamped``."""
     lo, hi = param_ranges(settings)
     bounds = np.array([lo, hi])
     initial = np.clip(kernel[0].initial_params, lo, hi)
@@ -147,7 +160,8 @@ def run_adaptive_columns(settings: dict, experiment: str, sequence_label: str, s
         K.reset_robot(obstacles, scene, kernel, params, bounds, state, 0)
         counts, sums = state[COUNTS][0], state[SUMS][0]
         intervals = 0
-        K.run_interval(obstacles, scene, kernel, params, bounds, state, 0)
+        if not decide_first:
+            K.run_interval(obstacles, scene, kernel, params, bounds, state, 0)
         while not counts[2] and counts[0] < max_steps:
             steps = max(sums[4], 1.0)
             outcome[:] = (sums[5], sums[2] / (steps * max_step), sums[3] / (steps * max_step), sums[6])

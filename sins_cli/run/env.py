@@ -48,12 +48,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sins_cli.kernels import stepping as K
-from sins_cli.kernels.records import OUTCOME, SCENE
+from sins_cli.kernels.records import SCENE
 from sins_cli.kernels.seeds import system_states
 from sins_cli.kernels.worldgen import FULL, NO_START_GOAL, generate_worlds
 from sins_cli.model.packed import finite_ratio, pack_worlds
 from sins_cli.model.seeding import label_key
-from sins_cli.model.simulate import build_kernel, param_ranges, sequence_worlds
+from sins_cli.model.simulate import build_kernel, param_ranges
 from sins_cli.model.suites import load_suite, suite_worlds
 from sins_cli.model.world import World, covered_fraction, load_world, obstacle_bound
 
@@ -336,37 +336,15 @@ def run_policy_columns(settings: dict, experiment: str, sequence_label: str, seg
     clamped into range, called at the start of every control interval) in place of a system: the
     same worlds from the same seed stream (``sequence_worlds``), the same random stream per world
     (``system_states`` of ``system_label``), the same column names and dtypes; SINS's counters,
-    ``n_cases`` and ``mean_case_length`` are 0, ``time_ms`` is each world's wall time with the policy."""
-    kernel = step_kernel(settings)
-    lo, hi = param_ranges(settings)
-    bounds = np.array([lo, hi])
-    initial = np.clip(kernel[0].initial_params, lo, hi)
-    max_steps = int(kernel[0].max_steps)
-    packed, files = sequence_worlds(settings, experiment, sequence_label, segments, replication, world_override,
-                                    suite)
-    n = packed.which.shape[0]
-    states = np.empty(n, dtype=np.int64)
-    system_states(packed.world_seeds, label_key(system_label), states)
-    outcomes = np.zeros(n, dtype=OUTCOME)
-    time_ns = np.zeros(n, dtype=np.int64)
-    state = K.new_state(1)
-    for i in range(n):
-        k = int(packed.which[i])
-        a, b = int(packed.offsets[k]), int(packed.offsets[k + 1])
-        obstacles = (packed.obs_x[a:b], packed.obs_y[a:b], packed.obs_r[a:b])
-        scene = packed.scenes[k:k + 1]
-        t0 = time.perf_counter_ns()
-        state[RNG][0] = states[i]
-        params = initial.copy()
-        K.reset_robot(obstacles, scene, kernel, params, bounds, state, 0)
-        counts = state[COUNTS][0]
-        while not counts[2] and counts[0] < max_steps:
-            params, _ = clamp(policy(np.concatenate([state[HIST][0, 0, :4], params])), lo, hi)
-            K.run_interval(obstacles, scene, kernel, params, bounds, state, 0)
-        time_ns[i] = time.perf_counter_ns() - t0
-        outcomes["solved"][i], outcomes["steps"][i], outcomes["collisions"][i] = counts[2] != 0, counts[0], counts[1]
-        outcomes["distance"][i] = state[TOTALS][0, 0]
-    return _columns(settings, packed, files, outcomes, time_ns, suite, world_override)
+    ``n_cases`` and ``mean_case_length`` are 0, ``time_ms`` is each world's wall time with the policy.
+    The loop is the pipeline's own for Python-driven systems (``run.adaptive.run_decided``)."""
+    from sins_cli.run.adaptive import run_decided
+
+    columns = run_decided(settings, lambda inputs, params, _outcome: policy(np.concatenate([inputs, params])),
+                          str(system_label), step_kernel(settings), experiment, sequence_label, segments,
+                          replication, system_label, world_override, suite, decide_first=True)
+    columns.pop("clamped")
+    return columns
 
 
 def _columns(settings, packed, files, outcomes, time_ns, suite, world_override) -> dict:
