@@ -24,12 +24,13 @@ SMALL = ["worlds=3", "replications=1", "max_steps=300", "quiet=true"]
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
-    """The example package installed with pip (build isolation: it builds as a user's package would)."""
+    """The example package installed with pip, as a user installs their own package."""
     target = tmp_path_factory.mktemp("site")
     source = tmp_path_factory.mktemp("example") / EXAMPLE.name  # a copy: the build leaves nothing in the tree
     shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
-    res = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
-                          str(source)], capture_output=True, text=True, timeout=600)
+    # no build isolation: the test environment's setuptools builds it, offline and in seconds
+    res = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+                          "--target", str(target), str(source)], capture_output=True, text=True, timeout=600)
     if res.returncode != 0:
         pytest.skip(f"pip could not build the example package here: {res.stderr.strip()[-300:]}")
     return target
