@@ -27,11 +27,13 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
                        settings=settings)
 
     from sins_cli.report.cache import cached_report  # rebuilt only when its inputs or outputs changed (D53)
+    from sins_cli.run.phases import phase, wall
 
-    return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
-                             settings={"report": kind, "estimators": dict(cfg.estimators),
-                                       "claims": dict(cfg.claims), "robustness": _robustness_digest(cfg)},
-                             fresh=bool(cfg.overwrite)))
+    with wall("report"), phase("report.cache"):  # the report's sections are phases of their own (report.*)
+        return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
+                                 settings={"report": kind, "estimators": dict(cfg.estimators),
+                                           "claims": dict(cfg.claims), "robustness": _robustness_digest(cfg)},
+                                 fresh=bool(cfg.overwrite)))
 
 
 def _robustness_digest(cfg) -> str | None:

@@ -29,6 +29,7 @@ from sins_cli.report.results import Results, write_csv
 from sins_cli.model.files import write_text
 from sins_cli.report.findings import findings_markdown
 from sins_cli.report.robustness import read_store, robustness_column
+from sins_cli.run.phases import phase
 
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
                       "verdict", "method"] + [f"{m}_{end}" for m in METHODS for end in ("lo", "hi")]
@@ -76,7 +77,8 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
     if notes:
         doc.ul(notes)
     intervals_section(doc, decision, tables)
-    found = controls_section(doc, res, tables, decision.method, claims)
+    with phase("report.controls"):
+        found = controls_section(doc, res, tables, decision.method, claims)
     why_section(doc, claims, found, res)
     write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
                              "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note,

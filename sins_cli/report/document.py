@@ -18,6 +18,8 @@ from importlib import resources
 from pathlib import Path
 from string import Template
 
+from sins_cli.run.phases import phase
+
 from markdown_it import MarkdownIt
 
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN
@@ -117,6 +119,8 @@ class Document:
         """Write <out>/<stem>.md and <out>/<stem>.html; returns the Markdown's path."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        write_text(out / f"{stem}.md", self.markdown())
-        write_text(out / f"{stem}.html", self.html(out))
+        with phase("report.markdown"):
+            write_text(out / f"{stem}.md", self.markdown())
+        with phase("report.html"):
+            write_text(out / f"{stem}.html", self.html(out))
         return out / f"{stem}.md"

@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 
 from sins_cli.model.files import save_figure_file  # noqa: E402
 from sins_cli.model.library import VALUE_NAMES  # noqa: E402
+from sins_cli.run.phases import phase  # noqa: E402
 
 # byte-stable output: no dates or random ids in the files
 SAVE_META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
@@ -24,7 +25,8 @@ def save_figure(fig, path: str | Path) -> None:
     kwargs = {"metadata": SAVE_META.get(ext, {})}
     if ext == "svg":
         plt.rcParams["svg.hashsalt"] = "sins"
-    save_figure_file(fig, path, dpi=110, bbox_inches="tight", **kwargs)
+    with phase(f"report.{ext}"):  # the report's time per format (run.phases)
+        save_figure_file(fig, path, dpi=110, bbox_inches="tight", **kwargs)
     plt.close(fig)
 
 

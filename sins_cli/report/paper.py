@@ -39,6 +39,8 @@ from sins_cli.report.parallel import Pending
 from sins_cli.report.sample_runs import sample_figure_jobs
 from sins_cli.report.tables import (final_estimators, final_table_section, paper_table, paper_table_section,
                                     provenance_section, write_task_tables)
+from sins_cli.run import phases
+from sins_cli.run.phases import phase
 
 CALIBRATION_DOC = "../../docs/calibration.md"
 DECISIONS_DOC = "../../docs/decisions.md"
@@ -49,19 +51,33 @@ FIGURE_GROUPS = {"set1": "Experiment set 1 (Figures 2, 5, 6)", "set2": "Experime
 def build_report(results_dir, experiments, name, reports_dir="reports", interval: str = "auto", *,
                  settings: EstimatorSettings = DEFAULT_SETTINGS) -> Path:
     """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results, its estimators read
-    with ``settings`` (the config's ``estimators``); returns report.md."""
-    res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
+    with ``settings`` (the config's ``estimators``); returns report.md. Its sections' seconds are phases
+    ``report.*`` (``run.phases``)."""
+    with phase("report.other"):
+        return _build_report(results_dir, experiments, name, reports_dir, interval, settings)
+
+
+def _build_report(results_dir, experiments, name, reports_dir, interval, settings) -> Path:
+    with phase("report.load"):
+        res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
     doc = Document(f"SINS re-implementation: report {name}")
     # the figures are drawn by two workers meanwhile (D53)
-    with Pending(*figure_jobs(res, figures, settings=settings)) as drawn:
+    with phase("report.figure_jobs"):
+        jobs, weights = figure_jobs(res, figures, settings=settings)
+    with Pending([_timed_figure(job) for job in jobs], weights) as drawn:
         doc.p(prose("paper_intro"))
         doc.h(2, "Provenance")
-        provenance_section(doc, res)
-        write_task_tables(res, tables)
-        claims_section(doc, res, tables, figures, interval)
-        tables_section(doc, res, tables, settings=settings)
-        finals = {e: final_estimators(res.frames[e], settings=settings) for e in res.present()}
-        figures_section(doc, drawn.results())
+        with phase("report.provenance"):
+            provenance_section(doc, res)
+            write_task_tables(res, tables)
+        with phase("report.claims"):
+            claims_section(doc, res, tables, figures, interval)
+        with phase("report.tables"):
+            tables_section(doc, res, tables, settings=settings)
+        with phase("report.final_estimators"):
+            finals = {e: final_estimators(res.frames[e], settings=settings) for e in res.present()}
+        with phase("report.figures_wait"):  # the rest of the figures' drawing, after the sections above
+            figures_section(doc, [_collected(r) for r in drawn.results()])
     doc.h(2, "Final estimators of every experiment")
     for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
         if e in finals:
@@ -133,6 +149,27 @@ def figure_jobs(res: Results, figures: Path, *, settings: EstimatorSettings = DE
                 job(1, e, fig_cumulative, df, e, seq, figures, f"cumulative_{safe_name(e)}_{safe_name(seq)}",
                     settings=settings)
     return jobs, weights
+
+
+def _timed_figure(job):
+    """A figure job that returns its phases beside its result (it may run in a forked worker): the
+    figure's drawing as ``report.figure <stem>``, its files as ``report.png`` and ``report.svg``."""
+    def timed():
+        with phases.collecting() as sums:
+            with phase("report.figure"):
+                value = job()
+        got = sums.as_dict()
+        if value[0] is not None and "report.figure" in got:
+            got[f"report.figure {value[1].stem}"] = got.pop("report.figure")
+        return value, got
+    return timed
+
+
+def _collected(timed_value):
+    """A timed figure job's result, its phases added to this process's."""
+    value, sums = timed_value
+    phases.current().merge(sums)
+    return value
 
 
 def _fig10_or_why(df, figures: Path, settings: EstimatorSettings):

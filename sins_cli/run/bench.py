@@ -8,6 +8,10 @@ in the same run. ``retrieval_us`` times retrieve_best_case alone on the library
 SINS learned there (a new random association and one changed case per call).
 ``env_steps_per_s`` and ``vector_env_steps_per_s`` are the Gymnasium environments'
 control intervals per second (``sins_cli.run.env.env_rates``).
+``phases_sets`` and ``phases_report`` say where a run's time goes (``sins_cli.run.phases``): the
+seconds of each phase of its stages, summed over the processes and threads where they happen (busy
+time: a pool's workers run at once), and of each section of its report; ``--quick`` times set 1 at
+one replication and its report, the full bench the paper at 10 replications.
 The jit speedup compares the same small workload with numba
 disabled (``NUMBA_DISABLE_JIT=1``, in a subprocess). Compile time is measured in
 a subprocess with an empty kernel cache, apart from every run time: one process compiling every
@@ -190,6 +194,37 @@ def _robustness(extra: list[str]) -> float:
     return seconds
 
 
+def _phases(extra: list[str], quick: bool) -> dict:
+    """``sins run`` in a fresh process, by phase (``run.phases``, written where ``SINS_PHASES`` says). The
+    time outside every stage, the planning and the report is ``run_other`` (imports, the checks and the
+    estimate, the lock); ``sets_wall_over_kernel_cpu_per_worker`` is the stages' wall time over the
+    kernels' time per worker (1: the workers do nothing but navigate)."""
+    from sins_cli.config import compose_config
+    from sins_cli.run.executors import _workers
+    from sins_cli.run.phases import OUT_ENV
+
+    grid = ["experiment=set1", "replications=1"] if quick else ["replications=10"]
+    cfg = compose_config(grid + extra)
+    workers = 1 if cfg.executor.name == "serial" else _workers(int(cfg.executor.get("workers") or 0))
+    with tempfile.TemporaryDirectory() as tmp:
+        dump = Path(tmp) / "phases.json"
+        wall, _ = _wall(grid + [f"results_dir={tmp}/r", f"reports_dir={tmp}/rep", *extra],
+                        env_extra={OUT_ENV: str(dump)})
+        data = json.loads(dump.read_text())
+    got, walls = data["phases"], data["walls"]
+    report_wall, stages_wall = walls.get("report", 0.0), walls.get("stages", 0.0)
+    report = {k.split(".", 1)[1]: v for k, v in got.items() if k.startswith("report.")}
+    sets = {k: v for k, v in got.items() if not k.startswith("report.")}
+    sets["run_other"] = max(0.0, wall - stages_wall - report_wall - sets.get("plan", 0.0))
+    kernel = sets.get("kernel", 0.0)
+    return {"phases_sets": dict(sorted(sets.items(), key=lambda kv: -kv[1])),
+            "phases_report": dict(sorted(report.items(), key=lambda kv: -kv[1])),
+            "phases_run_wall_s": wall, "phases_sets_wall_s": stages_wall, "phases_report_wall_s": report_wall,
+            "phases_kernel_s": kernel,
+            "phases_workers": workers,
+            "sets_wall_over_kernel_cpu_per_worker": stages_wall / (kernel / workers) if kernel > 0 else 0.0}
+
+
 def _fmt(value) -> str:
     if isinstance(value, int):
         return f"{value:,}"
@@ -237,6 +272,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     from sins_cli.run.env import env_rates
 
     result.update(env_rates(quick))  # the Gymnasium environments' control intervals per second
+    result.update(_phases(extra, quick))  # where a run's time goes, by phase
     if not quick:  # the pipeline: minutes (four runs of the paper's commands)
         result.update(_pipeline(extra))
     targets = {"static_steps_per_s_15": (">=", 10e6), "static_steps_per_s_50": (">=", 2e6),
@@ -247,7 +283,10 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     table = Table(title="sins bench" + (" --quick" if quick else ""))
     for col in ("measure", "value", "target", "met"):
         table.add_column(col)
-    for key, value in result.items():
+    rows = []
+    for key, value in result.items():  # a breakdown's phases one row each, under its name
+        rows += [(f"{key}.{k}", v) for k, v in value.items()] if isinstance(value, dict) else [(key, value)]
+    for key, value in rows:
         if key in ("quick", "worlds_per_measure"):
             continue
         tgt = targets.get(key)

@@ -9,11 +9,16 @@ elsewhere (the worlds' ``time_ms``) as an inner phase of the current one.
 A task collects its phases in the process that runs it and returns them in its ``TaskResult``; the
 stage loop adds them, its writer threads' and its own to its ``StageSummary`` (``sins bench`` reports
 them). The sums of threads and processes that run at once overlap in time: a phase is busy time.
+A command started with ``SINS_PHASES=<file>`` in its environment writes its sums there when it ends.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import json
+import multiprocessing
+import os
 import threading
 import time
 from collections.abc import Iterator
@@ -134,3 +139,16 @@ def timed(name: str):
                 return fn(*args, **kwargs)
         return inner
     return wrap
+
+
+OUT_ENV = "SINS_PHASES"
+
+
+def _dump(path: str) -> None:
+    """The process's phases and walls as JSON in ``path`` (``sins bench`` reads them)."""
+    with open(path, "w") as f:
+        json.dump({"phases": _PROCESS.as_dict(), "walls": WALLS.as_dict()}, f, sort_keys=True)
+
+
+if os.environ.get(OUT_ENV) and multiprocessing.parent_process() is None:  # the command's process, no worker
+    atexit.register(_dump, os.environ[OUT_ENV])

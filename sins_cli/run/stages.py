@@ -202,6 +202,7 @@ def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
         summary = _run_planned(cfg, tasks, quiet, sums)
     summary.phases = sums.as_dict()
     outer.merge(summary.phases)
+    phases.WALLS.add("stages", summary.wall_s)
     return summary
 
 
