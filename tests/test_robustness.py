@@ -70,7 +70,15 @@ def test_the_grid_writes_its_report_grid_figure_and_the_paper_reports_column(gri
     summary = pq.read_table(root / "results" / "robustness" / "summary.parquet").to_pandas()
     assert list(summary["claim"]) == [f"C{i}" for i in range(1, 13)]
     claims = [SimpleNamespace(id=r.claim, verdict=r.baseline) for r in summary.itertuples()]
-    assert list(robustness_column(root / "results", claims).values()) == list(summary["column"])
+    column = robustness_column(root / "results", claims)
+    # the grid ran a subset of the configured readings: every label says it is a partial grid's
+    for (cid, text), label in zip(column.items(), summary["column"]):
+        assert text.startswith(label) and "a partial grid: 1 of 1 seeds, 2 of " in text, (cid, text)
+    from sins_cli.report.robustness import _partial
+
+    row = summary.iloc[0]
+    assert _partial(row, {"seeds": int(row["seeds"]), "readings": int(row["readings"])}) == ""
+    assert _partial(row, None) == ""
     # a claim whose verdict is not the grid's baseline's: the column says the grid is stale
     other = [SimpleNamespace(id="C1", verdict="a verdict no grid gives")]
     assert robustness_column(root / "results", other)["C1"].startswith("stale")

@@ -56,8 +56,13 @@ def evaluate_conditions(cfg, conditions, derived) -> tuple[pd.DataFrame, pd.Data
             method or "percentile")
 
 
-def write_store(results_dir, verdicts: pd.DataFrame, comps: pd.DataFrame, summary: pd.DataFrame, method: str) -> None:
-    meta = {b"sins": f'{{"kind": "robustness", "method": "{method}"}}'.encode()}
+def write_store(results_dir, verdicts: pd.DataFrame, comps: pd.DataFrame, summary: pd.DataFrame, method: str,
+                configured: dict | None = None) -> None:
+    """The grid's three tables; their metadata say the interval method and, in ``configured``, how many
+    seeds (the baseline's included) and readings the configured grid has, so a subset run is read as one."""
+    import json
+
+    meta = {b"sins": json.dumps({"kind": "robustness", "method": method, "configured": configured}).encode()}
     for name, df in zip(FILES, (verdicts, comps, summary)):
         table = pa.Table.from_pandas(df, preserve_index=False)
         write_table(table.replace_schema_metadata({**(table.schema.metadata or {}), **meta}),
@@ -72,7 +77,9 @@ def read_store(results_dir) -> dict | None:
     import json
 
     md = pq.read_schema(store_path(results_dir, "verdicts")).metadata or {}
-    out["method"] = json.loads(md.get(b"sins", b"{}")).get("method", "percentile")
+    info = json.loads(md.get(b"sins", b"{}"))
+    out["method"] = info.get("method", "percentile")
+    out["configured"] = info.get("configured")
     return out
 
 
@@ -89,15 +96,28 @@ def robustness_column(results_dir, claims: list) -> dict:
         elif s.loc[c.id, "baseline"] != c.verdict:
             out[c.id] = f"stale: the robustness baseline says {s.loc[c.id, 'baseline']} (run `sins robustness`)"
         else:
-            out[c.id] = str(s.loc[c.id, "column"])
+            out[c.id] = str(s.loc[c.id, "column"]) + _partial(s.loc[c.id], got.get("configured"))
     return out
+
+
+def _partial(row, configured: dict | None) -> str:
+    """A label from a subset of the configured grid says so (``robustness.conditions=[...]``)."""
+    if not configured:
+        return ""
+    seeds, readings = int(row["seeds"]), int(row["readings"])
+    if seeds >= int(configured["seeds"]) and readings >= int(configured["readings"]):
+        return ""
+    return (f" (a partial grid: {seeds} of {configured['seeds']} seeds, {readings} of {configured['readings']} "
+            "readings; run `sins robustness`)")
 
 
 def build_robustness(cfg, overrides, conditions, derived) -> Path:
     """Test the claims under every condition, store the grid as Parquet, then draw the report from it."""
     verdicts, comps, method = evaluate_conditions(cfg, conditions, derived)
     summary = A.summary(verdicts)
-    write_store(cfg.results_dir, verdicts, comps, summary, method)
+    rob = cfg.robustness
+    configured = {"seeds": 1 + len({int(x) for x in rob.seeds} - {int(cfg.seed)}), "readings": len(rob.readings)}
+    write_store(cfg.results_dir, verdicts, comps, summary, method, configured)
     meta = {c.name: (c.kind, " ".join(c.overrides)) for c in conditions}
     return draw_report(cfg.results_dir, Path(cfg.reports_dir) / "robustness", meta)
 
