@@ -11,9 +11,9 @@ import time
 import pandas as pd
 import pytest
 
-from helpers import SINS
+from helpers import CRASH_GRID, SINS
 
-GRID = ["experiment=set1", "worlds=40", "replications=2", "quiet=true"]
+GRID = CRASH_GRID  # the reference fixture runs the same grid
 MESSAGE = "interrupted: finished tasks are saved; run the same command again to resume"
 SORT = ["system", "point", "sequence", "replication", "world_index"]
 
@@ -43,11 +43,9 @@ def _finished(results) -> int:
 
 
 @pytest.fixture(scope="module")
-def clean(tmp_path_factory):
-    results = tmp_path_factory.mktemp("clean") / "results"
-    subprocess.run([str(SINS), "run", *GRID, "executor=serial", f"results_dir={results}",
-                    f"reports_dir={results.parent / 'reports'}"], check=True, capture_output=True, timeout=600)
-    return _metrics(results)
+def clean(reference):
+    """The uninterrupted run's rows (the crash grid, ``reference``: the same overrides as GRID)."""
+    return _metrics(reference)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, pytest.param(signal.SIGHUP, marks=pytest.mark.slow)],
