@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING
 
 from pipelines import report as report_stage
 from sins_cli.config import ConfigError, Name, compose_config, group_options
+from sins_cli.run import plan_cache
 from sins_cli.run.lock import results_lock
-from sins_cli.run.plan import (check_room, clutter_warnings, estimate, plan_run, report_experiments,
+from sins_cli.run.plan import (check_room, clutter_warnings, estimate, plan_cached, report_experiments,
                                sweep_runs)
 from sins_cli.run.store import MANIFEST, check_writable, experiment_dir, read_metrics
 
@@ -38,8 +39,10 @@ class RunOutcome:
 
 
 def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr) -> RunOutcome:
-    """Run the experiment the overrides select (its stages, then its report)."""
-    cfg, plans = plan_run(overrides, suffix)
+    """Run the experiment the overrides select (its stages, then its report). The plan comes from the
+    plan cache when nothing it depends on changed (``sins_cli.run.plan_cache``)."""
+    planned = plan_cached(overrides, suffix)
+    cfg, plans = planned.cfg, planned.plans
     staged = len(cfg.experiment.stages) > 0
     single = not staged and (cfg.experiment.name == "single" or plans[0][0] == "single")
     q = quiet or cfg.quiet
@@ -53,15 +56,18 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
     for line in clutter_warnings(plans):
         log(line)
     with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
-        return _run_locked(cfg, plans, overrides, suffix, staged, single, q, log)
+        plan_cache.save(planned, overrides)  # a plan that passed every check, for the next run
+        return _run_locked(cfg, plans, planned.stage_cfgs, overrides, suffix, staged, single, q, log)
 
 
-def _run_locked(cfg, plans, overrides, suffix, staged, single, q, log) -> RunOutcome:
+def _run_locked(cfg, plans, stage_cfgs, overrides, suffix, staged, single, q, log) -> RunOutcome:
     from sins_cli.run import stages  # imported after the first line: the kernels take a while
 
     outcome = RunOutcome()
-    for stage, sov, tasks in plans:  # the tasks plan_run planned for these very overrides
-        outcome.summaries.append(stages.run_stage(stage, sov, quiet=q, tasks=tasks))
+    for (stage, sov, tasks), scfg in zip(plans, stage_cfgs):  # the tasks planned for these very overrides
+        full = [o for o in sov if not o.startswith("experiment=")] + [f"experiment={stage}"]  # as run_stage has it
+        with plan_cache.composed(full, scfg):  # its composition is the config the tasks were planned from
+            outcome.summaries.append(stages.run_stage(stage, sov, quiet=q, tasks=tasks))
         if not q:
             log(outcome.summaries[-1].line())
     if single:

@@ -126,8 +126,30 @@ def plan_run(overrides: list[str], suffix: str = ""):
     """Compose and check everything a run needs before anything runs or is written:
     the config, every stage's config and task grid, and the executor.
     Returns (cfg, [(stage, overrides, tasks)])."""
+    cfg, plans, _stage_cfgs = plan_configs(overrides, suffix)
+    return cfg, plans
+
+
+def plan_cached(overrides: list[str], suffix: str = ""):
+    """``plan_run`` through the plan cache (``plan_cache``): a hit composes nothing, and the checks of
+    the moment (file name lengths, the executor) still run. Returns a ``plan_cache.CachedPlan``; the
+    caller stores a miss's plan (``plan_cache.save``) once the run goes ahead."""
+    from sins_cli.run import plan_cache
+
+    got = plan_cache.load(overrides, suffix)
+    if got is not None and got.hit:
+        check_path_lengths(got.cfg, got.plans)
+        check_executor(got.cfg)
+        return got
+    cfg, plans, stage_cfgs = plan_configs(overrides, suffix)
+    return plan_cache.CachedPlan(cfg, plans, stage_cfgs, key=got.key if got is not None else None)
+
+
+def plan_configs(overrides: list[str], suffix: str = ""):
+    """``plan_run``, and the config each stage was planned from: (cfg, plans, [stage config])."""
     cfg = compose_config(overrides)
     plans: list[Plan] = []
+    stage_cfgs = []
     if len(cfg.experiment.stages) > 0:
         for key in ("experiment.name", "experiment.world_stream"):
             if not suffix and any(o.split("=", 1)[0].lstrip("+") == key for o in overrides):
@@ -139,10 +161,12 @@ def plan_run(overrides: list[str], suffix: str = ""):
             if len(scfg.experiment.stages) > 0:
                 raise ConfigError(f"experiment.stages: {stage} has stages of its own")
             plans.append((str(stage), sov, plan_tasks(scfg, full)))
+            stage_cfgs.append(scfg)
     else:
         group = experiment_group(overrides)
         full = [o for o in overrides if not o.startswith("experiment=")] + [f"experiment={group}"]
-        plans.append((group, overrides, plan_tasks(compose_config(full), full)))
+        stage_cfgs.append(compose_config(full))
+        plans.append((group, overrides, plan_tasks(stage_cfgs[-1], full)))
     names = [p[2][0].experiment for p in plans if p[2]]
     for n in names:
         if names.count(n) > 1:
@@ -151,7 +175,7 @@ def plan_run(overrides: list[str], suffix: str = ""):
         raise ConfigError("experiment: the grid has no tasks")
     check_path_lengths(cfg, plans)
     check_executor(cfg)
-    return cfg, plans
+    return cfg, plans, stage_cfgs
 
 
 # what the atomic writer's hidden temporary adds to a file's name: '.' before, '.<pid>.tmp' after

@@ -1,0 +1,139 @@
+"""The plan cache (sins_cli/run/plan_cache.py, D85): a hit is the fresh plan, task by task; any change of
+what planning reads (an override, a conf file, an input file, the code's versions, the installed systems)
+misses; an entry that cannot be read is ignored; a rerun with nothing to do plans nothing."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+
+import pytest
+from omegaconf import OmegaConf
+
+from helpers import good_world, invoke
+from sins_cli.config.compose import conf_dir, settings_of
+from sins_cli.run import plan, plan_cache
+
+SMALL = ["worlds=2", "replications=1"]
+
+
+def _task(t) -> tuple:
+    return (t.task_id, t.config_hash, t.settings, t.segments, t.inputs, t.experiment, t.stream, t.point, t.system,
+            t.trace_worlds)
+
+
+def _same_plan(cached, fresh) -> None:
+    cfg, plans, stage_cfgs = fresh
+    assert OmegaConf.to_container(cached.cfg, resolve=True) == OmegaConf.to_container(cfg, resolve=True)
+    assert [(s, sov) for s, sov, _ in cached.plans] == [(s, sov) for s, sov, _ in plans]
+    for (_s, _o, got), (_s2, _o2, want) in zip(cached.plans, plans):
+        assert [_task(t) for t in got] == [_task(t) for t in want]
+    for got, want in zip(cached.stage_cfgs, stage_cfgs):
+        assert OmegaConf.to_container(got, resolve=True) == OmegaConf.to_container(want, resolve=True)
+        assert settings_of(got) == settings_of(want)
+
+
+def _stored(overrides) -> plan_cache.CachedPlan:
+    """Plan through the cache (a miss), store it, and return the next lookup (a hit)."""
+    first = plan.plan_cached(overrides)
+    assert not first.hit and plan_cache.save(first, overrides)
+    again = plan.plan_cached(overrides)
+    assert again.hit
+    return again
+
+
+@pytest.mark.parametrize("extra", [[], ["experiment=set2", "sins.max_cases=30"]], ids=["paper", "set2"])
+def test_a_hit_is_the_fresh_plan(tmp_path, extra):
+    overrides = SMALL + [f"results_dir={tmp_path / 'results'}", f"reports_dir={tmp_path / 'reports'}"] + extra
+    _same_plan(_stored(overrides), plan.plan_configs(overrides))
+
+
+def test_a_world_file_rides_along_and_its_change_misses(tmp_path):
+    world = tmp_path / "w.json"
+    world.write_text(json.dumps(good_world()))
+    os.utime(world, ns=(10**18, 10**18))  # not changed a moment ago
+    overrides = ["experiment=single", "worlds=2", f"world.file={world}", f"results_dir={tmp_path / 'r'}"]
+    hit = _stored(overrides)
+    _same_plan(hit, plan.plan_configs(overrides))
+    assert hit.plans[0][2][0].inputs["world"]["width"] == 50.0
+    world.write_text(json.dumps(good_world() | {"width": 60.0, "height": 60.0}))
+    assert not plan_cache.load(overrides).hit
+    world.unlink()
+    assert not plan_cache.load(overrides).hit  # a file gone: the fresh plan says what is wrong
+
+
+def test_every_kind_of_change_misses(tmp_path, monkeypatch):
+    overrides = ["experiment=set3"] + SMALL + [f"results_dir={tmp_path / 'results'}"]
+    _stored(overrides)
+    assert not plan_cache.load(overrides + ["seed=3"]).hit  # an override
+    assert not plan_cache.load(overrides, suffix="__x").hit
+    copy = tmp_path / "conf"
+    shutil.copytree(conf_dir(), copy)
+    monkeypatch.setattr("sins_cli.config.compose.conf_dir", lambda: copy)
+    assert plan_cache.load(overrides).hit  # the same files elsewhere: the same key
+    path = copy / "experiment" / "set3.yaml"
+    path.write_text(path.read_text() + "\n# an edit\n")
+    assert not plan_cache.load(overrides).hit  # a conf file
+    monkeypatch.undo()
+    assert plan_cache.load(overrides).hit
+    with monkeypatch.context() as m:
+        m.setattr(plan_cache, "_versions", lambda: {"python": "another"})
+        assert not plan_cache.load(overrides).hit  # the versions planning runs on
+    with monkeypatch.context() as m:
+        m.setattr(plan_cache, "_plugins", lambda: {"entry_points": [("mine", "pkg:SYSTEM", "pkg", "1.0")]})
+        assert not plan_cache.load(overrides).hit  # the installed systems
+    with monkeypatch.context() as m:
+        m.setattr(plan_cache, "SOURCES", plan_cache.SOURCES + ("run/stages.py",))
+        assert not plan_cache.load(overrides).hit  # the source planning runs
+    with monkeypatch.context() as m:
+        m.chdir(tmp_path)
+        assert not plan_cache.load(overrides).hit  # the current directory (relative paths)
+
+
+@pytest.mark.parametrize("text", ["{not json", "", "[]", '{"format": 1}', None])
+def test_a_corrupt_entry_is_ignored(tmp_path, text):
+    overrides = ["experiment=set3"] + SMALL + [f"results_dir={tmp_path / 'results'}"]
+    entry = plan_cache.entry_path(str(tmp_path / "results"), _stored(overrides).key)
+    if text is None:  # valid JSON of the right key whose plan is damaged
+        data = json.loads(entry.read_text())
+        data["plan"]["stages"][0]["tasks"][0]["settings"] = 10**6
+        text = json.dumps(data)
+    entry.write_text(text)
+    got = plan.plan_cached(overrides)
+    assert not got.hit and got.plans and got.plans[0][2]  # planned afresh
+    assert plan_cache.save(got, overrides) and plan.plan_cached(overrides).hit
+
+
+def test_no_entry_for_an_interpolated_results_dir(tmp_path):
+    assert plan_cache.results_dir_of(["results_dir=${reports_dir}/r"]) is None
+    assert plan_cache.results_dir_of([f"results_dir={tmp_path}"]) == str(tmp_path)
+
+
+def _lines(result) -> list[str]:
+    """The run's lines with its times taken out."""
+    return [re.sub(r"\d+\.\d s", "T s", ln) for ln in result.output.splitlines() if not ln.startswith("done in")]
+
+
+def test_a_rerun_with_nothing_to_do_plans_nothing(tmp_path, monkeypatch):
+    """The rerun from the cache prints what a rerun planned afresh prints, runs nothing and plans nothing."""
+    args = ["run", "experiment=single", "worlds=2", "replications=1", f"results_dir={tmp_path / 'r'}",
+            f"reports_dir={tmp_path / 'p'}"]
+    assert invoke(*args).exit_code == 0
+    shutil.rmtree(tmp_path / "r" / plan_cache.CACHE)
+    fresh = invoke(*args)  # nothing to do, planned afresh (and stored)
+    assert fresh.exit_code == 0, fresh.output
+    hits = plan_cache.STATS["hits"]
+
+    def no_planning(*a, **k):
+        raise AssertionError("planned again")
+
+    monkeypatch.setattr(plan, "plan_configs", no_planning)
+    monkeypatch.setattr("sins_cli.run.tasks.grid_points", no_planning)
+    cached = invoke(*args)
+    assert cached.exit_code == 0, cached.output
+    assert plan_cache.STATS["hits"] == hits + 1
+    assert _lines(cached) == _lines(fresh)
+    assert "(0 run, 1 already done), 0 worlds run" in cached.output
+    assert any(ln.startswith("plan: 0 tasks to run") for ln in cached.output.splitlines())
