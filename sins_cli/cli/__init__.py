@@ -261,6 +261,29 @@ def cases_plot(path: Path = typer.Argument(..., help="A case library (Parquet)."
     typer.echo(plot_library(path, out))
 
 
+class ExplainFormat(str, Enum):
+    """How ``sins cases explain`` prints: clusters in words, or one row per case for scripts."""
+
+    text = "text"
+    csv = "csv"
+    json = "json"
+
+
+@cases_app.command("explain")
+@guard
+def cases_explain(path: Path = typer.Argument(..., help="A case library (Parquet)."),
+                  out: Path = typer.Option(None, help="Also draw the cases by cluster (PNG or SVG)."),
+                  format: ExplainFormat = typer.Option(ExplainFormat.text, "--format", help="text, csv or json.")):
+    """Each case in words: the environment it captures and the parameters it recommends, alike cases
+    clustered (the words' thresholds are in docs/cases.md)."""
+    from sins_cli.inspection.explain import explain
+
+    body, wrote = explain(path, out, format.value)
+    typer.echo(body)
+    if wrote:
+        typer.echo(wrote, err=format is not ExplainFormat.text)
+
+
 @app.command(context_settings=EXTRA)
 @guard
 def report(ctx: typer.Context,
