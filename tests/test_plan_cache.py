@@ -25,29 +25,33 @@ def _task(t) -> tuple:
 
 
 def _same_plan(cached, fresh) -> None:
-    cfg, plans, stage_cfgs = fresh
-    assert OmegaConf.to_container(cached.cfg, resolve=True) == OmegaConf.to_container(cfg, resolve=True)
-    assert [(s, sov) for s, sov, _ in cached.plans] == [(s, sov) for s, sov, _ in plans]
-    for (_s, _o, got), (_s2, _o2, want) in zip(cached.plans, plans):
+    assert cached.hit and not fresh.hit
+    assert OmegaConf.to_container(cached.cfg, resolve=True) == OmegaConf.to_container(fresh.cfg, resolve=True)
+    assert [(s, sov) for s, sov, _ in cached.plans] == [(s, sov) for s, sov, _ in fresh.plans]
+    for (_s, _o, got), (_s2, _o2, want) in zip(cached.plans, fresh.plans):
+        assert len(got) == len(want) > 0
         assert [_task(t) for t in got] == [_task(t) for t in want]
-    for got, want in zip(cached.stage_cfgs, stage_cfgs):
+    assert len(cached.stage_cfgs) == len(fresh.stage_cfgs) == len(fresh.plans)
+    for got, want in zip(cached.stage_cfgs, fresh.stage_cfgs):
         assert OmegaConf.to_container(got, resolve=True) == OmegaConf.to_container(want, resolve=True)
         assert settings_of(got) == settings_of(want)
 
 
-def _stored(overrides) -> plan_cache.CachedPlan:
-    """Plan through the cache (a miss), store it, and return the next lookup (a hit)."""
-    first = plan.plan_cached(overrides)
-    assert not first.hit and plan_cache.save(first, overrides)
+def _stored(overrides) -> tuple:
+    """Plan through the cache (a miss: a fresh plan), store it; returns (the fresh plan, the next lookup's hit)."""
+    fresh = plan.plan_cached(overrides)
+    assert not fresh.hit and plan_cache.save(fresh, overrides)
     again = plan.plan_cached(overrides)
     assert again.hit
-    return again
+    return fresh, again
 
 
 @pytest.mark.parametrize("extra", [[], ["experiment=set2", "sins.max_cases=30"]], ids=["paper", "set2"])
 def test_a_hit_is_the_fresh_plan(tmp_path, extra):
     overrides = SMALL + [f"results_dir={tmp_path / 'results'}", f"reports_dir={tmp_path / 'reports'}"] + extra
-    _same_plan(_stored(overrides), plan.plan_configs(overrides))
+    fresh, hit = _stored(overrides)
+    _same_plan(hit, fresh)
+    assert [s for s, _o, _t in hit.plans] == (["set2"] if extra else list(fresh.cfg.experiment.stages))
 
 
 def test_a_world_file_rides_along_and_its_change_misses(tmp_path):
@@ -55,8 +59,8 @@ def test_a_world_file_rides_along_and_its_change_misses(tmp_path):
     world.write_text(json.dumps(good_world()))
     os.utime(world, ns=(10**18, 10**18))  # not changed a moment ago
     overrides = ["experiment=single", "worlds=2", f"world.file={world}", f"results_dir={tmp_path / 'r'}"]
-    hit = _stored(overrides)
-    _same_plan(hit, plan.plan_configs(overrides))
+    fresh, hit = _stored(overrides)
+    _same_plan(hit, fresh)
     assert hit.plans[0][2][0].inputs["world"]["width"] == 50.0
     world.write_text(json.dumps(good_world() | {"width": 60.0, "height": 60.0}))
     assert not plan_cache.load(overrides).hit
@@ -92,17 +96,22 @@ def test_every_kind_of_change_misses(tmp_path, monkeypatch):
         assert not plan_cache.load(overrides).hit  # the current directory (relative paths)
 
 
-@pytest.mark.parametrize("text", ["{not json", "", "[]", '{"format": 1}', None])
-def test_a_corrupt_entry_is_ignored(tmp_path, text):
+def test_a_corrupt_entry_is_ignored(tmp_path):
     overrides = ["experiment=set3"] + SMALL + [f"results_dir={tmp_path / 'results'}"]
-    entry = plan_cache.entry_path(str(tmp_path / "results"), _stored(overrides).key)
-    if text is None:  # valid JSON of the right key whose plan is damaged
-        data = json.loads(entry.read_text())
-        data["plan"]["stages"][0]["tasks"][0]["settings"] = 10**6
-        text = json.dumps(data)
-    entry.write_text(text)
+    entry = plan_cache.entry_path(str(tmp_path / "results"), _stored(overrides)[1].key)
+    good = entry.read_text()
+    damaged = json.loads(good)
+    damaged["plan"]["stages"][0]["tasks"][0]["settings"] = 10**6  # valid JSON of the right key, a broken plan
+    for text in ("{not json", "", "[]", '{"format": 1}', json.dumps(damaged), "\x00\xff"):
+        entry.write_text(text)
+        assert not plan_cache.load(overrides).hit, text
+    entry.chmod(0)
+    if not os.access(entry, os.R_OK):  # root reads it anyway
+        assert not plan_cache.load(overrides).hit
+    entry.chmod(0o644)
+    entry.write_text("{not json")
     got = plan.plan_cached(overrides)
-    assert not got.hit and got.plans and got.plans[0][2]  # planned afresh
+    assert not got.hit and got.plans[0][2]  # planned afresh
     assert plan_cache.save(got, overrides) and plan.plan_cached(overrides).hit
 
 
