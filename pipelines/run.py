@@ -7,6 +7,7 @@ any task runs and before the results or reports directory is created.
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -80,10 +81,36 @@ def _run_locked(cfg, plans, stage_cfgs, overrides, suffix, staged, single, q, lo
         return outcome
     name = cfg.experiment.name + suffix if staged else cfg.experiment.name
     experiments = [s.experiment for s in outcome.summaries] if staged else [cfg.experiment.name]
-    outcome.report = report_stage.run(overrides, experiments=experiments, name=name)
+    rov, same = _report_composition(overrides, name)
+    with plan_cache.composed(rov, cfg) if same else contextlib.nullcontext():  # the run's own config
+        outcome.report = report_stage.run(overrides, experiments=experiments, name=name)
     if not q:
         log(f"[report] {outcome.report}")
     return outcome
+
+
+def _report_composition(overrides: list[str], name: str) -> tuple[list[str], bool]:
+    """The overrides the report stage composes its config from (``pipelines.report.run``), and whether
+    that is the run's own config: the same overrides but for the experiment group, which is the same."""
+    base = name.split("__")[0]
+    own = [o for o in overrides if not o.startswith("experiment=")]
+    chosen = [o.split("=", 1)[1] for o in overrides if o.startswith("experiment=")]
+    group = chosen[-1] if chosen else _default_experiment()
+    if base in set(group_options("experiment")):
+        return own + [f"experiment={base}"], group == base
+    return own, own == overrides
+
+
+def _default_experiment() -> str | None:
+    """The experiment group conf/config.yaml's defaults list chooses (read as text: a plain
+    ``- experiment: <name>`` line), or None."""
+    import re
+
+    from sins_cli.config.compose import conf_dir
+
+    found = re.findall(r"^\s*-\s*experiment:\s*([A-Za-z0-9_.-]+)\s*$", (conf_dir() / "config.yaml").read_text(),
+                       re.MULTILINE)
+    return found[0] if len(found) == 1 else None
 
 
 def multirun(overrides: list[str], quiet: bool = False, log=_stderr) -> list[RunOutcome]:

@@ -182,10 +182,21 @@ def _encode(cfg_data: dict, stages: list) -> dict:
     return {"cfg": cfg_data, "shared": table, "stages": out}
 
 
-def _config(data: dict):
-    from omegaconf import OmegaConf
+def _config(data: dict, like: tuple | None = None):
+    """``data`` as a config (struct, as composed). With ``like`` (a config and its data, of the same keys):
+    a copy of it with only the sections that differ made anew, a few times cheaper than making it all."""
+    import copy
 
-    cfg = OmegaConf.create(data)
+    from omegaconf import OmegaConf, open_dict
+
+    if like is not None and set(data) == set(like[1]):
+        cfg = copy.deepcopy(like[0])
+        with open_dict(cfg):
+            for k, v in data.items():
+                if like[1][k] != v:
+                    cfg[k] = v
+    else:
+        cfg = OmegaConf.create(data)
     OmegaConf.set_struct(cfg, True)
     return cfg
 
@@ -204,8 +215,9 @@ def _decode(body: dict) -> tuple:
                               t["system"], t["replication"], settings, t["config_hash"], list(t["trace_worlds"]),
                               _inputs(settings, loaded) if t["inputs"] else {}))
         plans.append((st["stage"], list(st["overrides"]), tasks))
-        stage_cfgs.append(_config(st["cfg"]))
-    return _config(body["cfg"]), plans, stage_cfgs
+        stage_cfgs.append(st["cfg"])
+    cfg = _config(body["cfg"])
+    return cfg, plans, [_config(data, like=(cfg, body["cfg"])) for data in stage_cfgs]
 
 
 def load(overrides: list[str], suffix: str = "") -> CachedPlan | None:
