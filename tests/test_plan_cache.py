@@ -146,3 +146,17 @@ def test_a_rerun_with_nothing_to_do_plans_nothing(tmp_path, monkeypatch):
     assert _lines(cached) == _lines(fresh)
     assert "(0 run, 1 already done), 0 worlds run" in cached.output
     assert any(ln.startswith("plan: 0 tasks to run") for ln in cached.output.splitlines())
+
+
+def test_the_report_reads_the_runs_own_config_only_when_it_is_the_same():
+    from pipelines.run import _report_composition
+    from sins_cli.config import compose
+
+    assert _report_composition(["quiet=true"], "paper") == (["quiet=true", "experiment=paper"], True)
+    assert _report_composition(["experiment=paper", "seed=1"], "paper__seed-1") == (
+        ["seed=1", "experiment=paper"], True)
+    assert _report_composition(["experiment=set1_twin"], "paper")[1] is False
+    key = ("seed=5", "experiment=set3")
+    with plan_cache.composed(list(key), "the config"):
+        assert compose._CACHE[key] == "the config"
+    assert key not in compose._CACHE  # nothing left behind
