@@ -118,6 +118,7 @@ def test_a_corrupt_entry_is_ignored(tmp_path):
 def test_no_entry_for_an_interpolated_results_dir(tmp_path):
     assert plan_cache.results_dir_of(["results_dir=${reports_dir}/r"]) is None
     assert plan_cache.results_dir_of([f"results_dir={tmp_path}"]) == str(tmp_path)
+    assert plan_cache.results_dir_of([]) == OmegaConf.load(conf_dir() / "config.yaml").results_dir
 
 
 def _lines(result) -> list[str]:

@@ -106,12 +106,14 @@ def results_dir_of(overrides: list[str]) -> str | None:
     for ov in overrides:
         if isinstance(ov, str) and ov.split("=", 1)[0].lstrip("+") == "results_dir" and "=" in ov:
             value = ov.split("=", 1)[1]
-    if value is None:
-        from omegaconf import OmegaConf
+    if value is None:  # the root config's own line, read as text (parsing the YAML costs more than the rest)
+        import re
 
         from sins_cli.config.compose import conf_dir
 
-        value = OmegaConf.load(conf_dir() / "config.yaml").get("results_dir")
+        found = re.findall(r"^results_dir:[ \t]*([^\s#'\"]+)[ \t]*(?:#.*)?$",
+                           (conf_dir() / "config.yaml").read_text(encoding="utf-8"), re.MULTILINE)
+        value = found[0] if len(found) == 1 else None
     if not isinstance(value, str) or not value or "${" in value or value != value.strip() or value[0] in "'\"":
         return None
     return value
