@@ -57,8 +57,11 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
     for line in clutter_warnings(plans):
         log(line)
     with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
-        plan_cache.save(planned, overrides)  # a plan that passed every check, for the next run
-        return _run_locked(cfg, plans, planned.stage_cfgs, overrides, suffix, staged, single, q, log)
+        outcome = _run_locked(cfg, plans, planned.stage_cfgs, overrides, suffix, staged, single, q, log)
+        # a plan whose run went through, for the next run: a run refused or stopped in a stage (a broken
+        # controller's first world, Ctrl-C) leaves nothing behind that it did not write as results
+        plan_cache.save(planned, overrides)
+        return outcome
 
 
 def _run_locked(cfg, plans, stage_cfgs, overrides, suffix, staged, single, q, log) -> RunOutcome:

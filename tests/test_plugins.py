@@ -138,7 +138,7 @@ def test_a_broken_policy_is_one_line_and_writes_nothing(site, tmp_path, target, 
                 tmp_path, extra_path=[mods])
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and expected in lines[0] and "policy" in lines[0], res.stderr
-    assert not list((tmp_path / "results").rglob("*.parquet")) if (tmp_path / "results").exists() else True
+    assert not (tmp_path / "results").exists() and not (tmp_path / "reports").exists()
 
 
 @pytest.mark.parametrize("target,expected", CASES)
