@@ -99,7 +99,8 @@ def _hashed_settings(settings: dict) -> dict:
 
 
 def _paper_kind(name) -> bool:
-    return name in kinds() and kinds()[name].paper
+    kind = kinds().get(name)
+    return kind is not None and kind.paper
 
 
 def task_hash(settings: dict, segments: list, replication: int, sequence: str, stream: str, trace: list) -> str:
