@@ -67,13 +67,16 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
 def _run_locked(cfg, plans, stage_cfgs, overrides, suffix, staged, single, q, log) -> RunOutcome:
     from sins_cli.run import stages  # imported after the first line: the kernels take a while
 
+    from sins_cli.run.executors import shared_pool
+
     outcome = RunOutcome()
-    for (stage, sov, tasks), scfg in zip(plans, stage_cfgs):  # the tasks planned for these very overrides
-        full = [o for o in sov if not o.startswith("experiment=")] + [f"experiment={stage}"]  # as run_stage has it
-        with plan_cache.composed(full, scfg):  # its composition is the config the tasks were planned from
-            outcome.summaries.append(stages.run_stage(stage, sov, quiet=q, tasks=tasks))
-        if not q:
-            log(outcome.summaries[-1].line())
+    with shared_pool():  # one pool of workers for every stage (and their kernels warmed once)
+        for (stage, sov, tasks), scfg in zip(plans, stage_cfgs):  # the tasks planned for these very overrides
+            full = [o for o in sov if not o.startswith("experiment=")] + [f"experiment={stage}"]  # as run_stage
+            with plan_cache.composed(full, scfg):  # its composition is the config the tasks were planned from
+                outcome.summaries.append(stages.run_stage(stage, sov, quiet=q, tasks=tasks))
+            if not q:
+                log(outcome.summaries[-1].line())
     if single:
         from sins_cli.analysis.estimators import EstimatorSettings, final_table
 

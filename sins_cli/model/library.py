@@ -94,27 +94,26 @@ def library_of_arrays(arrays: dict, copy: bool = False) -> Library:
     return Library(*content, np.zeros((content[0].shape[1], N_VALUES)))
 
 
-def library_table(lib: Library):
+def library_table(lib: Library, extra_meta: dict | None = None):
+    """The library's file as an Arrow table: one row per association (case, position), its case's
+    statistics repeated; ``extra_meta`` (the task that saved it) under the schema key ``provenance``."""
     import pyarrow as pa
 
-    cols = {name: [] for name in ("case", "position", *VALUE_NAMES, "sm_mean", "sm_var", "used", "pred_mean",
-                                  "pred_var", "pred_used")}
-    for n in range(lib.n_cases):
-        for q in range(int(lib.lengths[n])):
-            cols["case"].append(n)
-            cols["position"].append(q)
-            for d, name in enumerate(VALUE_NAMES):
-                cols[name].append(float(lib.cases[n, q, d]))
-            cols["sm_mean"].append(float(lib.stats[n, 0]))
-            cols["sm_var"].append(float(lib.stats[n, 1]))
-            cols["used"].append(int(lib.used[n, 0]))
-            cols["pred_mean"].append(float(lib.stats[n, 2]))
-            cols["pred_var"].append(float(lib.stats[n, 3]))
-            cols["pred_used"].append(int(lib.used[n, 1]))
-    table = pa.table({k: pa.array(v, type=pa.int64() if k in ("case", "position", "used", "pred_used")
-                                  else pa.float64()) for k, v in cols.items()})
+    lengths = np.asarray(lib.lengths[: lib.n_cases], dtype=np.int64)
+    case = np.repeat(np.arange(lib.n_cases, dtype=np.int64), lengths)
+    position = (np.arange(case.shape[0], dtype=np.int64)
+                - np.repeat(np.cumsum(lengths) - lengths, lengths)) if case.shape[0] else case
+    values = lib.cases[case, position] if case.shape[0] else np.zeros((0, len(VALUE_NAMES)))
+    cols = {"case": case, "position": position,
+            **{name: np.ascontiguousarray(values[:, d], dtype=np.float64) for d, name in enumerate(VALUE_NAMES)},
+            "sm_mean": lib.stats[case, 0], "sm_var": lib.stats[case, 1], "used": lib.used[case, 0],
+            "pred_mean": lib.stats[case, 2], "pred_var": lib.stats[case, 3], "pred_used": lib.used[case, 1]}
+    table = pa.table({k: pa.array(np.asarray(v, dtype=np.int64 if k in INT_COLUMNS else np.float64))
+                      for k, v in cols.items()})
     meta = {"format": FORMAT, "version": str(VERSION), "max_cases": str(lib.max_cases),
             "max_size": str(lib.max_size)}
+    if extra_meta:
+        meta["provenance"] = json.dumps(extra_meta, sort_keys=True)
     return table.replace_schema_metadata({k.encode(): v.encode() for k, v in meta.items()})
 
 
@@ -122,12 +121,7 @@ def save_library(lib: Library, path: str | Path, extra_meta: dict | None = None)
     """Write a library atomically (temporary file, then rename)."""
     from sins_cli.model.files import write_table
 
-    table = library_table(lib)
-    if extra_meta:
-        md = dict(table.schema.metadata)
-        md[b"provenance"] = json.dumps(extra_meta, sort_keys=True).encode()
-        table = table.replace_schema_metadata(md)
-    write_table(table, Path(path))
+    write_table(library_table(lib, extra_meta), Path(path))
 
 
 INT_COLUMNS = ("case", "position", "used", "pred_used")

@@ -9,20 +9,17 @@ rows the moment it finishes (``sins_cli.run.store``). It knows nothing of numba.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 from concurrent.futures import ThreadPoolExecutor
 import sys
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
-import pandas as pd
-import pyarrow.parquet as pq
-
 from sins_cli.run import journal, phases, store
-from sins_cli.model.library import Library, library_of_arrays, save_library
 from sins_cli.model.kinds import kind_of
 from sins_cli.config import compose_config, settings_of
+from sins_cli.run.encode import encode_files
 from sins_cli.run.executors import run_tasks, wait_some
 from sins_cli.run.interrupts import at_safe_points, stop_point
 from sins_cli.run.tasks import plan_tasks
@@ -80,12 +77,6 @@ class _Progress:
             self.bar.stop()
 
 
-def _library_from(arrays: dict, max_size: int) -> Library:
-    return library_of_arrays(arrays)
-
-
-# the trace file's columns after (point, replication, world_index, step): a trace's first six
-_TRACE_NAMES = ("x", "y", "obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
 # the manifest is rewritten after a finished task at most this often [s] (and when the stage ends or
 # stops); in between, finished tasks go to its journal (sins_cli/run/journal.py, D54)
 MANIFEST_INTERVAL_S = 1.0
@@ -94,34 +85,17 @@ WRITERS = 3
 
 
 def _write_result(cfg, task, result, prov) -> dict:
-    """Write one task's case library, trace and rows (the rows last: their file marks the task done);
-    returns what its manifest entry records of them (rows and sha256 of each, ``store.file_record``)."""
-    results_dir = cfg.results_dir
-    meta = {"task": task.task_id, "config_hash": task.config_hash, "settings": task.settings,
-            "segments": task.segments, "provenance": prov}
+    """Write one task's case library, trace and rows (the rows last: their file marks the task done), as
+    the worker encoded them (``run.encode``; here when it did not); returns what its manifest entry
+    records of them (rows and sha256 of each, ``store.file_record``)."""
+    files = result.files or encode_files(task, result, prov)
+    root = store.Path(cfg.results_dir)
     records = {}
-    if result.library is not None and task.settings["sins"]["save_cases"]:
-        rel = f"cases/experiment={task.experiment}/{task.task_id}.parquet"
-        library = _library_from(result.library, int(task.settings["sins"]["max_size"]))
-        save_library(library, store.Path(results_dir) / rel,
-                     extra_meta={"task": task.task_id, "config_hash": task.config_hash})
-        rows = pq.read_metadata(store.Path(results_dir) / rel).num_rows
-        records["cases"] = store.file_record(results_dir, rel, rows)
-    if result.traces:
-        arrays = [arr for _, arr in sorted(result.traces.items())]
-        stacked = np.concatenate(arrays)
-        tr = pd.DataFrame({"point": task.point, "replication": task.replication,
-                           "world_index": np.concatenate([np.full(arr.shape[0], index, dtype=np.int64)
-                                                          for index, arr in sorted(result.traces.items())]),
-                           "step": np.concatenate([np.arange(arr.shape[0]) for arr in arrays]),
-                           **{name: stacked[:, k] for k, name in enumerate(_TRACE_NAMES)}})
-        rel = f"traces/experiment={task.experiment}/{task.file}"
-        table = store.rows_table(tr, {"kind": "trace", "task": task.task_id, "config_hash": task.config_hash})
-        store.write_table(table, store.Path(results_dir) / rel)
-        records["trace"] = store.file_record(results_dir, rel, len(tr))
-    rel = f"metrics/experiment={task.experiment}/{task.file}"
-    store.write_table(store.rows_table(result.rows, meta), store.Path(results_dir) / rel)
-    metrics = store.file_record(results_dir, rel, len(result.rows))
+    for kind in ("cases", "trace", "metrics"):
+        if kind in files:
+            store.write_bytes(files[kind].data, root / files[kind].rel)
+            records[kind] = files[kind].record()
+    metrics = records.pop("metrics")
     return {"rows": metrics["rows"], "sha256": metrics["sha256"], **records}
 
 
@@ -242,6 +216,8 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
         set_aside_unlisted(cfg.results_dir, experiment, done, tasks)
         return StageSummary(experiment, len(tasks), 0, len(tasks), 0, time.perf_counter() - t0, str(root))
     progress = _Progress(experiment, len(todo), worlds, quiet)
+    # each task's files are encoded where it runs, with this run's provenance (run.encode)
+    todo = [dataclasses.replace(t, provenance=prov) for t in todo]
     by_id = {t.task_id: t for t in todo}
     with phases.phase("manifest"):
         store.save_manifest(cfg.results_dir, experiment, manifest)

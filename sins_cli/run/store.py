@@ -34,6 +34,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -210,9 +211,56 @@ def rows_table(rows: pd.DataFrame, metadata: dict) -> pa.Table:
     else:
         table = pa.Table.from_arrays([pa.array(rows[f.name].to_numpy(), type=f.type, from_pandas=True) for f in schema],
                                      schema=schema)
+    return with_metadata(table, metadata)
+
+
+def _layout(value) -> str:
+    """What decides a column's Arrow type: a numpy array's dtype, else the Python type of a scalar or list."""
+    if isinstance(value, np.ndarray):
+        return str(value.dtype)
+    if isinstance(value, list):
+        return "list:" + (type(value[0]).__name__ if value else "")
+    return type(value).__name__
+
+
+def columns_table(columns: dict, n: int) -> pa.Table:
+    """``n`` rows given as columns in order (numpy arrays, lists, or scalars repeated in every row) as
+    the Arrow table ``pa.Table.from_pandas(pd.DataFrame(columns), preserve_index=False)`` gives, pandas'
+    metadata included, without building the frame: the first of each layout goes through pandas, the
+    next reuse its schema and convert column by column (``rows_table``'s fast path)."""
+    key = ("columns", *((str(c), _layout(v)) for c, v in columns.items()))
+    schema = _SCHEMAS.get(key)
+    if schema is None:
+        table = _pandas_table(pd.DataFrame({c: (v if isinstance(v, (np.ndarray, list)) else [v] * n)
+                                            for c, v in columns.items()}))
+        _SCHEMAS.setdefault(key, table.schema)
+        return table
+    arrays = []
+    for f in schema:
+        v = columns[f.name]
+        if not isinstance(v, (np.ndarray, list)):
+            v = np.full(n, v) if isinstance(v, (int, float, np.integer, np.floating)) else [v] * n
+        arrays.append(pa.array(v, type=f.type, from_pandas=True))
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def with_metadata(table: pa.Table, metadata: dict) -> pa.Table:
+    """``table`` with ``metadata`` under the schema key ``sins`` (as ``rows_table`` adds it)."""
     md = dict(table.schema.metadata or {})
     md[b"sins"] = json.dumps(metadata, sort_keys=True, default=str).encode()
     return table.replace_schema_metadata(md)
+
+
+def parquet_bytes(table: pa.Table) -> bytes:
+    """The bytes ``pq.write_table(table, path)`` writes."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
+
+
+def write_bytes(data: bytes, path: Path) -> None:
+    """Encoded bytes (``parquet_bytes``) written atomically (``atomic_write_bytes``)."""
+    atomic_write_bytes(Path(path), lambda tmp: tmp.write_bytes(data))
 
 
 def _read_table(path: Path) -> pd.DataFrame:

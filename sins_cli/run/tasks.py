@@ -50,6 +50,9 @@ class Task:
     # the contents of input files (a world file, an initial case library), read once by the
     # planner so that workers on other machines need no shared disk
     inputs: dict = field(default_factory=dict)
+    # what its files record of the run (``store.provenance``), set by the stage that runs it: then its
+    # files come back encoded (``run.encode``) in place of its rows, library and traces
+    provenance: dict | None = None
 
     @property
     def task_id(self) -> str:
@@ -67,11 +70,18 @@ class Task:
 @dataclass
 class TaskResult:
     task_id: str
-    rows: pd.DataFrame
+    table: object         # its rows: a pyarrow Table (or a pandas DataFrame); ``rows`` gives the frame
     library: dict | None
     traces: dict
     wall_s: float
     phases: dict = field(default_factory=dict)  # seconds per phase in the process that ran it (run.phases)
+    # its files, encoded where it ran (``sins_cli.run.encode``): kind -> EncodedFile; then table, library
+    # and traces are dropped (they are in the files)
+    files: dict = field(default_factory=dict)
+
+    @property
+    def rows(self) -> pd.DataFrame:
+        return self.table if isinstance(self.table, pd.DataFrame) else self.table.to_pandas()
 
 
 def _point_name(settings: dict) -> str:
@@ -339,9 +349,18 @@ _WARM_UP_SETTINGS = {
 
 def run_task(task: Task) -> TaskResult:
     """Run one task: its system through its world sequence, one replication (a timing task: every
-    system of its experiment, ``sins_cli.run.timing``). Its phases' seconds come back with it."""
-    with collecting() as sums, phase("task_other"):
-        result = _run_task(task)
+    system of its experiment, ``sins_cli.run.timing``). Its phases' seconds come back with it. A task
+    with its ``provenance`` returns its files encoded (``run.encode``) in place of its rows, library
+    and traces."""
+    with collecting() as sums:
+        with phase("task_other"):
+            result = _run_task(task)
+        if task.provenance is not None:
+            from sins_cli.run.encode import encode_files
+
+            with phase("encode"):
+                result.files = encode_files(task, result, task.provenance)
+            result.table, result.library, result.traces = None, None, {}
     result.phases = sums.as_dict()
     return result
 
@@ -379,14 +398,14 @@ def _run_task(task: Task) -> TaskResult:
                                            task.point, library=library, trace_worlds=task.trace_worlds,
                                            world_override=world_override, suite=inputs.get("suite"))
     with phase("rows"):
-        df = pd.DataFrame(columns)
+        from sins_cli.run.store import columns_table
+
         kind = kind_of(settings["system"]["kind"])
-        df.insert(0, "point", task.point)
-        df.insert(1, "sequence", task.sequence)
-        df.insert(2, "config_hash", task.config_hash)
-        df.insert(3, "replication", task.replication)
-        df["max_cases"] = int(sins["max_cases"]) if kind.case_library else 0
-        df["max_size"] = int(sins["max_size"]) if kind.case_library else 0
-        df["control_interval"] = kind.interval(settings)
+        n = len(columns["world_index"])
+        table = columns_table({"point": task.point, "sequence": task.sequence, "config_hash": task.config_hash,
+                               "replication": int(task.replication), **columns,
+                               "max_cases": int(sins["max_cases"]) if kind.case_library else 0,
+                               "max_size": int(sins["max_size"]) if kind.case_library else 0,
+                               "control_interval": int(kind.interval(settings))}, n)
     lib_arrays = library_arrays(lib) if kind.case_library else None
-    return TaskResult(task.task_id, df, lib_arrays, traces, time.perf_counter() - t0)
+    return TaskResult(task.task_id, table, lib_arrays, traces, time.perf_counter() - t0)
