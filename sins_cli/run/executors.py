@@ -172,6 +172,35 @@ def _local_pool(n: int, needed: set):
     return _SHARED["pool"][1], False
 
 
+def run_batch(tasks: list[Task]) -> list[TaskResult]:
+    """Tasks one after the other in one worker (``batches``)."""
+    return [run_task(t) for t in tasks]
+
+
+# a local pool's jobs per worker, at least, when tasks that share their worlds are batched
+JOBS_PER_WORKER = 4
+
+
+def batches(tasks: list[Task], workers: int) -> list[list[Task]]:
+    """The tasks as jobs for ``workers`` workers: the tasks that see the same worlds (one world seed
+    stream, sequence and replication: the systems and grid points of a sequence) go to one worker
+    together, so it generates those worlds and computes their shortest paths once (``packed``'s cache)
+    for all of them; a group is cut into smaller jobs when there would be fewer than
+    ``JOBS_PER_WORKER`` jobs per worker. Tasks are self-contained, so the jobs change no result."""
+    groups: dict = {}
+    for t in tasks:
+        groups.setdefault((t.stream, t.sequence, t.replication), []).append(t)
+    size = max(1, -(-len(tasks) // (JOBS_PER_WORKER * max(1, workers))))
+    jobs = [group[i:i + size] for group in groups.values() for i in range(0, len(group), size)]
+    # the longest first (a denser world takes longer), so the last jobs are short and no worker waits long
+    return sorted(jobs, key=lambda job: -sum(_cost(t) for t in job))
+
+
+def _cost(task: Task) -> float:
+    """A rough relative cost of a task: its worlds, a dense one counting more."""
+    return sum(int(s["worlds"]) * (0.2 + float(s["clutter"])) for s in task.segments)
+
+
 def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
     """The tasks on a local pool. Its workers' time that no task used (spawning and warming them up, the
     results' way back, waiting for work or for the last task) is phase ``workers_idle``: the workers
@@ -187,26 +216,26 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
     needed = {g for t in tasks for g in task_groups(t.settings)}
     pool, own = _local_pool(n, needed)
     pending = set()
-    queue = list(tasks)
+    queue = batches(tasks, n)
     # workers are spawned by the first submissions: they inherit an ignored SIGINT (through
     # their imports too), so Ctrl-C interrupts only this process, which shuts the pool down
     old_handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         while queue and len(pending) < 2 * n:
-            pending.add(pool.submit(run_task, queue.pop(0)))
+            pending.add(pool.submit(run_batch, queue.pop(0)))
     finally:
         signal.signal(signal.SIGINT, old_handler)
     finished = False
     try:
-        # keep a bounded number of tasks in flight so an interrupt leaves little half-done
+        # keep a bounded number of jobs in flight so an interrupt leaves little half-done
         while queue or pending:
             while queue and len(pending) < 2 * n:
-                pending.add(pool.submit(run_task, queue.pop(0)))
+                pending.add(pool.submit(run_batch, queue.pop(0)))
             done, pending = wait_some(pending)
             for fut in done:
-                result = fut.result()
-                busy += sum(result.phases.values())
-                yield result
+                for result in fut.result():
+                    busy += sum(result.phases.values())
+                    yield result
         finished = True
         phases.current().add("workers_idle", max(0.0, n * (time.perf_counter() - t0) - busy))
     finally:
