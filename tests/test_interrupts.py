@@ -30,10 +30,13 @@ def _interrupt(tmp_path, executor, group: bool, seed: int):
     while tasks_done(results) < 1 and proc.poll() is None and time.perf_counter() - t0 < 60:
         time.sleep(0.005)
     time.sleep(rng.uniform(0.0, 0.3))
-    if group:
-        os.killpg(proc.pid, signal.SIGINT)
-    else:
-        proc.send_signal(signal.SIGINT)
+    try:
+        if group:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGINT)
+    except ProcessLookupError:  # it had ended already (a fast run): the skip below says so
+        pass
     out, err = proc.communicate(timeout=120)
     if proc.returncode == 0:
         # the disposition of SIGINT this process passes to its children: SIG_IGN here would mean the run

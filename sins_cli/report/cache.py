@@ -29,7 +29,7 @@ from pathlib import Path
 
 from sins_cli.model.files import write_text
 from sins_cli.report.results import missing_line, safe_name
-from sins_cli.run.store import MANIFEST, StoreError, experiment_dir, load_manifest, warn
+from sins_cli.run.store import MANIFEST, StoreError, experiment_dir, load_manifest, load_stamps, unchanged, warn
 
 CACHE_DIR = ".report-cache"
 FORMAT = 1  # the record's layout; a new one makes every old record a miss
@@ -89,6 +89,7 @@ def store_inputs(results_dir, experiments) -> tuple[dict, dict] | None:
         except StoreError:
             return None
         there = (experiment_dir(results_dir, e) / MANIFEST).is_file()
+        stamps = load_stamps(results_dir, e)
         h = hashlib.sha256(json.dumps([there, manifest], sort_keys=True, default=str).encode())
         for task_id, entry in sorted(manifest["tasks"].items()):
             records = [(f"metrics/experiment={e}/{entry['file']}", entry)]
@@ -96,7 +97,7 @@ def store_inputs(results_dir, experiments) -> tuple[dict, dict] | None:
                 records.append((entry["trace"]["file"], entry["trace"]))
             for rel, record in records:
                 want = record.get("sha256")
-                if want is None or _sha256_file(root / rel) != want:
+                if want is None or not (unchanged(root / rel, record, stamps, rel) or _sha256_file(root / rel) == want):
                     return None
                 h.update(f"{rel}\0{want}\0".encode())
         digests[e] = h.hexdigest()

@@ -84,10 +84,11 @@ MANIFEST_INTERVAL_S = 1.0
 WRITERS = 3
 
 
-def _write_result(cfg, task, result, prov) -> dict:
+def _write_result(cfg, task, result, prov, stamps: dict) -> dict:
     """Write one task's case library, trace and rows (the rows last: their file marks the task done), as
     the worker encoded them (``run.encode``; here when it did not); returns what its manifest entry
-    records of them (rows and sha256 of each, ``store.file_record``)."""
+    records of them (rows and sha256 of each, ``store.file_record``); each file's stamp goes to ``stamps``
+    (D89)."""
     files = result.files or encode_files(task, result, prov)
     root = store.Path(cfg.results_dir)
     records = {}
@@ -95,6 +96,7 @@ def _write_result(cfg, task, result, prov) -> dict:
         if kind in files:
             store.write_bytes(files[kind].data, root / files[kind].rel)
             records[kind] = files[kind].record()
+            stamps[files[kind].rel] = [files[kind].sha256, *store.stamp(root / files[kind].rel)]
     metrics = records.pop("metrics")
     return {"rows": metrics["rows"], "sha256": metrics["sha256"], **records}
 
@@ -187,6 +189,7 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
     store.check_writable(cfg.results_dir)
     with phases.phase("manifest"):
         manifest = store.load_manifest(cfg.results_dir, experiment)
+        stamps = store.load_stamps(cfg.results_dir, experiment)
     old_prov = manifest.get("provenance")
     as_read = _without_provenance(manifest)
     prov = store.provenance(settings_of(cfg), int(cfg.seed))
@@ -203,7 +206,7 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
         for t in tasks:
             entry = done.get(t.task_id)
             if (entry is not None and not cfg.overwrite and entry["config_hash"] == t.config_hash
-                    and not store.verify_entry(cfg.results_dir, experiment, entry, _expected_files(t))):
+                    and not store.verify_entry(cfg.results_dir, experiment, entry, _expected_files(t), stamps)):
                 del done[t.task_id]
     todo = [t for t in tasks if cfg.overwrite or done.get(t.task_id, {}).get("config_hash") != t.config_hash]
     worlds = sum(t.n_worlds for t in todo)
@@ -220,7 +223,7 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
     todo = [dataclasses.replace(t, provenance=prov) for t in todo]
     by_id = {t.task_id: t for t in todo}
     with phases.phase("manifest"):
-        store.save_manifest(cfg.results_dir, experiment, manifest)
+        store.save_manifest(cfg.results_dir, experiment, manifest, stamps)
         set_aside_unlisted(cfg.results_dir, experiment, done, tasks)  # once the manifest no longer lists them
     state = {"unsaved": False, "saved_at": -MANIFEST_INTERVAL_S}
 
@@ -232,7 +235,7 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
         state["unsaved"] = True
         if time.perf_counter() - state["saved_at"] >= MANIFEST_INTERVAL_S:
             with phases.phase("manifest"):
-                store.save_manifest(cfg.results_dir, experiment, manifest)
+                store.save_manifest(cfg.results_dir, experiment, manifest, stamps)
             state["unsaved"], state["saved_at"] = False, time.perf_counter()
         else:  # until the next rewrite, the entry is in the journal: a crash loses no finished task
             with phases.phase("journal"):
@@ -260,7 +263,7 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
                 task = by_id[result.task_id]
                 sums.merge(result.phases)  # the task's, in the process that ran it
                 writing[writers.submit(phases.run_in, sums, "write", _write_result, cfg, task, result,
-                                       prov)] = (task, result.wall_s, order)
+                                       prov, stamps)] = (task, result.wall_s, order)
                 harvest(block=len(writing) >= 2 * WRITERS)
                 stop_point()
             while writing:
@@ -280,13 +283,13 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
                 state["unsaved"] = True
         if state["unsaved"]:
             with contextlib.suppress(OSError):
-                store.save_manifest(cfg.results_dir, experiment, manifest)
+                store.save_manifest(cfg.results_dir, experiment, manifest, stamps)
         raise
     finally:
         writers.shutdown(wait=True)
         progress.close()
     if state["unsaved"]:
         with phases.phase("manifest"):
-            store.save_manifest(cfg.results_dir, experiment, manifest)
+            store.save_manifest(cfg.results_dir, experiment, manifest, stamps)
     return StageSummary(experiment, len(tasks), len(todo), len(tasks) - len(todo), worlds,
                         time.perf_counter() - t0, str(store.experiment_dir(cfg.results_dir, experiment)))

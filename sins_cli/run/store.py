@@ -184,8 +184,13 @@ def _well_formed(entry) -> bool:
                     for k in ("trace", "cases") if k in entry))
 
 
-def save_manifest(results_dir: str | Path, experiment: str, manifest: dict) -> None:
-    """Write the manifest atomically; it now holds the journal's entries, so the journal is emptied."""
+def save_manifest(results_dir: str | Path, experiment: str, manifest: dict, stamps: dict | None = None) -> None:
+    """Write the manifest atomically; it now holds the journal's entries, so the journal is emptied. With
+    ``stamps`` (``load_stamps``), those of the files it lists are written first, beside it."""
+    if stamps is not None:
+        listed = {rel for e in manifest["tasks"].values() for _k, rel, _r in entry_files(experiment, e)}
+        write_json({rel: v for rel, v in sorted(stamps.copy().items()) if rel in listed},  # copy: writers add
+                   experiment_dir(results_dir, experiment) / STAMPS)
     write_json(manifest, experiment_dir(results_dir, experiment) / MANIFEST)
     journal.clear(experiment_dir(results_dir, experiment))
 
@@ -287,6 +292,39 @@ def file_record(results_dir: str | Path, rel: str, rows: int) -> dict:
     return {"file": rel, "rows": int(rows), "sha256": digest((Path(results_dir) / rel).read_bytes())}
 
 
+def stamp(path: Path) -> list:
+    """What identifies a file's present version without reading it: [size, mtime_ns, ctime_ns, inode]. Any
+    write to it, a rename over it or a change of its times gives another (the ctime cannot be set back)."""
+    st = os.stat(path)
+    return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
+
+
+STAMPS = "_stamps.json"
+
+
+def load_stamps(results_dir: str | Path, experiment: str) -> dict:
+    """path relative to results_dir -> [sha256, *stamp] of the experiment's files as its stage wrote them
+    (``save_manifest``); {} when there is no such file or it cannot be read (then every file is hashed)."""
+    try:
+        data = json.loads((experiment_dir(results_dir, experiment) / STAMPS).read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def unchanged(path: Path, record: dict, stamps: dict | None, rel: str) -> bool:
+    """Whether ``path`` (``rel``) is still the very file its stage wrote with the sha256 its manifest
+    ``record`` has (``stamps``): then its bytes are the ones that digest was taken of, and they need not
+    be read to know it (D89)."""
+    got = (stamps or {}).get(rel)
+    if not isinstance(got, list) or len(got) != 5 or record.get("sha256") is None or got[0] != record["sha256"]:
+        return False
+    try:
+        return stamp(path) == got[1:]
+    except OSError:
+        return False
+
+
 def warn(line: str) -> None:
     """One ``warning:`` line on stderr."""
     print(line, file=sys.stderr, flush=True)
@@ -333,7 +371,7 @@ def _metadata_of(schema, kind: str) -> dict | None:
 
 
 def check_file(path: Path, record: dict, config_hash: str, kind: str, columns: dict | None = None,
-               table: bool = False):
+               table: bool = False, stamps: dict | None = None, rel: str = ""):
     """``path`` checked against its manifest ``record``; raises Unverified. Returns its table with ``table``.
 
     A recorded sha256 must match the file's bytes (read once): then, unless its table is wanted, nothing more
@@ -341,6 +379,8 @@ def check_file(path: Path, record: dict, config_hash: str, kind: str, columns: d
     is checked: readable Parquet, the recorded row count, the config hash in its metadata (older traces have
     none) and the ``columns`` given (name -> the value of every row).
     """
+    if not table and unchanged(path, record, stamps, rel):  # the file its stage wrote, not touched since (D89)
+        return None
     try:
         data = path.read_bytes()
     except FileNotFoundError:
@@ -379,7 +419,8 @@ def entry_files(experiment: str, entry: dict) -> list:
     return out + [(k, entry[k]["file"], entry[k]) for k in ("trace", "cases") if k in entry]
 
 
-def verify_entry(results_dir: str | Path, experiment: str, entry: dict, expected: dict | None = None) -> bool:
+def verify_entry(results_dir: str | Path, experiment: str, entry: dict, expected: dict | None = None,
+                 stamps: dict | None = None) -> bool:
     """On resume: whether every file of a finished task matches its manifest ``entry``; the files that do
     not are quarantined (one line each) and the task must run again.
 
@@ -394,7 +435,7 @@ def verify_entry(results_dir: str | Path, experiment: str, entry: dict, expected
     ok = True
     for kind, rel, record in files:
         try:
-            check_file(root / rel, record, entry["config_hash"], kind)
+            check_file(root / rel, record, entry["config_hash"], kind, stamps=stamps, rel=rel)
         except Unverified as exc:
             quarantine(results_dir, rel, str(exc), "its task runs again")
             ok = False
