@@ -54,7 +54,9 @@ def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr
         check_writable(cfg.reports_dir, "reports_dir")
     if not q:
         log(est.line())  # the first line of a run that goes ahead
-    for line in clutter_warnings(plans):
+    if planned.warnings is None:  # a cached plan has them (a sample world of each clutter, D85)
+        planned.warnings = clutter_warnings(plans)
+    for line in planned.warnings:
         log(line)
     with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
         outcome = _run_locked(cfg, plans, planned.stage_cfgs, overrides, suffix, staged, single, q, log)

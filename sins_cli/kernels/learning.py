@@ -16,12 +16,8 @@ from sins_cli.kernels.perception import N_INPUTS, N_OUTPUTS, N_VALUES, history_r
 from sins_cli.kernels.retrieval import update_match_stats
 from sins_cli.kernels.rng import next_uniform
 
-RHO_TEXT = 0
-RHO_LITERAL = 1
-WEIGHTS_PRINTED = 0
-WEIGHTS_RECENCY = 1
-ALIGN_NEXT = 0
-ALIGN_PRINTED = 1
+from sins_cli.kernels.codes import (ALIGN_NEXT, ALIGN_PRINTED, RHO_LITERAL, RHO_TEXT,  # noqa: F401
+                                    WEIGHTS_PRINTED, WEIGHTS_RECENCY)
 
 
 @njit(cache=True, _nrt=False)

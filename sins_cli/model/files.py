@@ -69,6 +69,11 @@ def write_table(table: pa.Table, path: Path) -> None:
     atomic_write_bytes(path, lambda tmp: pq.write_table(table, tmp))
 
 
+def write_bytes(data: bytes, path: Path) -> None:
+    """Bytes (a file encoded elsewhere, ``run.tables.parquet_bytes``) written atomically (``atomic_write_bytes``)."""
+    atomic_write_bytes(Path(path), lambda tmp: tmp.write_bytes(data))
+
+
 def write_json(data, path: Path) -> None:
     atomic_write_bytes(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, sort_keys=True, default=str)))
 

@@ -2,7 +2,7 @@
 association's values (section 2.4.1), and the config words for the kernels'
 switches (section 3, ``docs/decisions.md``)."""
 
-from sins_cli.kernels import learning as _L
+from sins_cli.kernels import codes as _L
 
 # the four schema parameters, in the kernels' order (section 2.2)
 PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")

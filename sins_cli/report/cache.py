@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 
 from sins_cli.model.files import write_text
-from sins_cli.report.results import missing_line, safe_name
+from sins_cli.report.lines import missing_line, safe_name
 from sins_cli.run.store import MANIFEST, StoreError, experiment_dir, load_manifest, load_stamps, unchanged, warn
 
 CACHE_DIR = ".report-cache"

@@ -19,7 +19,8 @@ import pandas as pd
 
 from sins_cli.analysis.worlds import SINS_POINT, sins_points
 from sins_cli.model.files import write_text
-from sins_cli.run.store import StoreError, missing_tasks, read_verified, warn
+from sins_cli.report.lines import missing_line, safe_name  # noqa: F401  (public here too)
+from sins_cli.run.store import StoreError, missing_tasks, read_verified, warn  # noqa: F401
 
 ROLES = ("set1", "set2", "set3", "set4", "set1_twin", "timing")  # timing: the CPU times C10 reads (D65)
 PAPER_SYSTEMS = ("static15", "static50", "staticH", "random", "sins")
@@ -76,15 +77,6 @@ def load_results(results_dir, experiments) -> Results:
     return res
 
 
-def missing_line(experiment: str, manifest: dict) -> str | None:
-    """The warning naming the planned tasks a manifest from ``read_verified`` lacks; None if it lacks none."""
-    missing, planned = missing_tasks(manifest)
-    if not missing:
-        return None
-    shown = ", ".join(missing[:3]) + (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
-    return f"warning: {experiment}: {len(missing)} of {planned} tasks missing ({shown}); the report shows what is there"
-
-
 def open_report(results_dir, experiments, reports_dir, name) -> tuple[Results, Path, Path, Path]:
     """A report's results and its directories: (results, reports/<name>, its figures/, its tables/)."""
     res = load_results(results_dir, experiments)
@@ -114,10 +106,6 @@ def point_key(point: str):
 
 def sorted_points(df: pd.DataFrame) -> list:
     return sorted(df["point"].unique(), key=point_key) if len(df) else []
-
-
-def safe_name(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(name)).strip("_") or "x"
 
 
 def set1_systems(df: pd.DataFrame) -> dict:

@@ -11,9 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from sins_cli.run import store
+from sins_cli.run.tables import columns_table, parquet_bytes  # noqa: F401  (columns_table: the rows' table)
 
 # the trace file's columns after (point, replication, world_index, step): a trace's first six
 TRACE_NAMES = ("x", "y", "obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
@@ -32,13 +32,15 @@ class EncodedFile:
 
 
 def _encoded(rel: str, table, rows: int) -> EncodedFile:
-    data = store.parquet_bytes(table)
+    data = parquet_bytes(table)
     return EncodedFile(rel, data, int(rows), store.digest(data))
 
 
 def encode_files(task, result, provenance: dict) -> dict:
     """kind -> EncodedFile of every file the task writes: its case library (``cases``, when it has one and
     saves it), its trace (``trace``) and its rows (``metrics``, last: its file marks the task done)."""
+    import pandas as pd
+
     from sins_cli.model.library import library_of_arrays, library_table
 
     out = {}

@@ -19,7 +19,6 @@ from pathlib import Path
 
 from sins_cli.config import ConfigError, compose_config, parse_address, parse_override
 from sins_cli.model.kinds import kind_of
-from sins_cli.model.simulate import world_at
 from sins_cli.run.executors import ExecutorError
 from sins_cli.run.store import StoreError, load_manifest
 from sins_cli.run.tasks import Task, plan_tasks
@@ -310,6 +309,8 @@ def clutter_warnings(plans: list[Plan]) -> list[str]:
                 if key in seen or key[0] <= 0:
                     continue
                 seen.add(key)
+                from sins_cli.model.simulate import world_at
+
                 _ws, world = world_at(t.settings, t.stream, t.sequence, 0, 0, key[0])
                 if world.achieved_clutter < SAMPLE_CLUTTER_SHARE * key[0]:
                     lines.append(f"warning: clutter {key[0]} (sequence {t.sequence!r} of {t.experiment}) is beyond "

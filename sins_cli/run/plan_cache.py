@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 CACHE = ".plan-cache"
-FORMAT = 1
+FORMAT = 2  # 2: with the plan's warnings
 KEEP = 32                 # entries kept per results_dir (the oldest go first)
 RACY_S = 2.0              # an input file changed this recently is not trusted by size and mtime alone
 # the source files planning runs (relative to the sins_cli package): an edit of any plans afresh
 SOURCES = ("__init__.py", "config/*.py", "model/*.py", "run/plan.py", "run/plan_cache.py", "run/tasks.py",
-           "run/timing.py")
+           "run/timing.py", "kernels/worldgen.py")
 STATS = {"hits": 0, "misses": 0}  # this process's lookups (tests and the bench read them)
 
 
@@ -46,6 +46,8 @@ class CachedPlan:
     key: str | None = None
     hit: bool = False
     inputs: list = field(default_factory=list)
+    # the plan's warning lines (``plan.clutter_warnings``: a sample world of each clutter), once made
+    warnings: list | None = None
 
 
 def _sha(data: bytes) -> str:
@@ -239,11 +241,12 @@ def load(overrides: list[str], suffix: str = "") -> CachedPlan | None:
         if input_state([tuple(p) for p in entry["input_paths"]]) != entry["inputs"]:
             raise ValueError("an input file changed")
         cfg, plans, stage_cfgs = _decode(entry["plan"])
+        warnings = [str(line) for line in entry["warnings"]]
     except Exception:  # noqa: BLE001 - missing, corrupt, stale or unreadable: plan afresh
         STATS["misses"] += 1
         return CachedPlan(None, [], [], key=key)
     STATS["hits"] += 1
-    return CachedPlan(cfg, plans, stage_cfgs, key=key, hit=True)
+    return CachedPlan(cfg, plans, stage_cfgs, key=key, hit=True, warnings=warnings)
 
 
 def save(planned: CachedPlan, overrides: list[str]) -> bool:
@@ -256,7 +259,8 @@ def save(planned: CachedPlan, overrides: list[str]) -> bool:
 
     from sins_cli.model.files import atomic_write_bytes
 
-    if planned.hit or planned.key is None or str(planned.cfg.results_dir) != results_dir_of(overrides):
+    if (planned.hit or planned.key is None or planned.warnings is None
+            or str(planned.cfg.results_dir) != results_dir_of(overrides)):
         return False
     try:
         cfg_data = OmegaConf.to_container(planned.cfg, resolve=True)
@@ -267,7 +271,8 @@ def save(planned: CachedPlan, overrides: list[str]) -> bool:
         state = input_state(paths)
         if any(time.time_ns() - s[2] < RACY_S * 1e9 for s in state):
             return False
-        entry = {"format": FORMAT, "key": planned.key, "input_paths": paths, "inputs": state, "plan": body}
+        entry = {"format": FORMAT, "key": planned.key, "input_paths": paths, "inputs": state, "plan": body,
+                 "warnings": list(planned.warnings)}
         text = json.dumps(entry, sort_keys=True, allow_nan=False)
         if "${" in text or json.loads(text)["plan"] != body:
             return False  # something JSON would change, or OmegaConf would read as an interpolation

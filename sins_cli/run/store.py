@@ -33,17 +33,20 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from sins_cli.model.files import atomic_write_bytes, fsync_path, write_bytes, write_json, write_table  # noqa: F401
 from sins_cli.run import journal
-from sins_cli.model.files import atomic_write_bytes, fsync_path, write_json, write_table  # noqa: F401
+from sins_cli.run.stamps import STAMPS, stamp, unchanged  # noqa: F401  (the store's, D89)
+from sins_cli.run.tables import PARTITION_COLUMNS, pandas_table, rows_table, with_metadata  # noqa: F401
+
+if TYPE_CHECKING:  # pandas is imported where it is used: a run with nothing to do needs none
+    import pandas as pd
 
 MANIFEST = "_manifest.json"
-PARTITION_COLUMNS = ("experiment", "system")
 QUARANTINE = ".quarantine"
 
 
@@ -195,79 +198,6 @@ def save_manifest(results_dir: str | Path, experiment: str, manifest: dict, stam
     journal.clear(experiment_dir(results_dir, experiment))
 
 
-# the schema (with pandas' metadata) ``pa.Table.from_pandas`` gives a frame of these columns and dtypes
-_SCHEMAS: dict = {}
-
-
-def _pandas_table(rows: pd.DataFrame) -> pa.Table:
-    return pa.Table.from_pandas(rows.drop(columns=[c for c in PARTITION_COLUMNS if c in rows.columns]),
-                                preserve_index=False)
-
-
-def rows_table(rows: pd.DataFrame, metadata: dict) -> pa.Table:
-    """A result frame as an Arrow table (``pa.Table.from_pandas``, no index) with ``metadata``
-    under the schema key ``sins``. The first frame of each column layout goes through pandas;
-    the next ones reuse its schema and convert column by column (the same table, much faster)."""
-    key = tuple((str(c), str(t)) for c, t in rows.dtypes.items() if c not in PARTITION_COLUMNS)
-    schema = _SCHEMAS.get(key)
-    if schema is None or not isinstance(rows.index, pd.RangeIndex):
-        table = _pandas_table(rows)
-        _SCHEMAS.setdefault(key, table.schema)
-    else:
-        table = pa.Table.from_arrays([pa.array(rows[f.name].to_numpy(), type=f.type, from_pandas=True) for f in schema],
-                                     schema=schema)
-    return with_metadata(table, metadata)
-
-
-def _layout(value) -> str:
-    """What decides a column's Arrow type: a numpy array's dtype, else the Python type of a scalar or list."""
-    if isinstance(value, np.ndarray):
-        return str(value.dtype)
-    if isinstance(value, list):
-        return "list:" + (type(value[0]).__name__ if value else "")
-    return type(value).__name__
-
-
-def columns_table(columns: dict, n: int) -> pa.Table:
-    """``n`` rows given as columns in order (numpy arrays, lists, or scalars repeated in every row) as
-    the Arrow table ``pa.Table.from_pandas(pd.DataFrame(columns), preserve_index=False)`` gives, pandas'
-    metadata included, without building the frame: the first of each layout goes through pandas, the
-    next reuse its schema and convert column by column (``rows_table``'s fast path)."""
-    key = ("columns", *((str(c), _layout(v)) for c, v in columns.items()))
-    schema = _SCHEMAS.get(key)
-    if schema is None:
-        table = _pandas_table(pd.DataFrame({c: (v if isinstance(v, (np.ndarray, list)) else [v] * n)
-                                            for c, v in columns.items()}))
-        _SCHEMAS.setdefault(key, table.schema)
-        return table
-    arrays = []
-    for f in schema:
-        v = columns[f.name]
-        if not isinstance(v, (np.ndarray, list)):
-            v = np.full(n, v) if isinstance(v, (int, float, np.integer, np.floating)) else [v] * n
-        arrays.append(pa.array(v, type=f.type, from_pandas=True))
-    return pa.Table.from_arrays(arrays, schema=schema)
-
-
-def with_metadata(table: pa.Table, metadata: dict) -> pa.Table:
-    """``table`` with ``metadata`` under the schema key ``sins`` (as ``rows_table`` adds it)."""
-    md = dict(table.schema.metadata or {})
-    md[b"sins"] = json.dumps(metadata, sort_keys=True, default=str).encode()
-    return table.replace_schema_metadata(md)
-
-
-def parquet_bytes(table: pa.Table) -> bytes:
-    """The bytes ``pq.write_table(table, path)`` writes."""
-    sink = pa.BufferOutputStream()
-    pq.write_table(table, sink)
-    return sink.getvalue().to_pybytes()
-
-
-def write_bytes(data: bytes, path: Path) -> None:
-    """Encoded bytes (``parquet_bytes``) written atomically (``atomic_write_bytes``)."""
-    atomic_write_bytes(Path(path), lambda tmp: tmp.write_bytes(data))
-
-
 def _read_table(path: Path) -> pd.DataFrame:
     try:
         return pq.read_table(path).to_pandas()
@@ -292,16 +222,6 @@ def file_record(results_dir: str | Path, rel: str, rows: int) -> dict:
     return {"file": rel, "rows": int(rows), "sha256": digest((Path(results_dir) / rel).read_bytes())}
 
 
-def stamp(path: Path) -> list:
-    """What identifies a file's present version without reading it: [size, mtime_ns, ctime_ns, inode]. Any
-    write to it, a rename over it or a change of its times gives another (the ctime cannot be set back)."""
-    st = os.stat(path)
-    return [st.st_size, st.st_mtime_ns, st.st_ctime_ns, st.st_ino]
-
-
-STAMPS = "_stamps.json"
-
-
 def load_stamps(results_dir: str | Path, experiment: str) -> dict:
     """path relative to results_dir -> [sha256, *stamp] of the experiment's files as its stage wrote them
     (``save_manifest``); {} when there is no such file or it cannot be read (then every file is hashed)."""
@@ -310,19 +230,6 @@ def load_stamps(results_dir: str | Path, experiment: str) -> dict:
     except (OSError, ValueError):
         return {}
     return data if isinstance(data, dict) else {}
-
-
-def unchanged(path: Path, record: dict, stamps: dict | None, rel: str) -> bool:
-    """Whether ``path`` (``rel``) is still the very file its stage wrote with the sha256 its manifest
-    ``record`` has (``stamps``): then its bytes are the ones that digest was taken of, and they need not
-    be read to know it (D89)."""
-    got = (stamps or {}).get(rel)
-    if not isinstance(got, list) or len(got) != 5 or record.get("sha256") is None or got[0] != record["sha256"]:
-        return False
-    try:
-        return stamp(path) == got[1:]
-    except OSError:
-        return False
 
 
 def warn(line: str) -> None:
@@ -464,6 +371,8 @@ def read_verified(results_dir: str | Path, experiment: str) -> tuple[dict, pd.Da
 
     A file that is missing or does not match its entry is quarantined with one ``warning:`` line and its task
     left out (a run recomputes it). ``missing_tasks`` says which planned tasks are not there."""
+    import pandas as pd
+
     manifest = load_manifest(results_dir, experiment, drop_missing=False)
     runs, kept, systems = [], {}, []
     order = sorted(manifest["tasks"].items(), key=lambda kv: kv[1]["file"])
@@ -525,6 +434,8 @@ def read_trace(results_dir: str | Path, experiment: str, entry: dict) -> pd.Data
 def read_metrics(results_dir: str | Path, experiment: str, only_manifest: bool = True) -> pd.DataFrame:
     """All rows of one experiment: by default those of its manifest's tasks whose files verify
     (``read_verified``); with ``only_manifest=False`` every file of the directory, unchecked."""
+    import pandas as pd
+
     if only_manifest:
         return read_verified(results_dir, experiment)[1]
     root = experiment_dir(results_dir, experiment)

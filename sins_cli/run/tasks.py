@@ -17,13 +17,16 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from sins_cli.config import compose_config, config_hash, settings_of
 from sins_cli.model.kinds import kind_of, kinds
 from sins_cli.run.phases import collecting, phase, timed
+
+if TYPE_CHECKING:  # pandas is imported where it is used: a run with nothing to do needs none
+    import pandas as pd
 
 try:
     import fcntl
@@ -81,6 +84,8 @@ class TaskResult:
 
     @property
     def rows(self) -> pd.DataFrame:
+        import pandas as pd
+
         return self.table if isinstance(self.table, pd.DataFrame) else self.table.to_pandas()
 
 
@@ -398,7 +403,7 @@ def _run_task(task: Task) -> TaskResult:
                                            task.point, library=library, trace_worlds=task.trace_worlds,
                                            world_override=world_override, suite=inputs.get("suite"))
     with phase("rows"):
-        from sins_cli.run.store import columns_table
+        from sins_cli.run.encode import columns_table
 
         kind = kind_of(settings["system"]["kind"])
         n = len(columns["world_index"])
