@@ -11,7 +11,9 @@ control intervals per second (``sins_cli.run.env.env_rates``).
 ``phases_sets`` and ``phases_report`` say where a run's time goes (``sins_cli.run.phases``): the
 seconds of each phase of its stages, summed over the processes and threads where they happen (busy
 time: a pool's workers run at once), and of each section of its report; ``--quick`` times set 1 at
-one replication and its report, the full bench the paper at 10 replications.
+one replication and its report, the full bench the paper at 10 replications. ``scaling_*`` runs the sets
+alone (no report) at 1, 2 and 4 times the worlds, each in a fresh process: their time must grow linearly
+and the peak memory of the command's process and of its largest worker stay flat.
 The jit speedup compares the same small workload with numba
 disabled (``NUMBA_DISABLE_JIT=1``, in a subprocess). Compile time is measured in
 a subprocess with an empty kernel cache, apart from every run time: one process compiling every
@@ -155,6 +157,50 @@ def _wall(args: list[str], command: str = "run", env_extra: dict | None = None) 
     return time.perf_counter() - t0, res.stderr
 
 
+_STAGES_ONLY = """
+import json, resource, sys, time
+from sins_cli.run.executors import shared_pool
+from sins_cli.run.plan import plan_cached
+from sins_cli.run import stages
+planned = plan_cached(sys.argv[1:])
+t0 = time.perf_counter()
+walls = {}
+with shared_pool():
+    for stage, sov, tasks in planned.plans:
+        walls[stage] = stages.run_stage(stage, sov, quiet=True, tasks=tasks).wall_s
+wall = time.perf_counter() - t0
+rss = [resource.getrusage(who).ru_maxrss / 1024 for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+print(json.dumps({"wall_s": wall, "stages": walls, "rss_mb": rss}))
+"""
+
+
+def _scaling(extra: list[str], quick: bool) -> dict:
+    """The sets alone (no report) at 1, 2 and 4 times the worlds, each from an empty results directory in a
+    fresh process: their wall time (the stages') and the peak memory of the command's process and of its
+    largest worker [MB]. Linear time and flat memory: the 4x run takes 4x the 1x run's time (within 10%)."""
+    base = 100 if quick else 200
+    grid = ["experiment=set1", "replications=1"] if quick else ["replications=10"]
+    sets = ("set1",) if quick else ("set1", "set2", "set3", "set4")
+    out = {}
+    for factor in (1, 2, 4):
+        with tempfile.TemporaryDirectory() as tmp:
+            got = json.loads(_subprocess_json(_STAGES_ONLY, grid + [f"worlds={base * factor}", f"results_dir={tmp}/r",
+                                                                     f"reports_dir={tmp}/rep", *extra], {}))
+        out[f"scaling_sets_s_{factor}x"] = sum(got["stages"].get(name, 0.0) for name in sets)
+        out[f"scaling_rss_mb_main_{factor}x"], out[f"scaling_rss_mb_worker_{factor}x"] = got["rss_mb"]
+    out["scaling_time_ratio_4x_over_1x"] = out["scaling_sets_s_4x"] / max(1e-9, out["scaling_sets_s_1x"])
+    out["scaling_rss_ratio_4x_over_1x"] = (max(out["scaling_rss_mb_main_4x"], out["scaling_rss_mb_worker_4x"])
+                                           / max(1e-9, out["scaling_rss_mb_main_1x"], out["scaling_rss_mb_worker_1x"]))
+    return out
+
+
+def _kernel_cpu_s(results_dir: str, sets=("set1", "set2", "set3", "set4")) -> float:
+    """The navigation kernels' own time in the sets: the sum of ``time_ms`` of all their rows [s]."""
+    from sins_cli.run.store import read_metrics
+
+    return sum(float(read_metrics(results_dir, name)["time_ms"].sum()) for name in sets) / 1e3
+
+
 _STAGE_LINE = re.compile(r"^\[(?P<stage>[\w.-]+)\] \d+ tasks .*?, (?P<worlds>\d+) worlds run, (?P<s>[\d.]+) s ->", re.M)
 
 
@@ -169,14 +215,22 @@ def _pipeline(extra: list[str]) -> dict:
         cold, _ = _wall(grid + where + extra, env_extra={"NUMBA_CACHE_DIR": cache})
         where = [f"results_dir={tmp}/r", f"reports_dir={tmp}/rep"]
         warm, log = _wall(grid + where + extra)
-        stages = [m for m in _STAGE_LINE.finditer(log)]
+        stages = [m for m in _STAGE_LINE.finditer(log) if m["stage"] in ("set1", "set2", "set3", "set4")]
         sets_s = sum(float(m["s"]) for m in stages)
         worlds = sum(int(m["worlds"]) for m in stages)
+        kernel = _kernel_cpu_s(f"{tmp}/r")
         noop, _ = _wall(grid + where + extra)
         report, _ = _wall(where + extra, command="report")  # unchanged results: the report is reused (D53)
         rebuild, _ = _wall(where + extra + ["overwrite=true"], command="report")  # drawn again from the results
     out["paper_wall_s"] = warm
     out["paper_sets_s"] = sets_s
+    out["paper_kernel_cpu_s"] = kernel
+    from sins_cli.config import compose_config
+    from sins_cli.run.executors import _workers
+
+    cfg = compose_config(grid + extra)
+    workers = 1 if cfg.executor.name == "serial" else _workers(int(cfg.executor.get("workers") or 0))
+    out["paper_sets_wall_over_kernel_cpu_per_worker"] = sets_s / (kernel / workers) if kernel > 0 else 0.0
     out["paper_report_s"] = report
     out["paper_report_rebuild_s"] = rebuild
     out["rerun_noop_s"] = noop
@@ -275,11 +329,16 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     result.update(_phases(extra, quick))  # where a run's time goes, by phase
     if not quick:  # the pipeline: minutes (four runs of the paper's commands)
         result.update(_pipeline(extra))
+    result.update(_scaling(extra, quick))  # the sets at 1, 2 and 4 times the worlds
     targets = {"static_steps_per_s_15": (">=", 10e6), "static_steps_per_s_50": (">=", 2e6),
-               "sins_static_time_ratio_15": ("<=", 2.0), "sins_static_time_ratio_50": ("<=", 2.0)}
+               "sins_static_time_ratio_15": ("<=", 2.0), "sins_static_time_ratio_50": ("<=", 2.0),
+               "sets_wall_over_kernel_cpu_per_worker": ("<=", 1.4), "scaling_time_ratio_4x_over_1x": ("<=", 4.4),
+               "scaling_rss_ratio_4x_over_1x": ("<=", 1.1)}
     if not quick:  # the pipeline's targets hold for the whole paper (10 replications) on the 2-core machine
-        targets.update({"paper_wall_s": ("<=", 15.0), "paper_sets_s": ("<=", 10.0), "paper_report_s": ("<=", 4.0),
-                        "rerun_noop_s": ("<=", 3.0), "cold_extra_s": ("<=", 20.0), "robustness_s": ("<=", 600.0)})
+        targets.update({"paper_wall_s": ("<=", 12.0), "paper_sets_s": ("<=", 5.0), "paper_report_s": ("<=", 4.0),
+                        "paper_sets_wall_over_kernel_cpu_per_worker": ("<=", 1.4),
+                        "paper_report_rebuild_s": ("<=", 3.0), "rerun_noop_s": ("<=", 1.5),
+                        "cold_extra_s": ("<=", 20.0), "robustness_s": ("<=", 600.0)})
     table = Table(title="sins bench" + (" --quick" if quick else ""))
     for col in ("measure", "value", "target", "met"):
         table.add_column(col)

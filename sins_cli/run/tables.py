@@ -67,11 +67,11 @@ def columns_table(columns: dict, n: int) -> pa.Table:
     import pandas as pd
 
     key = ("columns", *((str(c), _layout(v)) for c, v in columns.items()))
-    schema = _SCHEMAS.get(key)
+    schema = SCHEMAS.get(key)
     if schema is None:
         table = pandas_table(pd.DataFrame({c: (v if isinstance(v, (np.ndarray, list)) else [v] * n)
                                             for c, v in columns.items()}))
-        _SCHEMAS.setdefault(key, table.schema)
+        SCHEMAS.setdefault(key, table.schema)
         return table
     arrays = []
     for f in schema:
