@@ -51,7 +51,8 @@ PEERS = ("lm", "lm_staticH", "bandit", "bandit_nocontext")
 # +1: higher is better
 DIRECTION = {"percent_solved": 1, "avg_steps": -1, "avg_distance": -1, "avg_actual_optimal": -1,
              "avg_virtual_collisions": -1, "avg_time_ms": -1, BARN: 1}
-TWINS = {"sins": "sins_twin"}  # a system -> its twin: the same system on its own random stream (a control)
+TWINS = {"sins": "sins_twin", "sins_plus": "sins_plus_twin"}  # a system -> its twin: the same system on its own
+# random stream (a control)
 # the twin's false-difference rate up to which the bootstrap's verdicts stand (else the t interval's, D52)
 TWIN_RATE_MAX = 0.10
 METHODS = ("bootstrap", "t")

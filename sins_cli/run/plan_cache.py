@@ -259,10 +259,13 @@ def save(planned: CachedPlan, overrides: list[str]) -> bool:
 
     from sins_cli.model.files import atomic_write_bytes
 
-    if (planned.hit or planned.key is None or planned.warnings is None
-            or str(planned.cfg.results_dir) != results_dir_of(overrides)):
+    if planned.hit or planned.key is None or str(planned.cfg.results_dir) != results_dir_of(overrides):
         return False
     try:
+        if planned.warnings is None:  # the run's log has them already; a caller that only planned has not
+            from sins_cli.run.plan import clutter_warnings
+
+            planned.warnings = clutter_warnings(planned.plans)
         cfg_data = OmegaConf.to_container(planned.cfg, resolve=True)
         stages = [(stage, sov, OmegaConf.to_container(scfg, resolve=True), tasks)
                   for (stage, sov, tasks), scfg in zip(planned.plans, planned.stage_cfgs)]
