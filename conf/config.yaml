@@ -171,6 +171,11 @@ claims:
   # percentile bootstrap, BCa and Student's t; or name one of percentile, bca, t
   interval: auto
 
+report:
+  # the figures' files: png always (the report shows it and its HTML embeds it); add svg for a
+  # vector copy beside each one (report.formats=[png,svg]), at about as much time again (D87)
+  formats: [png]
+
 # per-step traces (position and parameters) for these world indices, as Parquet
 trace:
   worlds: []

@@ -17,14 +17,15 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
         from sins_cli.analysis.estimators import EstimatorSettings
 
         settings = EstimatorSettings.of(cfg.estimators)
+        formats = tuple(cfg.report.formats)
         if kind == "peers":
             from sins_cli.report.peers import build_peers_report as builder
         else:
             from sins_cli.report.paper import build_report as builder
         if kind == "peers":
-            return builder(results_dir, experiments, name, reports_dir=reports_dir, settings=settings)
+            return builder(results_dir, experiments, name, reports_dir=reports_dir, settings=settings, formats=formats)
         return builder(results_dir, experiments, name, reports_dir=reports_dir, interval=str(cfg.claims.interval),
-                       settings=settings)
+                       settings=settings, formats=formats)
 
     from sins_cli.report.cache import cached_report  # rebuilt only when its inputs or outputs changed (D53)
     from sins_cli.run.phases import phase, wall
@@ -32,7 +33,8 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
     with wall("report"), phase("report.cache"):  # the report's sections are phases of their own (report.*)
         return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
                                  settings={"report": kind, "estimators": dict(cfg.estimators),
-                                           "claims": dict(cfg.claims), "robustness": _robustness_digest(cfg)},
+                                           "claims": dict(cfg.claims), "report_formats": list(cfg.report.formats),
+                                           "robustness": _robustness_digest(cfg)},
                                  fresh=bool(cfg.overwrite)))
 
 

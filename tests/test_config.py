@@ -132,6 +132,9 @@ def test_check_name_and_its_older_spelling():
     ("+systems.x={kind:sins,sins:{max_case:2}}", "systems.x.sins.max_case: unknown sins setting (did you mean "
                                                  "max_cases?)"),
     ("+systems.x={kind:random,goal_gain:1}", "systems.x.goal_gain: unknown key for a random system"),
+    ("report.formats=[png,pdf]", "report.formats[1]: must be one of png, svg, got 'pdf'"),
+    ("report.formats=[svg]", "report.formats: must list png (the report shows and embeds it), got ['svg']"),
+    ("report.formats=[]", "report.formats: must not be empty"),
 ])
 def test_messages_name_the_key_and_the_rule(override, message):
     with pytest.raises(ConfigError) as err:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sins_cli.report.document import Document, prose
-from sins_cli.report.figures import plt, save_figure
+from sins_cli.report.figures import FigureDir, plt, save_figure
 
 
 def test_markdown_blocks():
@@ -17,6 +17,22 @@ def test_markdown_blocks():
     doc.ul(["one", "two"])
     assert doc.markdown() == ("# Title\n\n## Claims\n\nOne **bold** paragraph.\n\n| system | steps |\n|---|---:|\n"
                               "| sins | 68.9 ± 1.2 |\n| a\\|b | 1 |\n\n(no results)\n\n- one\n- two\n")
+
+
+def _figure():
+    fig, ax = plt.subplots(figsize=(1, 1))
+    ax.plot([0, 1], [0, 1])
+    return fig
+
+
+def test_a_figure_is_written_in_the_formats_asked_and_an_old_svg_goes(tmp_path):
+    both = FigureDir(tmp_path, ["png", "svg"])
+    both.save(_figure(), "f")
+    assert (tmp_path / "f.png").read_bytes().startswith(b"\x89PNG") and b"<svg" in (tmp_path / "f.svg").read_bytes()
+    assert both.svg_link("f") == f"{tmp_path.name}/f.svg"
+    png = FigureDir(tmp_path)  # the config's default, report.formats=[png]
+    png.save(_figure(), "f")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"] and png.svg_link("f") is None
 
 
 def test_html_renders_tables_ids_and_embeds_figures(tmp_path):

@@ -46,11 +46,12 @@ def _claims():
 
 
 def test_forest_has_a_row_per_comparison_under_its_claim(tmp_path):
+    from sins_cli.report.figures import FigureDir
     from sins_cli.report.forest import fig_claims_forest, rows_of
 
     claims = _claims()
     assert [k for k, _ in rows_of(claims)] == ["claim", "comparison", "comparison", "claim"]
-    f = fig_claims_forest(claims, tmp_path)
+    f = fig_claims_forest(claims, FigureDir(tmp_path, ("png", "svg")))
     assert f.stem == "claims_forest"
     assert (tmp_path / "claims_forest.png").read_bytes().startswith(b"\x89PNG")
     assert "<svg" in (tmp_path / "claims_forest.svg").read_text()

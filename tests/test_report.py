@@ -168,7 +168,8 @@ def results(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def report(results, tmp_path_factory) -> Path:
-    md = build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path_factory.mktemp("reports"))
+    md = build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path_factory.mktemp("reports"),
+                      formats=("png", "svg"))
     return Path(md).parent
 
 
@@ -348,6 +349,7 @@ def test_verdicts_follow_contradicting_data(results, tmp_path):
     assert "fig9_set3" not in md and "fig6_c50" in md
     assert "do not hold (C2, C3, C11" in md and "4 not run (C6, C7, C8, C9)" in md
     assert not (out / "figures" / "fig9_set3.png").exists()
+    assert not list((out / "figures").glob("*.svg")) and "[SVG]" not in md  # report.formats' default: png only
 
 
 def test_more_contradictions_in_memory(results):
@@ -430,7 +432,7 @@ def test_learning_windows():
 
 def test_two_builds_are_byte_identical(report, results, tmp_path, monkeypatch):
     monkeypatch.setattr(parallel, "WORKERS", 1)  # the figures drawn here, in order, not by two workers
-    again = Path(build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path)).parent
+    again = Path(build_report(results, EXPERIMENTS, "paper", reports_dir=tmp_path, formats=("png", "svg"))).parent
     files = sorted(p.relative_to(report) for p in report.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
     for rel in files:

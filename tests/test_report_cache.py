@@ -45,13 +45,14 @@ class Builder:
         self.calls = 0
 
     def __call__(self, results_dir, experiments, name, reports_dir="reports", interval="auto", *,
-                 settings=DEFAULT_SETTINGS) -> Path:
+                 settings=DEFAULT_SETTINGS, formats=("png",)) -> Path:
         self.calls += 1
         res = load_results(results_dir, experiments)
         out = Path(reports_dir) / name
         (out / "figures").mkdir(parents=True, exist_ok=True)
         (out / "figures" / "f.png").write_bytes(b"png")
-        lines = [f"{e}: {len(res.frames[e])} rows" for e in res.present()] + [f"ratio over {settings.ratio_over}"]
+        lines = [f"{e}: {len(res.frames[e])} rows" for e in res.present()] + [f"formats {','.join(formats)}",
+                                                                            f"ratio over {settings.ratio_over}"]
         (out / "report.md").write_text("\n".join(lines) + "\n")
         return out / "report.md"
 
@@ -110,6 +111,15 @@ def test_the_ratio_setting_rebuilds(results, tmp_path, builder):
     _report(results, tmp_path / "reports")
     assert builder.calls == 3
 
+
+def test_a_change_of_figure_formats_redraws(results, tmp_path, builder):
+    _report(results, tmp_path / "reports")
+    md = _report(results, tmp_path / "reports", "report.formats=[png,svg]")
+    assert builder.calls == 2 and "formats png,svg\n" in md.read_text()
+    _report(results, tmp_path / "reports", "report.formats=[png,svg]")
+    assert builder.calls == 2
+    md = _report(results, tmp_path / "reports")
+    assert builder.calls == 3 and "formats png\n" in md.read_text()
 
 
 def test_an_entry_in_the_manifests_journal_rebuilds(results, tmp_path, builder):

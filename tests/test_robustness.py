@@ -66,7 +66,8 @@ def test_the_grid_writes_its_report_grid_figure_and_the_paper_reports_column(gri
     root, _ov, lines, path = grid
     assert lines[0].startswith("[robustness] 3 conditions (the baseline, 0 other root seeds, 2 readings)")
     text = (root / "reports" / "robustness" / "report.md").read_text()
-    assert "figures/verdict_grid.png" in text and (root / "reports" / "robustness" / "figures" / "verdict_grid.svg").is_file()
+    assert "figures/verdict_grid.png" in text and (root / "reports" / "robustness" / "figures" / "verdict_grid.png").is_file()
+    assert "verdict_grid.svg" not in text  # report.formats' default: png only
     summary = pq.read_table(root / "results" / "robustness" / "summary.parquet").to_pandas()
     assert list(summary["claim"]) == [f"C{i}" for i in range(1, 13)]
     claims = [SimpleNamespace(id=r.claim, verdict=r.baseline) for r in summary.itertuples()]

@@ -301,6 +301,11 @@ def cross_checks(c: dict, experiments: list[str]) -> None:
     if c["sins"]["control_interval"] > c["max_steps"]:
         raise ConfigError(f"sins.control_interval: must be <= max_steps ({c['max_steps']}), "
                           f"got {c['sins']['control_interval']}")
+    formats = c["report"]["formats"]
+    if "png" not in formats:
+        raise ConfigError(f"report.formats: must list png (the report shows and embeds it), got {show(formats)}")
+    if len(set(formats)) != len(formats):
+        raise ConfigError(f"report.formats: lists a format twice, got {show(formats)}")
     exe = c["executor"]
     if exe["address"] is not None and exe["name"] != "dask":
         raise ConfigError(f"executor.address: only used with executor=dask (executor is {exe['name']})")

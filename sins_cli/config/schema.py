@@ -224,6 +224,18 @@ class ClaimsConfig:
                         "false-difference rates; percentile, bca or t names one", choices=("auto", "percentile", "bca", "t"))
 
 
+FIGURE_FORMATS = ("png", "svg")  # the files a report's figure may be written as
+
+
+@dataclass
+class ReportConfig:
+    """How a report writes its figures (D87)."""
+
+    formats: List[str] = key("the figures' files: png (the report shows and embeds it, always listed) and svg "
+                             "beside it when listed", what="a list of formats (png, svg)", nonempty=True,
+                             item={"choices": FIGURE_FORMATS})
+
+
 @dataclass
 class RobustnessConfig:
     """The robustness grid (``sins robustness``): the paper's sets under other root seeds and, one at a
@@ -418,6 +430,7 @@ class SinsConfig:
                                   "(plugins.<name>.<key>; README, \"Your own navigator\")", what="a mapping")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
     claims: ClaimsConfig = part(ClaimsConfig, "how the claims are decided")
+    report: ReportConfig = part(ReportConfig, "how a report writes its figures")
     robustness: RobustnessConfig = part(RobustnessConfig, "the robustness grid")
     beyond: BeyondConfig = part(BeyondConfig, "the beyond stage's own settings")
     trace: TraceConfig = part(TraceConfig, "per-step traces")

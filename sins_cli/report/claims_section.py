@@ -24,6 +24,7 @@ from sins_cli.analysis.comparisons import describe
 from sins_cli.analysis.intervals import AUTO, LABELS, METHODS, RATE_BOUND
 from sins_cli.analysis.verdicts import HOLDS, PLURAL, VERDICTS, verdict_counts
 from sins_cli.report.document import Document, prose
+from sins_cli.report.figures import FigureDir
 from sins_cli.report.forest import fig_claims_forest
 from sins_cli.report.results import Results, write_csv
 from sins_cli.model.files import write_text
@@ -42,7 +43,7 @@ def evaluate_decided(data: dict, interval: str = AUTO) -> tuple[list, D.Decision
     return C.decided(first, decision.method, data), decision
 
 
-def claims_section(doc: Document, res: Results, tables: Path, figures: Path | None = None,
+def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir | None = None,
                    interval: str = AUTO) -> list:
     """The claims at a glance (a forest plot in ``figures``, one line per claim), then the claims table
     (one row per claim), its comparisons, the controls and the verdict summary."""
@@ -50,7 +51,7 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: Path | No
     doc.h(2, "Claims")
     if figures is not None:
         f = fig_claims_forest(claims, figures)
-        doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
+        doc.figure(f"figures/{f.stem}.png", f.caption, svg=figures.svg_link(f.stem))
     doc.p(verdict_summary(claims, res))
     robust = robustness_column(res.results_dir, claims)
     grid = read_store(res.results_dir)

@@ -2,7 +2,7 @@
 
 Every curve is a cumulative average over the world sequence (section 3.1), averaged over
 replications with its 95% Student-t band; the final values are means over replications
-with 95% CI error bars. Figures are written as SVG and PNG (``figures.save_figure``,
+with 95% CI error bars. Figures are written as PNG, and SVG when asked (``figures.FigureDir``,
 byte-stable).
 """
 
@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
 from matplotlib.ticker import MaxNLocator
@@ -20,7 +18,7 @@ from sins_cli.analysis.evidence import library_growth
 from sins_cli.analysis.estimators import (DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, cumulative, mean_ci,
                                           per_replication, t_quantile)
 from sins_cli.analysis.worlds import sequence_of, sins_grid, sins_points, switch_index
-from sins_cli.report.figures import plt, save_figure
+from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import PAPER_SYSTEMS, set1_systems, sorted_points
 
 COLORS = {"static15": "tab:blue", "static50": "tab:orange", "staticH": "tab:green", "random": "tab:gray",
@@ -87,20 +85,13 @@ def sins_colors(points) -> dict:
 
 @dataclass
 class Figure:
-    """A written figure: figures/<stem>.png and .svg, and its caption."""
+    """A written figure: figures/<stem>.png (and .svg when asked, ``figures.FigureDir``), and its caption."""
 
     stem: str
     caption: str
 
 
-def save_both(fig, figures: Path, stem: str) -> None:
-    """SVG then PNG; the layout computed for the first is kept for the second (half the layout time)."""
-    save_figure(fig, figures / f"{stem}.svg")
-    fig.set_layout_engine("none")
-    save_figure(fig, figures / f"{stem}.png")
-
-
-def fig6(df: pd.DataFrame, sequence: str, figures: Path, stem: str, *,
+def fig6(df: pd.DataFrame, sequence: str, figures: FigureDir, stem: str, *,
          settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figure 6: cumulative average of each of the six estimators over the world sequence, five systems
     (mean over replications, 95% CI band)."""
@@ -115,7 +106,7 @@ def fig6(df: pd.DataFrame, sequence: str, figures: Path, stem: str, *,
     axes.flat[0].legend(fontsize=7)
     clutter = float(df[df["sequence"] == sequence]["clutter"].iloc[0])
     fig.suptitle(f"Cumulative performance on {clutter:.0%} cluttered worlds (set 1, {sequence})", fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, f"Figure 6 ({clutter:.0%} clutter): cumulative average of each estimator over the "
                         f"{sequence} sequence for the five systems; line = mean over replications, band = 95% CI.")
 
@@ -158,7 +149,7 @@ def _final_by(reps: _Reps, sequence: str, points, est: str):
     return mean_ci(per_rep)
 
 
-def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: int, *,
+def fig_set2(df: pd.DataFrame, sequence: str, figures: FigureDir, stem: str, number: int, *,
              settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figures 7 (15%) and 8 (50%): effect of max-cases and max-size on average steps and average virtual
     collisions. Top: final value vs max_size, one line per max_cases (95% CI error bars), baselines dashed;
@@ -207,13 +198,13 @@ def fig_set2(df: pd.DataFrame, sequence: str, figures: Path, stem: str, number: 
     clutter = float(df[df["sequence"] == sequence]["clutter"].iloc[0])
     fig.suptitle(f"Effect of max-cases and max-size on {clutter:.0%} cluttered worlds (set 2, {sequence})",
                  fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, f"Figure {number} ({clutter:.0%} clutter): top, final average steps and virtual collisions "
                         "vs max-size, one line per max-cases (95% CI over replications), baselines dashed; middle "
                         "and bottom, cumulative curves per max-cases and per max-size (mean and 95% CI band).")
 
 
-def fig_library_growth(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
+def fig_library_growth(df: pd.DataFrame, figures: FigureDir, stem: str) -> Figure:
     """The library's life in set 2: its size and the cases created so far over the worlds, per max-cases
     (mean over max-size and replications), at each clutter."""
     growth = library_growth(df)
@@ -238,14 +229,14 @@ def fig_library_growth(df: pd.DataFrame, figures: Path, stem: str) -> Figure:
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("The library's life in set 2 (mean over max-size and replications)", fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, "The library's life in set 2: top, the number of cases after each world; bottom, the "
                         "cases created so far (a replacement counts as a creation), one line per max-cases, mean "
                         "over max-size and replications. A library that is full early and never changes cannot "
                         "show the slower learning of large libraries that Figures 7-8 describe.")
 
 
-def fig9(df: pd.DataFrame, figures: Path, stem: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
+def fig9(df: pd.DataFrame, figures: FigureDir, stem: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figure 9: effect of control-interval on 50% cluttered worlds (max-cases 20, max-size 15): cumulative
     curves per control interval (top) and final values per control interval (bottom)."""
     grid = sins_grid(df)
@@ -277,13 +268,13 @@ def fig9(df: pd.DataFrame, figures: Path, stem: str, *, settings: EstimatorSetti
     axes[0, 0].legend(fontsize=7)
     axes[1, 0].legend(fontsize=7)
     fig.suptitle(f"Effect of control-interval on 50% cluttered worlds (set 3, {seq})", fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, "Figure 9: control-interval at 50% clutter. Top, cumulative percent solved, steps and "
                         "virtual collisions per control interval (baselines dashed); bottom, final percent solved, "
                         "steps and time per control interval (95% CI over replications).")
 
 
-def fig10(df: pd.DataFrame, figures: Path, stem: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
+def fig10(df: pd.DataFrame, figures: FigureDir, stem: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Figure 10: a sudden change in clutter (15% then 50% after the switch world): cumulative average steps
     and virtual collisions (and percent solved) over the whole sequence, SINS configs and baselines."""
     seq = sorted(df["sequence"].unique())[0]
@@ -301,13 +292,13 @@ def fig10(df: pd.DataFrame, figures: Path, stem: str, *, settings: EstimatorSett
         _style(ax, est)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"Effect of a sudden change in clutter after world {sw} (set 4, {seq})", fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, f"Figure 10: cumulative averages over the {seq} sequence; the dotted line marks the switch "
                         f"from 15% to 50% clutter after world {sw}; SINS configurations solid, baselines dashed "
                         "(mean and 95% CI band over replications).")
 
 
-def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: Path, stem: str, *,
+def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: FigureDir, stem: str, *,
                    settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Cumulative curves of the six estimators of every point of an experiment without a paper figure."""
     pts = sorted_points(df[df["sequence"] == sequence])
@@ -320,6 +311,6 @@ def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: Pa
         _style(ax, est)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{experiment}, {sequence}: cumulative estimators", fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, f"{experiment}, sequence {sequence}: cumulative average of each estimator per point "
                         "(mean and 95% CI band over replications).")

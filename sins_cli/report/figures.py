@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -16,6 +17,34 @@ from sins_cli.run.phases import phase  # noqa: E402
 
 # byte-stable output: no dates or random ids in the files
 SAVE_META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+
+
+@dataclass(frozen=True)
+class FigureDir:
+    """A report's ``figures/`` directory and the files each of its figures is written as (the config's
+    ``report.formats``: png always, svg when asked, D87)."""
+
+    path: Path
+    formats: tuple = ("png",)
+
+    def __post_init__(self):
+        object.__setattr__(self, "path", Path(self.path))
+        object.__setattr__(self, "formats", tuple(str(f) for f in self.formats))
+
+    def svg_link(self, stem: str) -> str | None:
+        """The report's link to a figure's SVG (relative to the report), None when it is not written."""
+        return f"{self.path.name}/{stem}.svg" if "svg" in self.formats else None
+
+    def save(self, fig, stem: str) -> None:
+        """``<stem>.svg`` (when asked) then ``<stem>.png``: the layout computed for the first is kept for the
+        second (half the layout time). An SVG of an earlier build is removed when not asked, so the directory
+        holds the files the report links."""
+        if "svg" in self.formats:
+            save_figure(fig, self.path / f"{stem}.svg")
+            fig.set_layout_engine("none")
+        else:
+            (self.path / f"{stem}.svg").unlink(missing_ok=True)
+        save_figure(fig, self.path / f"{stem}.png")
 
 
 def save_figure(fig, path: str | Path) -> None:

@@ -11,13 +11,13 @@ right. The row's numbers are printed beside it.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import matplotlib.pyplot as plt
 
 from sins_cli.analysis import formatting
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN, margin_of
-from sins_cli.report.curves import Figure, save_both
+from sins_cli.report.curves import Figure
+from sins_cli.report.figures import FigureDir
 
 # one colour per verdict (the report's HTML uses the same ones: ``document.STYLE``)
 COLOURS = {HOLDS: "#1a7f37", FAILS: "#c62828", INCONCLUSIVE: "#d48a00", NOT_RUN: "#888888"}
@@ -47,8 +47,8 @@ def rows_of(claims: list) -> list:
     return rows
 
 
-def fig_claims_forest(claims: list, figures: Path, stem: str = "claims_forest") -> Figure:
-    """Draw figures/<stem>.png and .svg: the forest plot of every claim comparison."""
+def fig_claims_forest(claims: list, figures: FigureDir, stem: str = "claims_forest") -> Figure:
+    """Draw figures/<stem>.png (and .svg when asked): the forest plot of every claim comparison."""
     rows = rows_of(claims)
     n = len(rows)
     fig, ax = plt.subplots(figsize=(10.5, 0.6 + ROW * n))
@@ -89,7 +89,7 @@ def fig_claims_forest(claims: list, figures: Path, stem: str = "claims_forest") 
     handles = [plt.Line2D([], [], color=COLOURS[v], marker="o", ms=3.2, lw=1.6, label=v)
                for v in (HOLDS, FAILS, INCONCLUSIVE)]
     ax.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=7, frameon=False)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     counts = {v: sum(1 for kind, item in rows if kind == "comparison" and item.verdict == v) for v in COLOURS}
     total = sum(counts.values())
     return Figure(stem, f"Every claim at a glance: the {total} comparisons of the claim tests "

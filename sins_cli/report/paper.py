@@ -6,7 +6,7 @@ manifests (``sins_cli.run.store``) plus the paper's Tables 2-3
 (``sins_cli/data/paper_tables.csv``) and writes ``reports/<name>/``:
 
 - ``report.md`` and ``report.html`` (self-contained: figures embedded as PNG);
-- ``figures/<fig>.png`` and ``.svg``;
+- ``figures/<fig>.png`` (and ``.svg`` when ``report.formats`` lists it);
 - ``tables/*.csv``: Tables 2-3, every experiment's final estimators, the claims and their
   controls, the tasks and their config hashes.
 
@@ -33,6 +33,7 @@ from sins_cli.model.simulate import PARAM_NAMES
 from sins_cli.report.claims_section import claims_section, tolerances_section
 from sins_cli.report.curves import fig6, fig9, fig10, fig_cumulative, fig_library_growth, fig_set2
 from sins_cli.report.document import Document, prose
+from sins_cli.report.figures import FigureDir
 from sins_cli.report.results import (Results, load_results, open_report, paper_tables, role_of, safe_name,  # noqa: F401
                                      write_csv)
 from sins_cli.report.parallel import Pending
@@ -49,17 +50,17 @@ FIGURE_GROUPS = {"set1": "Experiment set 1 (Figures 2, 5, 6)", "set2": "Experime
 
 
 def build_report(results_dir, experiments, name, reports_dir="reports", interval: str = "auto", *,
-                 settings: EstimatorSettings = DEFAULT_SETTINGS) -> Path:
+                 settings: EstimatorSettings = DEFAULT_SETTINGS, formats=("png",)) -> Path:
     """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results, its estimators read
-    with ``settings`` (the config's ``estimators``); returns report.md. Its sections' seconds are phases
-    ``report.*`` (``run.phases``)."""
+    with ``settings`` (the config's ``estimators``), its figures in ``formats`` (``report.formats``); returns
+    report.md. Its sections' seconds are phases ``report.*`` (``run.phases``)."""
     with phase("report.other"):
-        return _build_report(results_dir, experiments, name, reports_dir, interval, settings)
+        return _build_report(results_dir, experiments, name, reports_dir, interval, settings, formats)
 
 
-def _build_report(results_dir, experiments, name, reports_dir, interval, settings) -> Path:
+def _build_report(results_dir, experiments, name, reports_dir, interval, settings, formats) -> Path:
     with phase("report.load"):
-        res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
+        res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name, formats)
     doc = Document(f"SINS re-implementation: report {name}")
     # the figures are drawn by two workers meanwhile (D53)
     with phase("report.figure_jobs"):
@@ -77,7 +78,7 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
         with phase("report.final_estimators"):
             finals = {e: final_estimators(res.frames[e], settings=settings) for e in res.present()}
         with phase("report.figures_wait"):  # the rest of the figures' drawing, after the sections above
-            figures_section(doc, [_collected(r) for r in drawn.results()])
+            figures_section(doc, [_collected(r) for r in drawn.results()], figures)
     doc.h(2, "Final estimators of every experiment")
     for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
         if e in finals:
@@ -111,7 +112,7 @@ def tables_section(doc: Document, res: Results, tables: Path, *,
         write_csv(t, tables / f"table{no}.csv")
 
 
-def figure_jobs(res: Results, figures: Path, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> tuple[list, list]:
+def figure_jobs(res: Results, figures: FigureDir, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> tuple[list, list]:
     """The figures of the results as jobs for ``parallel.Pending``, in the report's order, and their weights
     (the set-2 figures are the heaviest). A job returns (group, Figure), or (None, the line that says why
     Figure 10 is missing). Whatever reads the store (the sample runs' traces) is read here; each job carries
@@ -172,14 +173,14 @@ def _collected(timed_value):
     return value
 
 
-def _fig10_or_why(df, figures: Path, settings: EstimatorSettings):
+def _fig10_or_why(df, figures: FigureDir, settings: EstimatorSettings):
     try:
         return "set4", fig10(df, figures, "fig10_set4", settings=settings)
     except NotRun as exc:
         return None, f"Figure 10: {exc}."
 
 
-def figures_section(doc: Document, drawn: list) -> None:
+def figures_section(doc: Document, drawn: list, figures: FigureDir) -> None:
     """Figures 2 and 5-10 (and cumulative curves of any experiment the paper has no figure for)."""
     for group, why in drawn:
         if group is None:
@@ -191,7 +192,7 @@ def figures_section(doc: Document, drawn: list) -> None:
         if group != shown:
             doc.h(3, FIGURE_GROUPS.get(group, group))
             shown = group
-        doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
+        doc.figure(f"figures/{f.stem}.png", f.caption, svg=figures.svg_link(f.stem))
     if not figs:
         doc.p("No results to plot.")
 

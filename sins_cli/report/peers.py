@@ -21,9 +21,9 @@ from sins_cli.analysis.peers import (ORDER, PEERS, TWIN_RATE_MAX, choose_method,
                                      controls, estimators_in, ordered, replication_table, system_of, verdict_counts,
                                      with_reference)
 from sins_cli.analysis.verdicts import BETTER, WORSE
-from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band, save_both
+from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band
 from sins_cli.report.document import Document, prose
-from sins_cli.report.figures import plt
+from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import open_report, safe_name, write_csv
 from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task_tables
 
@@ -45,10 +45,11 @@ def _max_step(manifest: dict) -> float:
 
 
 def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
-                       settings: EstimatorSettings = DEFAULT_SETTINGS) -> Path:
+                       settings: EstimatorSettings = DEFAULT_SETTINGS, formats=("png",)) -> Path:
     """Write reports/<name>/ (report.md, report.html, figures/, tables/) from the results, its estimators read
-    with ``settings`` (the config's ``estimators``); returns report.md."""
-    res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name)
+    with ``settings`` (the config's ``estimators``), its figures in ``formats`` (``report.formats``); returns
+    report.md."""
+    res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name, formats)
     sets = []  # (world set, experiment, sequence, rows, replication table, estimators)
     for e in res.present():
         df = with_reference(res.frames[e], _max_step(res.manifests[e]))
@@ -169,7 +170,7 @@ def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figu
     write_csv(reps, tables / f"replications_{safe_name(experiment)}_{safe_name(sequence)}.csv")
     f = fig_peers(rows, ws, systems, figures, f"curves_{safe_name(experiment)}_{safe_name(sequence)}",
                   settings=settings)
-    doc.figure(f"figures/{f.stem}.png", f.caption, svg=f"figures/{f.stem}.svg")
+    doc.figure(f"figures/{f.stem}.png", f.caption, svg=figures.svg_link(f.stem))
     c = comp[comp["world_set"] == ws]
     if c.empty:
         return
@@ -190,7 +191,7 @@ def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figu
     doc.table(["SINS minus"] + [SHORT_ALL[e] for e in est], table, right=set(range(1, len(est) + 1)))
 
 
-def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: Path, stem: str, *,
+def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: FigureDir, stem: str, *,
               settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Learning curves: the cumulative average of each estimator over the world sequence, every system."""
     sequence = str(rows["sequence"].iloc[0])
@@ -205,7 +206,7 @@ def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: Path, stem: str, *,
         _style(ax, est)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"SINS and its peers, {ws}: cumulative estimators", fontsize=10)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     plt.close(fig)
     return Figure(stem, f"{ws}: cumulative average of each estimator over the world sequence (mean and 95% CI "
                         "band over replications); SINS thick, its peers solid, the fixed and random systems dashed.")

@@ -85,12 +85,15 @@ def missing_line(experiment: str, manifest: dict) -> str | None:
     return f"warning: {experiment}: {len(missing)} of {planned} tasks missing ({shown}); the report shows what is there"
 
 
-def open_report(results_dir, experiments, reports_dir, name) -> tuple[Results, Path, Path, Path]:
-    """A report's results and its directories: (results, reports/<name>, its figures/, its tables/)."""
+def open_report(results_dir, experiments, reports_dir, name, formats=("png",)) -> tuple:
+    """A report's results and its directories: (results, reports/<name>, its figures/ with the ``formats`` its
+    figures are written in, its tables/)."""
+    from sins_cli.report.figures import FigureDir  # matplotlib only once a report is drawn (not on a cache hit)
+
     res = load_results(results_dir, experiments)
     out = Path(reports_dir) / name
-    figures, tables = out / "figures", out / "tables"
-    figures.mkdir(parents=True, exist_ok=True)
+    figures, tables = FigureDir(out / "figures", formats), out / "tables"
+    figures.path.mkdir(parents=True, exist_ok=True)
     tables.mkdir(parents=True, exist_ok=True)
     return res, out, figures, tables
 

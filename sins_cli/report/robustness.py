@@ -24,8 +24,7 @@ from sins_cli.analysis.intervals import LABELS
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN
 from sins_cli.model.files import write_table
 from sins_cli.report.document import Document, prose
-from sins_cli.report.curves import save_both
-from sins_cli.report.figures import plt
+from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import load_results, write_csv
 
 STORE = "robustness"  # results_dir/robustness/
@@ -119,10 +118,10 @@ def build_robustness(cfg, overrides, conditions, derived) -> Path:
     configured = {"seeds": 1 + len({int(x) for x in rob.seeds} - {int(cfg.seed)}), "readings": len(rob.readings)}
     write_store(cfg.results_dir, verdicts, comps, summary, method, configured)
     meta = {c.name: (c.kind, " ".join(c.overrides)) for c in conditions}
-    return draw_report(cfg.results_dir, Path(cfg.reports_dir) / "robustness", meta)
+    return draw_report(cfg.results_dir, Path(cfg.reports_dir) / "robustness", meta, tuple(cfg.report.formats))
 
 
-def fig_grid(verdicts: pd.DataFrame, figures: Path, stem: str = "verdict_grid") -> str:
+def fig_grid(verdicts: pd.DataFrame, figures: FigureDir, stem: str = "verdict_grid") -> str:
     conds = list(dict.fromkeys(verdicts["condition"]))
     claims = list(dict.fromkeys(verdicts["claim"]))
     v = verdicts.set_index(["claim", "condition"])["verdict"]
@@ -143,7 +142,7 @@ def fig_grid(verdicts: pd.DataFrame, figures: Path, stem: str = "verdict_grid") 
     ax.grid(which="minor", color="white", linewidth=1.5)
     ax.tick_params(which="minor", length=0)
     ax.set_title("Verdicts: H holds, ? inconclusive, N does not hold", fontsize=9)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return stem
 
 
@@ -151,12 +150,12 @@ def _fmt(x: float) -> str:
     return "nan" if x != x else f"{x:.4g}"
 
 
-def draw_report(results_dir, out: Path, meta: dict) -> Path:
+def draw_report(results_dir, out: Path, meta: dict, formats=("png",)) -> Path:
     """reports/robustness/ from the robustness Parquet files alone."""
     got = read_store(results_dir)
     verdicts, comps, summary, method = got["verdicts"], got["comparisons"], got["summary"], got["method"]
-    figures, tables = out / "figures", out / "tables"
-    figures.mkdir(parents=True, exist_ok=True)
+    figures, tables = FigureDir(out / "figures", formats), out / "tables"
+    figures.path.mkdir(parents=True, exist_ok=True)
     tables.mkdir(parents=True, exist_ok=True)
     doc = Document("SINS re-implementation: how robust are the verdicts")
     seeds = [c for c, (k, _o) in meta.items() if k in ("baseline", "seed")]
@@ -164,7 +163,7 @@ def draw_report(results_dir, out: Path, meta: dict) -> Path:
     doc.p(prose("robustness_intro", seeds=len(seeds), readings=len(readings), method=LABELS.get(method, method)))
     stem = fig_grid(verdicts, figures)
     doc.figure(f"figures/{stem}.png", "The claims (rows) under every condition (columns): the baseline (the "
-               "report's own results), each other root seed, each reading alone.", svg=f"figures/{stem}.svg")
+               "report's own results), each other root seed, each reading alone.", svg=figures.svg_link(stem))
     doc.h(2, "Per claim")
     doc.table(["claim", "baseline", "holds on seeds", "holds in readings", "robustness", "readings that change it"],
               [[r.claim, r.baseline, f"{r.seeds_holds} of {r.seeds}", f"{r.readings_holds} of {r.readings}",

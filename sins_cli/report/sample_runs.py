@@ -15,8 +15,8 @@ import pyarrow.parquet as pq
 
 from sins_cli.analysis.worlds import sequence_of
 from sins_cli.model.simulate import PARAM_NAMES, world_of_seed
-from sins_cli.report.curves import Figure, save_both
-from sins_cli.report.figures import draw_world_on, plt
+from sins_cli.report.curves import Figure
+from sins_cli.report.figures import FigureDir, draw_world_on, plt
 from sins_cli.report.results import Results, set1_systems
 from sins_cli.run.store import experiment_dir, read_trace
 
@@ -119,7 +119,7 @@ def _run_panel(fig, cell, run: SampleRun, name: str) -> None:
     ax_p.set_ylabel("normalised", fontsize=6)
 
 
-def fig_sample(run: SampleRun, names, layout, figures: Path, stem: str, caption: str) -> Figure:
+def fig_sample(run: SampleRun, names, layout, figures: FigureDir, stem: str, caption: str) -> Figure:
     rows, cols = layout
     fig = plt.figure(figsize=(4.6 * cols, 6.0 * rows), layout="constrained")
     gs = fig.add_gridspec(rows, cols)
@@ -128,16 +128,16 @@ def fig_sample(run: SampleRun, names, layout, figures: Path, stem: str, caption:
     handles, labels = fig.axes[1].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=7, frameon=False)
     fig.suptitle(f"set 1, {run.sequence}, replication {run.replication}, world {run.world_index}", fontsize=9)
-    save_both(fig, figures, stem)
+    figures.save(fig, stem)
     return Figure(stem, caption)
 
 
-def sample_figures(res: Results, figures: Path) -> list:
+def sample_figures(res: Results, figures: FigureDir) -> list:
     """Figures 2 (staticH vs SINS) and 5 (static15, static50, random, SINS) on one traced world."""
     return [draw() for draw in sample_figure_jobs(res, figures)]
 
 
-def sample_figure_jobs(res: Results, figures: Path) -> list:
+def sample_figure_jobs(res: Results, figures: FigureDir) -> list:
     """Figures 2 and 5 as functions of no arguments that draw them; the traces are read (and checked) now."""
     run = sample_run(res)
     if run is None:

@@ -32,7 +32,7 @@ except ImportError:  # pragma: no cover - not POSIX: no compile locks
 
 # settings that do not change a task's results
 _NOT_RESULTS = ("results_dir", "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "replications", "experiment", "trace",
-                "estimators", "claims", "robustness", "beyond")
+                "estimators", "claims", "report", "robustness", "beyond")
 
 
 @dataclass
