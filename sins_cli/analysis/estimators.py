@@ -126,13 +126,20 @@ def estimators_of(rows: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT_S
     }
 
 
+# the columns ``estimators_of`` reads: a group is split off with these alone (its key columns, strings, are not)
+ESTIMATOR_COLUMNS = ("solved", "actual_optimal_ratio", "steps", "distance", "virtual_collisions", "time_ms",
+                     "optimal_time")
+
+
 def per_replication(df: pd.DataFrame, keys=("experiment", "sequence", "point"), *,
                     settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """One row per (keys, replication) with the six estimators."""
     keys = [k for k in keys if k in df.columns]
+    by = list(keys) + ["replication"]
+    values = df[[c for c in ESTIMATOR_COLUMNS if c in df.columns]]
     out = []
-    for key, group in df.groupby(list(keys) + ["replication"], sort=True):
-        out.append({**dict(zip(list(keys) + ["replication"], key)), **estimators_of(group, settings=settings)})
+    for key, group in values.groupby([df[k] for k in by], sort=True):
+        out.append({**dict(zip(by, key)), **estimators_of(group, settings=settings)})
     return pd.DataFrame(out)
 
 
@@ -169,26 +176,41 @@ def final_table(df: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT_SETTI
 def cumulative(df: pd.DataFrame, estimator: str, *, settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
     """Cumulative average of an estimator over the world sequence, per replication.
 
-    Returns columns point, sequence, replication, world_index, value.
+    Returns columns point, sequence, replication, world_index, value: the groups (sequence, point,
+    replication) in sorted order, each in world order. One sort of the rows, then one cumulative sum per
+    group over plain arrays (the same sums, in the same order, as a group at a time).
     """
-    out = []
-    for (seq, point, rep), g in df.groupby(["sequence", "point", "replication"], sort=True):
-        g = g.sort_values("world_index")
-        n = np.arange(1, len(g) + 1)
+    if not len(df):
+        return pd.DataFrame()
+    codes = [pd.factorize(df[k], sort=True)[0] for k in ("sequence", "point", "replication")]
+    world = df["world_index"].to_numpy()
+    order = np.lexsort((world, codes[2], codes[1], codes[0]))
+    keys = np.stack([c[order] for c in codes])
+    starts = np.flatnonzero(np.r_[True, (keys[:, 1:] != keys[:, :-1]).any(axis=0)])
+    ends = np.r_[starts[1:], len(order)]
+    column = {"avg_steps": "steps", "avg_distance": "distance", "avg_virtual_collisions": "virtual_collisions",
+              "avg_time_ms": "time_ms"}
+    solved = df["solved"].to_numpy()[order].astype(bool) if estimator in ("percent_solved", "avg_actual_optimal") \
+        else None
+    if estimator == "percent_solved":
+        x = solved.astype(float)
+    elif estimator == "avg_actual_optimal":
+        x = df["actual_optimal_ratio"].to_numpy()[order].astype(float)
+    else:
+        x = df[column[estimator]].to_numpy()[order].astype(float)
+    value = np.empty(len(order))
+    for a, b in zip(starts, ends):
+        n = np.arange(1, b - a + 1)
         if estimator == "percent_solved":
-            val = 100.0 * np.cumsum(g["solved"].astype(float).to_numpy()) / n
-        elif estimator == "avg_actual_optimal" and settings.ratio_over == "all":
-            val = np.cumsum(g["actual_optimal_ratio"].astype(float).to_numpy()) / n
-        elif estimator == "avg_actual_optimal":
-            s = g["solved"].astype(bool).to_numpy()
-            num = np.cumsum(np.where(s, g["actual_optimal_ratio"].to_numpy(), 0.0))
+            value[a:b] = 100.0 * np.cumsum(x[a:b]) / n
+        elif estimator == "avg_actual_optimal" and settings.ratio_over != "all":
+            s = solved[a:b]
+            num = np.cumsum(np.where(s, x[a:b], 0.0))
             den = np.cumsum(s.astype(float))
             with np.errstate(invalid="ignore", divide="ignore"):
-                val = np.where(den > 0, num / np.maximum(den, 1), np.nan)
+                value[a:b] = np.where(den > 0, num / np.maximum(den, 1), np.nan)
         else:
-            col = {"avg_steps": "steps", "avg_distance": "distance", "avg_virtual_collisions": "virtual_collisions",
-                   "avg_time_ms": "time_ms"}[estimator]
-            val = np.cumsum(g[col].astype(float).to_numpy()) / n
-        out.append(pd.DataFrame({"sequence": seq, "point": point, "replication": rep,
-                                 "world_index": g["world_index"].to_numpy(), "value": val}))
-    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+            value[a:b] = np.cumsum(x[a:b]) / n
+    return pd.DataFrame({"sequence": df["sequence"].to_numpy()[order], "point": df["point"].to_numpy()[order],
+                         "replication": df["replication"].to_numpy()[order], "world_index": world[order],
+                         "value": value})

@@ -41,10 +41,37 @@ def band(values: pd.DataFrame):
 
 
 def curves(cum: pd.DataFrame, sequence: str, points) -> pd.DataFrame:
-    """Replication x world cumulative curves, averaged over ``points`` within each replication."""
+    """Replication x world cumulative curves, averaged over ``points`` within each replication (NaN where a
+    replication has no value of a world). The mean is pandas' grouped mean, computed here on plain arrays:
+    a compensated (Kahan) sum over the points in their rows' order, over the count of values."""
     g = cum[(cum["sequence"] == sequence) & cum["point"].isin(list(points))]
-    return g.pivot_table(index="replication", columns="world_index", values="value", aggfunc="mean",
-                         dropna=False).sort_index().sort_index(axis=1)
+    if g.empty:
+        return pd.DataFrame()
+    reps, r = np.unique(g["replication"].to_numpy(), return_inverse=True)
+    worlds, w = np.unique(g["world_index"].to_numpy(), return_inverse=True)
+    cell = r * len(worlds) + w
+    v = g["value"].to_numpy(float)
+    total = np.zeros(len(reps) * len(worlds))
+    comp = np.zeros_like(total)
+    count = np.zeros_like(total)
+    order = np.argsort(cell, kind="stable")  # each cell's values in their rows' order
+    first = np.r_[0, np.flatnonzero(np.diff(cell[order])) + 1]
+    rank = np.arange(len(order)) - np.repeat(first, np.diff(np.r_[first, len(order)]))
+    for k in range(int(rank.max()) + 1):
+        rows = order[rank == k]
+        c, x = cell[rows], v[rows]
+        ok = ~np.isnan(x)
+        c, x = c[ok], x[ok]
+        y = x - comp[c]
+        t = total[c] + y
+        e = t - total[c] - y
+        comp[c] = np.where(np.isnan(e), 0.0, e)
+        total[c] = t
+        count[c] += 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count > 0, total / np.where(count > 0, count, 1.0), np.nan)
+    return pd.DataFrame(mean.reshape(len(reps), len(worlds)), index=pd.Index(reps, name="replication"),
+                        columns=pd.Index(worlds, name="world_index"))
 
 
 def plot_band(ax, values: pd.DataFrame, label: str, color, ls="-", lw=1.3, shade=True) -> None:
