@@ -9,8 +9,17 @@ Each command is a few lines around a plain function that tests call directly:
 
 from __future__ import annotations
 
-import json
-import time
+import os
+
+# One BLAS thread per process, unless asked otherwise: the project runs in parallel processes (a run's pool,
+# the report's figure workers beside its own process), and BLAS threads on top of them only wait on each other
+# (the claims' simulated nulls took twice as long with them, D87). Set before numpy is first imported.
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+del _var
+
+import json  # noqa: E402
+import time  # noqa: E402
 from pathlib import Path
 
 from enum import Enum

@@ -25,7 +25,7 @@ from sins_cli.analysis.intervals import AUTO, LABELS, METHODS, RATE_BOUND
 from sins_cli.analysis.verdicts import HOLDS, PLURAL, VERDICTS, verdict_counts
 from sins_cli.report.document import Document, prose
 from sins_cli.report.figures import FigureDir
-from sins_cli.report.forest import fig_claims_forest
+from sins_cli.report.forest import fig_claims_forest, forest_figure
 from sins_cli.report.results import Results, write_csv
 from sins_cli.model.files import write_text
 from sins_cli.report.findings import findings_markdown
@@ -44,13 +44,18 @@ def evaluate_decided(data: dict, interval: str = AUTO) -> tuple[list, D.Decision
 
 
 def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir | None = None,
-                   interval: str = AUTO) -> list:
+                   interval: str = AUTO, later=None) -> list:
     """The claims at a glance (a forest plot in ``figures``, one line per claim), then the claims table
-    (one row per claim), its comparisons, the controls and the verdict summary."""
+    (one row per claim), its comparisons, the controls and the verdict summary. The forest plot is drawn
+    here, or by ``later(fig_claims_forest, claims, figures)`` (the report's figure workers) when given."""
     claims, decision = evaluate_decided(res.by_role(), interval)
     doc.h(2, "Claims")
     if figures is not None:
-        f = fig_claims_forest(claims, figures)
+        if later is None:
+            f = fig_claims_forest(claims, figures)
+        else:
+            later(fig_claims_forest, claims, figures)
+            f = forest_figure(claims)
         doc.figure(f"figures/{f.stem}.png", f.caption, svg=figures.svg_link(f.stem))
     doc.p(verdict_summary(claims, res))
     robust = robustness_column(res.results_dir, claims)

@@ -17,6 +17,7 @@ from sins_cli.run.phases import phase  # noqa: E402
 
 # byte-stable output: no dates or random ids in the files
 SAVE_META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+DPI = 110  # every figure's PNG
 
 
 @dataclass(frozen=True)
@@ -44,10 +45,39 @@ class FigureDir:
             fig.set_layout_engine("none")
         else:
             (self.path / f"{stem}.svg").unlink(missing_ok=True)
-        save_figure(fig, self.path / f"{stem}.png")
+        with phase("report.png"):
+            bbox = tight_bbox(fig)
+        save_figure(fig, self.path / f"{stem}.png", bbox=bbox)
 
 
-def save_figure(fig, path: str | Path) -> None:
+def tight_bbox(fig):
+    """The figure laid out once at the PNG's dpi (its layout engine run, then none) and its bounding box as
+    ``savefig(bbox_inches="tight")`` finds it: saved with it, the PNG is drawn once instead of twice (the
+    "tight" box is found by a draw of its own), and its bytes are the same (D87)."""
+    from matplotlib import rcParams
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    dpi = fig.dpi
+    fig.set_dpi(DPI)
+    try:
+        # a figure saved (and closed) once may hold a plain canvas: the PNG's own, Agg, lays it out
+        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+        renderer = canvas.get_renderer()
+        engine = fig.get_layout_engine()
+        if engine is not None:
+            with renderer._draw_disabled():
+                engine.execute(fig)
+        box = fig.get_tightbbox(renderer)
+    finally:
+        fig.set_dpi(dpi)
+    fig.set_layout_engine("none")
+    pad = rcParams["savefig.pad_inches"]
+    return box.padded(pad, pad)
+
+
+def save_figure(fig, path: str | Path, bbox=None) -> None:
+    """The figure written to ``path`` (its format from the suffix), cropped to ``bbox`` [in] if given, else to
+    its tight bounding box; closed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ext = path.suffix.lower().lstrip(".") or "png"
@@ -55,7 +85,7 @@ def save_figure(fig, path: str | Path) -> None:
     if ext == "svg":
         plt.rcParams["svg.hashsalt"] = "sins"
     with phase(f"report.{ext}"):  # the report's time per format (run.phases)
-        save_figure_file(fig, path, dpi=110, bbox_inches="tight", **kwargs)
+        save_figure_file(fig, path, dpi=DPI, bbox_inches="tight" if bbox is None else bbox, **kwargs)
     plt.close(fig)
 
 

@@ -90,6 +90,12 @@ def fig_claims_forest(claims: list, figures: FigureDir, stem: str = "claims_fore
                for v in (HOLDS, FAILS, INCONCLUSIVE)]
     ax.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=7, frameon=False)
     figures.save(fig, stem)
+    return forest_figure(claims, stem)
+
+
+def forest_figure(claims: list, stem: str = "claims_forest") -> Figure:
+    """The forest plot's Figure (its stem and caption), which drawing it returns; known before it is drawn."""
+    rows = rows_of(claims)
     counts = {v: sum(1 for kind, item in rows if kind == "comparison" and item.verdict == v) for v in COLOURS}
     total = sum(counts.values())
     return Figure(stem, f"Every claim at a glance: the {total} comparisons of the claim tests "

@@ -71,14 +71,16 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
         with phase("report.provenance"):
             provenance_section(doc, res)
             write_task_tables(res, tables)
-        with phase("report.claims"):
-            claims_section(doc, res, tables, figures, interval)
+        with phase("report.claims"):  # its forest plot drawn by a figure worker, once the claims are known
+            claims_section(doc, res, tables, figures, interval,
+                           later=lambda fn, *args: drawn.submit(_timed_call, fn, *args))
         with phase("report.tables"):
             tables_section(doc, res, tables, settings=settings)
         with phase("report.final_estimators"):
             finals = {e: final_estimators(res.frames[e], settings=settings) for e in res.present()}
         with phase("report.figures_wait"):  # the rest of the figures' drawing, after the sections above
-            figures_section(doc, [_collected(r) for r in drawn.results()], figures)
+            done = [_collected(r) for r in drawn.results()]
+            figures_section(doc, done[:len(jobs)], figures)
     doc.h(2, "Final estimators of every experiment")
     for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
         if e in finals:
@@ -164,6 +166,17 @@ def _timed_figure(job):
             got[f"report.figure {value[1].stem}"] = got.pop("report.figure")
         return value, got
     return timed
+
+
+def _timed_call(fn, *args):
+    """``fn(*args)`` (a figure drawn in a worker after the first jobs) and its phases, as ``_timed_figure``'s."""
+    with phases.collecting() as sums:
+        with phase("report.figure"):
+            value = fn(*args)
+    got = sums.as_dict()
+    if "report.figure" in got:
+        got[f"report.figure {value.stem}"] = got.pop("report.figure")
+    return value, got
 
 
 def _collected(timed_value):

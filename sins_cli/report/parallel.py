@@ -4,9 +4,11 @@ tables and claims (decision D53).
 
 Forked, so the workers have the results already loaded and nothing is pickled but each job's
 number and its return value (a ``curves.Figure``). A job only draws and writes its files: whatever
-reads the store (and could quarantine a file) runs before, in the report's process. The results
-come back in the jobs' order, so the report reads the same whichever worker finished first. Where
-fork is not available, with one core, or for a single job, the jobs run here, in order.
+reads the store (and could quarantine a file) runs before, in the report's process. A job known only
+later (the forest plot of the claims the report's process computes meanwhile) is ``submit``-ted: it is
+pickled to a worker, which draws it once its first jobs are done. The results come back in the jobs'
+order, so the report reads the same whichever worker finished first. Where fork is not available, with
+one core, or for a single job, the jobs run here, in order (a submitted one at once).
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class Pending:
         global _JOBS
         self.jobs = list(jobs)
         self._pool = self._async = None
+        self._later = []  # the submitted jobs: their results, or AsyncResults of the pool
         # the heaviest first, so that the two workers finish together; the results keep the jobs' order
         self._order = sorted(range(len(self.jobs)), key=lambda i: -(weights[i] if weights else 0))
         workers = min(WORKERS if workers is None else workers, os.cpu_count() or 1, len(self.jobs))
@@ -63,22 +66,33 @@ class Pending:
                 _JOBS = []
             self._async = self._pool.map_async(_call, self._order, chunksize=1)
 
-    def results(self) -> list:
-        """The jobs' results, in the jobs' order (an exception of a job is raised here)."""
+    def submit(self, fn, *args) -> None:
+        """One more job, ``fn(*args)`` (picklable: a module's function and its arguments), whose result comes
+        after the first jobs' in ``results()``; it runs here at once when there is no pool."""
         if self._pool is None:
-            return [job() for job in self.jobs]
+            self._later.append(fn(*args))
+        else:
+            self._later.append(self._pool.apply_async(fn, args))
+
+    def results(self) -> list:
+        """The jobs' results, in the jobs' order, then the submitted jobs' (an exception of a job is raised
+        here)."""
+        if self._pool is None:
+            return [job() for job in self.jobs] + self._later
         try:
             done = self._async.get()
+            later = [r.get() for r in self._later]
         finally:
             self.close()
         out = [None] * len(done)
         for i, value in zip(self._order, done):
             out[i] = value
-        return out
+        return out + later
 
     def close(self) -> None:
         if self._pool is not None:
-            if self._async is not None and self._async.ready():
+            if self._async is not None and self._async.ready() and all(r.ready() for r in self._later
+                                                                        if hasattr(r, "ready")):
                 self._pool.close()
             else:
                 self._pool.terminate()
