@@ -111,7 +111,8 @@ def _bca_levels(boot: np.ndarray, est: np.ndarray, jack: np.ndarray) -> tuple[np
     alpha = (1.0 - CONFIDENCE) / 2.0
     with np.errstate(divide="ignore", invalid="ignore"):
         e = np.asarray(est, float)[:, None]
-        below = (boot < e).mean(axis=1) + 0.5 * (boot == e).mean(axis=1)
+        m = boot.shape[1]  # counts over m: the means of the booleans, exactly, without their float copies
+        below = np.count_nonzero(boot < e, axis=1) / m + 0.5 * (np.count_nonzero(boot == e, axis=1) / m)
         z0 = _norm_ppf(np.clip(below, 1e-6, 1 - 1e-6))
         d = jack.mean(axis=0) - jack
         num, den = (d ** 3).sum(axis=0), 6.0 * ((d ** 2).sum(axis=0)) ** 1.5
@@ -154,7 +155,10 @@ def intervals_many(a: np.ndarray, b: np.ndarray | None, name: str, idx: np.ndarr
         est = _stat(name, a.mean(axis=0), b.mean(axis=0))
         w = _counts(idx, n).T  # n x resamples
         ma, mb = a.T @ w, b.T @ w  # k x resamples, contiguous per null
-        boot = ma - mb if name == "difference" else ma if name == "mean" else ma / mb
+        if name == "difference":
+            boot = np.subtract(ma, mb, out=ma)
+        else:
+            boot = ma if name == "mean" else np.divide(ma, mb, out=ma)
     if name == "ratio" and not (b > 0).all():  # a resample's mean may be 0: its ratio is not a number
         boot = np.where(np.isinf(boot), np.nan, boot)
         bad = np.isnan(boot).any(axis=1) | np.isnan(est)
