@@ -224,16 +224,13 @@ class ClaimsConfig:
                         "false-difference rates; percentile, bca or t names one", choices=("auto", "percentile", "bca", "t"))
 
 
-FIGURE_FORMATS = ("png", "svg")  # the files a report's figure may be written as
-
-
 @dataclass
 class ReportConfig:
     """How a report writes its figures (D87)."""
 
     formats: List[str] = key("the figures' files: png (the report shows and embeds it, always listed) and svg "
                              "beside it when listed", what="a list of formats (png, svg)", nonempty=True,
-                             item={"choices": FIGURE_FORMATS})
+                             item={"choices": ("png", "svg")})
 
 
 @dataclass
