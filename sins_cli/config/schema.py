@@ -225,6 +225,15 @@ class ClaimsConfig:
 
 
 @dataclass
+class ReportConfig:
+    """How a report writes its figures (D87)."""
+
+    formats: List[str] = key("the figures' files: png (the report shows and embeds it, always listed) and svg "
+                             "beside it when listed", what="a list of formats (png, svg)", nonempty=True,
+                             item={"choices": ("png", "svg")})
+
+
+@dataclass
 class RobustnessConfig:
     """The robustness grid (``sins robustness``): the paper's sets under other root seeds and, one at a
     time, the other readings of what the paper leaves open (``conf/robustness/``)."""
@@ -418,6 +427,7 @@ class SinsConfig:
                                   "(plugins.<name>.<key>; README, \"Your own navigator\")", what="a mapping")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")
     claims: ClaimsConfig = part(ClaimsConfig, "how the claims are decided")
+    report: ReportConfig = part(ReportConfig, "how a report writes its figures")
     robustness: RobustnessConfig = part(RobustnessConfig, "the robustness grid")
     beyond: BeyondConfig = part(BeyondConfig, "the beyond stage's own settings")
     trace: TraceConfig = part(TraceConfig, "per-step traces")

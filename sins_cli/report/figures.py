@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -16,9 +17,67 @@ from sins_cli.run.phases import phase  # noqa: E402
 
 # byte-stable output: no dates or random ids in the files
 SAVE_META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}
+DPI = 110  # every figure's PNG
 
 
-def save_figure(fig, path: str | Path) -> None:
+@dataclass(frozen=True)
+class FigureDir:
+    """A report's ``figures/`` directory and the files each of its figures is written as (the config's
+    ``report.formats``: png always, svg when asked, D87)."""
+
+    path: Path
+    formats: tuple = ("png",)
+
+    def __post_init__(self):
+        object.__setattr__(self, "path", Path(self.path))
+        object.__setattr__(self, "formats", tuple(str(f) for f in self.formats))
+
+    def svg_link(self, stem: str) -> str | None:
+        """The report's link to a figure's SVG (relative to the report), None when it is not written."""
+        return f"{self.path.name}/{stem}.svg" if "svg" in self.formats else None
+
+    def save(self, fig, stem: str) -> None:
+        """``<stem>.svg`` (when asked) then ``<stem>.png``: the layout computed for the first is kept for the
+        second (half the layout time). An SVG of an earlier build is removed when not asked, so the directory
+        holds the files the report links."""
+        if "svg" in self.formats:
+            save_figure(fig, self.path / f"{stem}.svg")
+            fig.set_layout_engine("none")
+        else:
+            (self.path / f"{stem}.svg").unlink(missing_ok=True)
+        with phase("report.png"):
+            bbox = tight_bbox(fig)
+        save_figure(fig, self.path / f"{stem}.png", bbox=bbox)
+
+
+def tight_bbox(fig):
+    """The figure laid out once at the PNG's dpi (its layout engine run, then none) and its bounding box as
+    ``savefig(bbox_inches="tight")`` finds it: saved with it, the PNG is drawn once instead of twice (the
+    "tight" box is found by a draw of its own), and its bytes are the same (D87)."""
+    from matplotlib import rcParams
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    dpi = fig.dpi
+    fig.set_dpi(DPI)
+    try:
+        # a figure saved (and closed) once may hold a plain canvas: the PNG's own, Agg, lays it out
+        canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+        renderer = canvas.get_renderer()
+        engine = fig.get_layout_engine()
+        if engine is not None:
+            with renderer._draw_disabled():
+                engine.execute(fig)
+        box = fig.get_tightbbox(renderer)
+    finally:
+        fig.set_dpi(dpi)
+    fig.set_layout_engine("none")
+    pad = rcParams["savefig.pad_inches"]
+    return box.padded(pad, pad)
+
+
+def save_figure(fig, path: str | Path, bbox=None) -> None:
+    """The figure written to ``path`` (its format from the suffix), cropped to ``bbox`` [in] if given, else to
+    its tight bounding box; closed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     ext = path.suffix.lower().lstrip(".") or "png"
@@ -26,7 +85,7 @@ def save_figure(fig, path: str | Path) -> None:
     if ext == "svg":
         plt.rcParams["svg.hashsalt"] = "sins"
     with phase(f"report.{ext}"):  # the report's time per format (run.phases)
-        save_figure_file(fig, path, dpi=110, bbox_inches="tight", **kwargs)
+        save_figure_file(fig, path, dpi=DPI, bbox_inches="tight" if bbox is None else bbox, **kwargs)
     plt.close(fig)
 
 
