@@ -6,7 +6,7 @@ progress", and the cases "encode strategic knowledge for navigation that is gene
 different types of environments"; and it closes (section 4) on cases being "not easy to interpret". The
 report reads two libraries of experiment set 2 (max-cases 20, replication 0: max-size 5 after the 15%
 worlds, max-size 15 after the 50% worlds, the sizes the paper found best), each verified against its
-manifest entry, puts every case into words, draws them (``explain.draw_explained``) and measures the
+manifest entry, puts every case into words, draws them (``explained_figure``) and measures the
 two explanations: how long the cases are, and how many cases of one library have a like case in the
 other (RMS difference of their mean values under ``explain.CLUSTER_DISTANCE``).
 """
@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sins_cli.report.curves import Figure
 from sins_cli.run import store
 
 # (sequence, point) of the libraries the section reads: the max-size the paper found best per clutter
@@ -58,13 +57,14 @@ def libraries(res) -> list:
 
 def figure_jobs(found: list, figures: Path) -> list:
     """One drawing job per library: () -> Figure."""
-    from sins_cli.inspection.explain import clusters_of, draw_explained, explain_library
+    from sins_cli.analysis.case_words import clusters_of, explain_library
+    from sins_cli.report.curves import Figure
 
     def job(label, sequence, point, lib):
         stem = f"cases_explained_{sequence}"
         cases = explain_library(lib, f"{point} {sequence}")
-        draw_explained(cases, figures / f"{stem}.png", f"set 2, {label} clutter, {point}, replication 0: "
-                                                        f"{lib.n_cases} cases in {len(clusters_of(cases))} clusters")
+        figures.save(explained_figure(cases, f"set 2, {label} clutter, {point}, replication 0: {lib.n_cases} "
+                                             f"cases in {len(clusters_of(cases))} clusters"), stem)
         return Figure(stem, f"The case library SINS learned in set 2 ({label} clutter, {point}, replication 0) "
                             "in words (`sins cases explain`): one row per case, its mean inputs | outputs as "
                             "levels (an arrow: a trend over the case), the environment it captures and the "
@@ -83,7 +83,7 @@ def _like_share(a: np.ndarray, b: np.ndarray, distance: float) -> float:
 
 def summary(found: list) -> tuple[list, list]:
     """(rows of the per-library table, rows of the paper-beside-ours table), from the libraries alone."""
-    from sins_cli.inspection.explain import CLUSTER_DISTANCE, clusters_of, explain_library
+    from sins_cli.analysis.case_words import CLUSTER_DISTANCE, clusters_of, explain_library
 
     per, means = [], {}
     for label, sequence, point, lib in found:
@@ -127,8 +127,47 @@ def cases_section(doc, found: list, tables: Path) -> None:
     write_csv(pd.DataFrame(per), tables / "cases_explained.csv")
     doc.p("Two libraries SINS learned in experiment set 2 (max-cases 20, replication 0), at the max-size the "
           "paper found best for each clutter, in words (`sins cases explain`; its words and thresholds: "
-          "`docs/cases.md`). Figures `cases_explained_c15` and `cases_explained_c50` below draw them case by case.")
+          "`docs/cases.md`). The figures `cases_explained_c15` and `cases_explained_c50` above draw them case by case.")
     cols = ["clutter", "library", "cases", "clusters", "mean_length", "max_size", "most_common_environment", "its_cases"]
     doc.table([c.replace("_", " ") for c in cols],
               [[f"{r[c]:.1f}" if c == "mean_length" else r[c] for c in cols] for r in per], right=(2, 3, 4, 5, 7))
     doc.table(["the paper says", "our libraries hold"], beside)
+
+
+def draw_explained(cases: list, out: Path, title: str) -> None:
+    """``explained_figure`` written to ``out`` (``sins cases explain --out``)."""
+    from sins_cli.report.figures import save_figure
+
+    save_figure(explained_figure(cases, title), out)
+
+
+def explained_figure(cases: list, title: str):
+    """One row per case, sorted by cluster: a heatmap of its mean inputs and outputs, each cell its
+    level (an arrow for a trend), the words beside it; clusters are parted by lines."""
+    from sins_cli.analysis.case_words import level, trend
+    from sins_cli.model.names import INPUT_NAMES, VALUE_NAMES
+    from sins_cli.report.figures import plt  # matplotlib only when drawing
+
+    order = sorted(cases, key=lambda c: (c.cluster, c.case))
+    grid = np.stack([c.means for c in order])
+    n = len(order)
+    fig, ax = plt.subplots(figsize=(15, 1.8 + 0.42 * n), constrained_layout=True)
+    im = ax.imshow(grid, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
+    arrows = {"rising": " \u2191", "falling": " \u2193", "": ""}
+    short = {"low": "low", "medium": "med", "high": "high"}
+    for i, c in enumerate(order):
+        for d in range(grid.shape[1]):
+            ax.text(d, i, short[level(c.means[d])] + arrows[trend(c.trends[d])], ha="center", va="center",
+                    fontsize=7, color="black" if c.means[d] >= 0.5 else "white")
+        ax.text(grid.shape[1] - 0.3, i, f"{c.environment}\n-> {c.policy}", ha="left", va="center", fontsize=6,
+                clip_on=False)
+    for i in range(1, n):
+        if order[i].cluster != order[i - 1].cluster:
+            ax.axhline(i - 0.5, color="white", lw=2)
+    ax.set_xticks(range(grid.shape[1]), [v.replace("_", "\n") for v in VALUE_NAMES], fontsize=7)
+    ax.set_yticks(range(n), [f"cluster {c.cluster} · case {c.case} (len {c.length}, used {c.uses})"
+                             for c in order], fontsize=7)
+    ax.axvline(len(INPUT_NAMES) - 0.5, color="white", lw=2)
+    fig.colorbar(im, ax=ax, shrink=0.4, aspect=40, location="bottom", label="mean value over the case's positions")
+    ax.set_title(title, fontsize=9)
+    return fig

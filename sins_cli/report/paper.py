@@ -30,6 +30,7 @@ from sins_cli.analysis.estimators import DEFAULT_SETTINGS, EstimatorSettings
 from sins_cli.analysis.evidence import library_growth  # noqa: F401  (public: the library's life in set 2)
 from sins_cli.analysis.worlds import NotRun, sequence_of, sins_grid
 from sins_cli.model.simulate import PARAM_NAMES
+from sins_cli.report import cases_section
 from sins_cli.report.claims_section import claims_section, tolerances_section
 from sins_cli.report.curves import fig6, fig9, fig10, fig_cumulative, fig_library_growth, fig_set2
 from sins_cli.report.document import Document, prose
@@ -80,7 +81,8 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
             finals = {e: final_estimators(res.frames[e], settings=settings) for e in res.present()}
         with phase("report.figures_wait"):  # the rest of the figures' drawing, after the sections above
             done = [_collected(r) for r in drawn.results()]
-            figures_section(doc, done[:len(jobs)], figures)
+            after = {"library_growth": lambda: cases_section.cases_section(doc, cases_section.libraries(res), tables)}
+            figures_section(doc, done[:len(jobs)], figures, after=after)
     doc.h(2, "Final estimators of every experiment")
     for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
         if e in finals:
@@ -139,6 +141,8 @@ def figure_jobs(res: Results, figures: FigureDir, *, settings: EstimatorSettings
             if np.isclose(df["clutter"], clutter).any():
                 job(3, "set2", fig_set2, df, sequence_of(df, clutter), figures, stem, no, settings=settings)
         job(1, "set2", fig_library_growth, df, figures, "library_growth")
+        for draw in cases_section.figure_jobs(cases_section.libraries(res), figures):  # beside it: the cases in words
+            job(1, "set2", draw)
     if "set3" in roles and sins_grid(roles["set3"]) and np.isclose(roles["set3"]["clutter"], 0.5).any():
         job(1, "set3", fig9, roles["set3"], figures, "fig9_set3", settings=settings)
     if "set4" in roles:
@@ -193,19 +197,27 @@ def _fig10_or_why(df, figures: FigureDir, settings: EstimatorSettings):
         return None, f"Figure 10: {exc}."
 
 
-def figures_section(doc: Document, drawn: list, figures: FigureDir) -> None:
-    """Figures 2 and 5-10 (and cumulative curves of any experiment the paper has no figure for)."""
+def figures_section(doc: Document, drawn: list, figures: FigureDir, after: dict | None = None) -> None:
+    """Figures 2 and 5-10 (and cumulative curves of any experiment the paper has no figure for); ``after``: a
+    figure's stem -> what to write after its group's last figure."""
     for group, why in drawn:
         if group is None:
             doc.p(why)
     figs = [(g, f) for g, f in drawn if g is not None]
     doc.h(2, "Figures")
     shown = None
+    pending = []
     for group, f in figs:
         if group != shown:
+            for write in pending:
+                write()
+            pending = []
             doc.h(3, FIGURE_GROUPS.get(group, group))
             shown = group
         doc.figure(f"figures/{f.stem}.png", f.caption, svg=figures.svg_link(f.stem))
+        pending += [(after or {})[f.stem]] if f.stem in (after or {}) else []
+    for write in pending:
+        write()
     if not figs:
         doc.p("No results to plot.")
 
