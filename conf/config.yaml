@@ -59,6 +59,9 @@ systems:
   bandit_nocontext: {kind: bandit, bandit: {bins: 1}}
   # a policy (a callable from observation to action, policy.target) as a system
   policy: {kind: policy}
+  # SINS with the paper's future work (section 4): goal-directed selection and the indexed memory, which lets
+  # the library grow past the paper's 20 cases; its max_cases is a placeholder, chosen by the protocol (D90-D92)
+  sins_plus: {kind: sins, sins: {selection: goal, memory: indexed, max_cases: 200}}
 
 # SINS, section 2.4 (docs/decisions.md explains every choice)
 sins:
@@ -104,6 +107,15 @@ sins:
   retrieval: incremental
   # save the case library at the end of each replication
   save_cases: true
+  # the paper's future work (section 4). Which match adapts the schemas: similar = the most similar, as in
+  # the paper; goal = among the matches the poor-match criterion accepts, the one whose next situation is
+  # nearest goal_target (D90)
+  selection: similar
+  # the desired situation of selection=goal, one value per perceived input in [0, 1] (D90)
+  goal_target: {obstacle_density: 0.0, absolute_motion: 1.0, relative_motion: 1.0, motion_towards_goal: 1.0}
+  # the case memory: flat = every case scanned, as in the paper; indexed = leaves of cases pruned by a
+  # lower bound of SM, the same case retrieved, for libraries of up to 1,000 cases (D91)
+  memory: flat
 
 # Learning Momentum, a peer of SINS: MissionLab 7.0's default strategy (sins_cli/kernels/momentum.py, D45)
 lm:

@@ -32,6 +32,7 @@ from sins_cli.kernels.learning import (
     explore_schemas,
     extend_case,
     is_good_outcome,
+    is_poor_match,
     learn_new_case,
     record_match,
     record_prediction,
@@ -43,7 +44,9 @@ from sins_cli.kernels.navigation import avoid_and_sense, execute_step
 from sins_cli.kernels.perception import N_OUTPUTS, perceive
 from sins_cli.kernels.records import (BANDIT, LIBRARY_ARRAYS, LM, OUTCOME, PEER_ARRAYS, RANDOM, SCENE,  # noqa: F401
                                       SETTINGS, SINS, STATIC)
+from sins_cli.kernels.memory import MEMORY_INDEXED, new_walk, note_change, prepare_index, retrieve_indexed
 from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
+from sins_cli.kernels.selection import SELECT_GOAL, acceptance_bound, goal_case_flat, goal_case_indexed
 from sins_cli.kernels.rng import next_uniform
 
 
@@ -68,15 +71,18 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
 
     ``library`` is the tuple ``records.LIBRARY_ARRAYS``; ``env`` = (hist, hist_meta),
     the environment's history (section 2.4.1); ``retrieval`` = (sums, clock,
-    scratch, fresh, best), retrieval's state for this world (section 2.4.2);
+    scratch, fresh, best, walk, pick), retrieval's state for this world (section 2.4.2;
+    ``walk`` is the indexed memory's, ``kernels.memory``, and ``pick`` goal-directed
+    selection's, ``kernels.selection``);
     ``interval`` = (density_sum, motion_sum, net displacement [u], goal progress
     [u], steps, virtual collisions) over the interval just ended. Counts each
     learning step in the ``OUTCOME`` record ``out`` and returns (best_case,
     its position), the next interval's previous case.
     """
-    cases, ct, lengths, meta, stats, used, _ = library
+    cases, ct, lengths, meta, stats, used, _, index = library
     hist, hist_meta = env
-    sums, clock, scratch, fresh, best = retrieval
+    sums, clock, scratch, fresh, best, walk, pick = retrieval
+    indexed = cfg.memory == MEMORY_INDEXED
     density_sum, motion_sum, net, progress, steps, collisions = interval
     max_step = cfg.max_step
 
@@ -102,12 +108,31 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             explore_schemas(cases, lengths, n, p, rho, rng_state, cfg.explore_case_range)
             out.explored += 1
         fresh[n] = False  # the case changed: retrieval recomputes its sums
+        if indexed:
+            note_change(index[10], n)
 
-    # RETRIEVE: retrieve the best case (section 2.4.2)
-    sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch, best)
+    # RETRIEVE: retrieve the best case (section 2.4.2), from every case or through the index (D91)
+    if indexed:
+        sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, scratch[1], pick, best)
+    else:
+        sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch,
+                                best)
     out.retrievals += 1
     best_case = best[0]
     best_p = best[1]
+    # the paper's future work: among the matches the criterion accepts, the one heading for the goal (D90)
+    if cfg.selection == SELECT_GOAL and best_case >= 0 and not is_poor_match(stats, used, best_case, sm,
+                                                                             cfg.create_min_uses):
+        reach = acceptance_bound(stats, used, best_case, sm, cfg.create_min_uses)
+        if indexed:
+            goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, scratch[1], stats, used,
+                              cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
+        else:
+            goal_case_flat(sums[(clock[0] - 1) & 1], ct, lengths, meta, stats, used, cfg.create_min_uses, sm,
+                           reach, cfg.goal_target, pick)
+        sm = pick[1]
+        best_case = np.int64(pick[2])
+        best_p = np.int64(pick[3])
     poor_match = record_match(stats, used, best_case, sm, cfg.create_min_uses)
 
     # LEARN: decide if a new case should be created (section 2.4.4)
@@ -117,6 +142,8 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             best_case = created
             best_p = 0
             fresh[created] = False
+            if indexed:
+                note_change(index[10], created)
             out.created += 1
 
     # ADAPT: modify the current set of schema parameters (section 2.4.3)
@@ -156,7 +183,7 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     for the other kinds).
     """
     obs_x, obs_y, obs_r = obstacles
-    cases, ct, lengths, meta, stats, used, hist = library
+    cases, ct, lengths, meta, stats, used, hist, index = library
     world = scene[0]
     cfg = settings[0]
     out = outcome[0]
@@ -201,9 +228,15 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     hist_meta = np.zeros(2, dtype=np.int64)
     hist_meta[0] = hist.shape[0] - 1
     env = (hist, hist_meta)
-    # retrieval's state (see retrieval.retrieve_best_case), fresh for each world
-    sums, clock, scratch = new_retrieval_state(cases.shape[0], ct.shape[2])
-    retrieval = (sums, clock, scratch, np.ones(cases.shape[0], dtype=np.bool_), np.zeros(2, dtype=np.int64))
+    # retrieval's state (see retrieval.retrieve_best_case), fresh for each world; the indexed memory keeps no
+    # per-case sums, only its leaves' (kernels.memory, D91)
+    indexed = kind == SINS and cfg.memory == MEMORY_INDEXED
+    sums, clock, scratch = new_retrieval_state(1 if indexed else cases.shape[0], ct.shape[2])
+    if indexed:
+        prepare_index(index, ct, lengths, meta)
+    walk = new_walk(index[2].shape[0] if indexed else 1, ct.shape[2])
+    retrieval = (sums, clock, scratch, np.ones(cases.shape[0], dtype=np.bool_), np.zeros(2, dtype=np.int64), walk,
+                 np.zeros(4))
     out.retrievals = 0
     out.created = 0
     out.reinforced = 0

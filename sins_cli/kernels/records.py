@@ -23,7 +23,9 @@ LM = 3       # a peer: Learning Momentum's situation rule every lm.interval step
 BANDIT = 4   # a peer: a contextual bandit's choice of a parameter vector each interval (kernels.bandit)
 
 # the order of the library tuple run_world unpacks (``Library.arrays`` builds it)
-LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist")
+LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist", "index")
+# the order of the index tuple (``library.index``) of the indexed case memory (``kernels.memory``, D91)
+INDEX_ARRAYS = ("meta", "leaf_of", "members", "count", "maxlen", "lo", "hi", "order", "feat", "ranges", "changed")
 # the order of the bandit's state tuple (``kernels.bandit``), carried across a sequence's worlds
 PEER_ARRAYS = ("arms", "posterior")
 
@@ -66,6 +68,10 @@ SETTINGS = record_dtype([
     ("explore_case_range", "?"),    # explore within the case's own range of an output (D29)
     ("create_min_uses", "i8"),      # past uses a case needs before it can be a poor match (D30)
     ("replacement", "?"),           # a full library replaces its least used case (D31)
+    # the paper's future work (section 4)
+    ("selection", "i8"),            # selection.SELECT_SIMILAR or SELECT_GOAL (D90)
+    ("goal_target", "f8", (4,)),    # the desired four inputs of SELECT_GOAL, normalised (D90)
+    ("memory", "i8"),               # memory.MEMORY_FLAT or MEMORY_INDEXED (D91)
     # Learning Momentum, a peer (kernels.momentum, D45); its interval is control_interval
     ("lm_no_movement", "f8"),       # NO_MOVEMENT below this mean motion / max_step
     ("lm_progress", "f8"),          # PROGRESS above this mean motion to goal / mean motion

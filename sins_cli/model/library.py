@@ -20,6 +20,7 @@ import numpy as np
 
 from sins_cli.kernels.perception import N_VALUES
 from sins_cli.kernels.records import LIBRARY_ARRAYS
+from sins_cli.kernels.memory import new_index
 from sins_cli.kernels.retrieval import padded_width
 from sins_cli.model.names import VALUE_NAMES
 
@@ -45,6 +46,9 @@ class Library:
     # (``cases`` is a transposed view of it), so that retrieval reads one value of all
     # of a case's positions contiguously (learning.retrieve_best_case)
     ct: np.ndarray | None = None
+    # the indexed memory's index over the cases (``kernels.memory``, ``records.INDEX_ARRAYS``): derived from
+    # the cases, built by the first world that uses it, never saved
+    index: tuple | None = None
 
     def __post_init__(self) -> None:
         if self.ct is None:
@@ -52,6 +56,8 @@ class Library:
             view = cases_view(self.ct, self.cases.shape[1])
             view[...] = self.cases
             self.cases = view
+        if self.index is None:
+            self.index = new_index(self.cases.shape[0], self.ct.shape[2])
 
     def arrays(self) -> tuple:
         """The tuple ``run_world`` takes (``kernels.records.LIBRARY_ARRAYS``)."""

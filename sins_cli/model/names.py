@@ -3,6 +3,8 @@ association's values (section 2.4.1), and the config words for the kernels'
 switches (section 3, ``docs/decisions.md``)."""
 
 from sins_cli.kernels import learning as _L
+from sins_cli.kernels import memory as _M
+from sins_cli.kernels import selection as _S
 
 # the four schema parameters, in the kernels' order (section 2.2)
 PARAM_NAMES = ("obstacle_gain", "goal_gain", "noise_gain", "noise_persistence")
@@ -18,6 +20,12 @@ RHO_CHOICES = {"text": _L.RHO_TEXT, "literal": _L.RHO_LITERAL}                  
 WEIGHT_CHOICES = {"printed": _L.WEIGHTS_PRINTED, "recency": _L.WEIGHTS_RECENCY}      # sins.reinforce_weights (D10)
 ALIGN_CHOICES = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}                 # sins.reinforce_align (D11)
 RETRIEVAL_MODES = {"incremental": True, "exhaustive": False}                          # sins.retrieval (D15)
+SELECTION_CHOICES = {"similar": _S.SELECT_SIMILAR, "goal": _S.SELECT_GOAL}          # sins.selection (D90)
+MEMORY_CHOICES = {"flat": _M.MEMORY_FLAT, "indexed": _M.MEMORY_INDEXED}             # sins.memory (D91)
+# the paper's future work (section 4): its keys, and the words that are the paper's own SINS; at those the keys
+# change no row and stay out of every config hash (D92)
+FUTURE_WORK_KEYS = ("selection", "goal_target", "memory")
+PAPER_READINGS = {"selection": "similar", "memory": "flat"}
 
 
 class AttrDict(dict):

@@ -21,8 +21,9 @@ from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.seeds import system_states
 from sins_cli.model.kinds import kind_of
 from sins_cli.model.library import Library, new_library
-from sins_cli.model.names import (ALIGN_CHOICES, LM_SITUATIONS, PARAM_NAMES, RETRIEVAL_MODES, RHO_CHOICES,
-                                  WEIGHT_CHOICES, AttrDict)
+from sins_cli.model.names import (ALIGN_CHOICES, INPUT_NAMES, LM_SITUATIONS, MEMORY_CHOICES, PAPER_READINGS,
+                                  PARAM_NAMES, RETRIEVAL_MODES, RHO_CHOICES, SELECTION_CHOICES, WEIGHT_CHOICES,
+                                  AttrDict)
 from sins_cli.model.packed import finite_ratio, pack_worlds, random_worlds, sequence_world_seeds
 from sins_cli.model.seeding import label_key, system_seed, world_seed, world_seed_sequence  # noqa: F401 - system_seed for callers
 from sins_cli.model.suites import suite_order, suite_worlds
@@ -105,6 +106,11 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     cfg.explore_case_range = sins.get("explore_range", "full") == "case"
     cfg.create_min_uses = int(sins.get("create_min_uses", 1))
     cfg.replacement = sins.get("replacement", "none") == "least_used"
+    # the paper's future work (section 4, D90-D91); a settings dict from before them is the paper's SINS
+    cfg.selection = SELECTION_CHOICES[sins.get("selection", PAPER_READINGS["selection"])]
+    target = sins.get("goal_target") or {}
+    cfg.goal_target[:] = [float(target.get(name, 0.0)) for name in INPUT_NAMES]
+    cfg.memory = MEMORY_CHOICES[sins.get("memory", PAPER_READINGS["memory"])]
     return rec
 
 

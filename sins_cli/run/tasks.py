@@ -23,6 +23,7 @@ import pandas as pd
 
 from sins_cli.config import compose_config, config_hash, settings_of
 from sins_cli.model.kinds import kind_of, kinds
+from sins_cli.model.names import FUTURE_WORK_KEYS, PAPER_READINGS
 from sins_cli.run.phases import collecting, phase, timed
 
 try:
@@ -91,11 +92,31 @@ def _hashed_settings(settings: dict) -> dict:
     kind = kind_of(settings["system"]["kind"])
     # a kind's hash holds only the kind sections it uses (and a new kind's section changes no other hash)
     kind.hashed_settings(data, settings)
+    if isinstance(data.get("sins"), dict):
+        data["sins"] = _paper_future_work(data["sins"])
     # the paper's systems are in every hash (SINS starts from a static one, the bandit's arms are static
-    # ones); any other system only in its own
+    # ones); any other system only in its own, as is a system that pins the paper's future work (D92)
+    own = settings["system"]["name"]
     data["systems"] = {name: spec for name, spec in data["systems"].items()
-                       if _paper_kind(spec.get("kind")) or name == settings["system"]["name"]}
+                       if name == own or (_paper_kind(spec.get("kind")) and not _pins_future_work(spec))}
     return data
+
+
+def _paper_future_work(sins: dict) -> dict:
+    """The sins section without the future-work keys that are at the paper's readings (D92): selection=similar
+    (goal_target then is never read) and memory=flat change no row, so every earlier hash holds."""
+    out = dict(sins)
+    if out.get("selection", PAPER_READINGS["selection"]) == PAPER_READINGS["selection"]:
+        out.pop("selection", None)
+        out.pop("goal_target", None)
+    if out.get("memory", PAPER_READINGS["memory"]) == PAPER_READINGS["memory"]:
+        out.pop("memory", None)
+    return out
+
+
+def _pins_future_work(spec: dict) -> bool:
+    """A system entry whose own sins.* settings set one of the future-work keys (D92)."""
+    return any(k in (spec.get("sins") or {}) for k in FUTURE_WORK_KEYS)
 
 
 def _paper_kind(name) -> bool:
