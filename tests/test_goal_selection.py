@@ -119,7 +119,7 @@ def test_the_indexed_choice_is_the_flat_choice_on_random_libraries():
         lib.used[:, 0] = rng.integers(0, 3, n)
         lib.stats[:, 0] = rng.uniform(0, 1, n)
         lib.stats[:, 1] = rng.uniform(0, 0.1, n)
-        hist, meta = make_history(np.round(rng.uniform(size=(int(rng.integers(1, 4)), 8)) * 4) / 4, capacity=ms)
+        hist, meta = make_history(np.round(rng.uniform(size=(int(rng.integers(1, ms + 1)), 8)) * 4) / 4, capacity=ms)
         sums, clock, scratch = R.new_retrieval_state(n, lib.ct.shape[2])
         out = np.zeros(2, dtype=np.int64)
         sm = R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, np.zeros(n, dtype=np.bool_), True,
@@ -134,7 +134,7 @@ def test_the_indexed_choice_is_the_flat_choice_on_random_libraries():
         walk = M.new_walk(lib.index[2].shape[0], lib.ct.shape[2])
         row, found, out2 = np.zeros(lib.ct.shape[2] + 4), np.zeros(4), np.zeros(2, dtype=np.int64)
         clock2 = np.zeros(1, dtype=np.int64)
-        assert M.retrieve_indexed(hist, meta, lib.ct, lib.lengths, lib.meta, lib.index, walk, clock2, row, found,
+        assert M.retrieve_indexed(hist, meta, lib.ct, lib.lengths, lib.meta, lib.index, walk, clock2, found,
                                   out2) == sm
         indexed = np.zeros(4)
         S.goal_case_indexed(hist, meta, lib.ct, lib.lengths, lib.index, walk, row, lib.stats, lib.used, 1, sm, reach,

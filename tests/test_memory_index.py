@@ -34,15 +34,13 @@ class Indexed:
         M.prepare_index(lib.index, lib.ct, lib.lengths, lib.meta)
         self.walk = M.new_walk(lib.index[2].shape[0], lib.ct.shape[2])
         self.clock = np.zeros(1, dtype=np.int64)
-        self.row = np.zeros(lib.ct.shape[2] + 4)
         self.found = np.zeros(4)
         self.fn = fn or M.retrieve_indexed
 
     def __call__(self, hist, meta):
         out = np.zeros(2, dtype=np.int64)
         lib = self.lib
-        sm = self.fn(hist, meta, lib.ct, lib.lengths, lib.meta, lib.index, self.walk, self.clock, self.row,
-                     self.found, out)
+        sm = self.fn(hist, meta, lib.ct, lib.lengths, lib.meta, lib.index, self.walk, self.clock, self.found, out)
         return sm, (int(out[0]), int(out[1]))
 
 

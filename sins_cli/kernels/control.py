@@ -113,7 +113,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
 
     # RETRIEVE: retrieve the best case (section 2.4.2), from every case or through the index (D91)
     if indexed:
-        sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, scratch[1], pick, best)
+        sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, pick, best)
     else:
         sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch,
                                 best)

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from sins_cli.kernels.perception import N_VALUES
-from sins_cli.kernels.retrieval import SKIP_SLACK, _case_columns, _row_values, recompute_row
+from sins_cli.kernels.retrieval import SKIP_SLACK, _row_values
 from sins_cli.kernels.perception import history_row
 
 MEMORY_FLAT = 0
@@ -352,36 +352,69 @@ def leaf_bounds(hist, hist_meta, index, walk, clock):
 
 
 @njit(cache=True, _nrt=False)
-def _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, row, found):
-    """Exact SM of every case of one leaf at every position, computed as the flat scan computes it; keeps in
-    ``found`` = (best SM, n, p) the least, ties to the lowest n, then the lowest p."""
+def case_sum(hist, hist_meta, ct, n, p, limit):
+    """(p + 1) SM(E, C^n, p) summed as ``similarity_sum`` sums it (the same value, bit for bit), or inf as
+    soon as the partial sum exceeds ``limit``: the terms are not negative, so the sum would too."""
+    cap = hist.shape[0]
+    top = min(p, hist_meta[1] - 1)
+    row = hist_meta[0] - top
+    if row < 0:
+        row += cap
+    s = 0.0
+    for i in range(top, -1, -1):
+        q = p - i
+        x = hist[row, 0] - ct[n, 0, q]
+        t = x * x
+        x = hist[row, 1] - ct[n, 1, q]
+        t += x * x
+        x = hist[row, 2] - ct[n, 2, q]
+        t += x * x
+        x = hist[row, 3] - ct[n, 3, q]
+        t += x * x
+        x = hist[row, 4] - ct[n, 4, q]
+        t += x * x
+        x = hist[row, 5] - ct[n, 5, q]
+        t += x * x
+        x = hist[row, 6] - ct[n, 6, q]
+        t += x * x
+        x = hist[row, 7] - ct[n, 7, q]
+        t += x * x
+        s += t
+        if s > limit:
+            return math.inf
+        row += 1
+        if row == cap:
+            row = 0
+    return s
+
+
+@njit(cache=True, _nrt=False)
+def _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, found):
+    """Exact SM of every case of one leaf at every position where it can reach the best so far, computed as
+    the flat scan computes it; keeps in ``found`` = (best SM, n, p) the least, ties to the lowest n, then
+    the lowest p."""
     members, count = index[2], index[3]
     for k in range(count[leaf]):
         n = members[leaf, k]
-        length = lengths[n]
-        recompute_row(hist, hist_meta, ct, n, length, row)
-        best = found[0]
-        bound = best * SKIP_SLACK
-        for p in range(length):
-            v = row[p]
-            if v > bound * (p + 1.0):
+        for p in range(lengths[n]):
+            best = found[0]
+            v = case_sum(hist, hist_meta, ct, n, p, best * SKIP_SLACK * (p + 1.0))
+            if v == math.inf:
                 continue
             sm = v / (p + 1.0)
             if sm < best or (sm == best and (n < found[1] or (n == found[1] and p < found[2]))):
-                best = sm
-                bound = best * SKIP_SLACK
                 found[0] = sm
                 found[1] = n
                 found[2] = p
 
 
 @njit(cache=True, _nrt=False)
-def retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, row, found, out):
+def retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out):
     """retrieve_best_case (section 2.4.2) over the index: the (n_best, p_best) minimising SM(E, C^n, p), ties
     to the lowest n, then the lowest p, as the flat scan (``retrieval.retrieve_best_case``) returns it.
     Applies the changes noted since the last search, updates the leaves' bounds, visits the leaf of the
-    least bound, then every leaf whose bound reaches the best SM found. ``row`` is float64[W + 4],
-    ``found`` float64[3]. Writes (n_best, p_best) into ``out``; returns the best SM (inf with no case)."""
+    least bound, then every leaf whose bound reaches the best SM found. ``found`` is float64[3] (or
+    longer). Writes (n_best, p_best) into ``out``; returns the best SM (inf with no case)."""
     apply_changes(index, walk, ct, lengths, meta)
     leaf_bounds(hist, hist_meta, index, walk, clock)
     least = walk[2]
@@ -399,12 +432,12 @@ def retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, row
     imeta[4] += 1
     imeta[6] += n_leaves
     if first >= 0:
-        _visit_leaf(hist, hist_meta, ct, lengths, index, first, row, found)
+        _visit_leaf(hist, hist_meta, ct, lengths, index, first, found)
         imeta[5] += 1
         imeta[7] += index[3][first]
     for leaf in range(n_leaves):
         if leaf != first and least[leaf] <= found[0] * SKIP_SLACK:
-            _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, row, found)
+            _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, found)
             imeta[5] += 1
             imeta[7] += index[3][leaf]
     out[0] = np.int64(found[1])

@@ -23,7 +23,8 @@ from numba import njit
 
 from sins_cli.kernels.learning import recommended_position
 from sins_cli.kernels.perception import N_INPUTS
-from sins_cli.kernels.retrieval import SKIP_SLACK, recompute_row
+from sins_cli.kernels.memory import case_sum
+from sins_cli.kernels.retrieval import SKIP_SLACK
 
 SELECT_SIMILAR = 0
 SELECT_GOAL = 1
@@ -105,5 +106,6 @@ def goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, row, stats, use
             continue
         for k in range(count[leaf]):
             n = members[leaf, k]
-            recompute_row(hist, hist_meta, ct, n, lengths[n], row)
+            for p in range(lengths[n]):
+                row[p] = case_sum(hist, hist_meta, ct, n, p, reach * SKIP_SLACK * (p + 1.0))
             consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)

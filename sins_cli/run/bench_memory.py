@@ -1,0 +1,138 @@
+"""The cost of a case library's size, flat memory against indexed (section 4's utility problem; D91).
+
+``memory_curve`` runs SINS at each library size (``sins.max_cases``) with each memory: first a fill
+sequence of worlds, from an empty library, long enough to fill it (the library then stays full:
+``sins.replacement=none``), then, with the library it learned, ``worlds`` more worlds whose kernel time is
+measured (``time_ms``, D21; the fastest of ``repeats`` runs from the same library). The two memories
+retrieve the same cases (D91), so their rows must be identical but for the time: ``same_rows`` says
+whether they were. ``retrieval_us`` times one retrieval alone on the filled library, each after a new
+association near one the library holds (a random case's random association with Gaussian noise of
+``NOISE`` on each value, clipped to [0, 1], seeded), as a library in use sees. For the indexed memory the
+row also gives the leaves and cases its searches visited.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from sins_cli.kernels.memory import new_walk, note_change, prepare_index, retrieve_indexed
+from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
+
+SIZES = (20, 50, 100, 200, 500, 1000)
+NOISE = 0.05  # the spread of a new association around one the library holds (normalised units)
+
+
+@njit(cache=True)
+def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, indexed, changed_every):
+    """One retrieval per row of ``rows`` (each the newest association in turn), flat or indexed; every
+    ``changed_every`` calls one case counts as changed, as learning leaves one most intervals."""
+    cap = hist.shape[0]
+    sums, clock, scratch = new_retrieval_state(1 if indexed else ct.shape[0], ct.shape[2])
+    fresh = np.ones(ct.shape[0], dtype=np.bool_)
+    walk = new_walk(index[2].shape[0], ct.shape[2])
+    found = np.zeros(4)
+    out = np.zeros(2, dtype=np.int64)
+    total = 0
+    for k in range(rows.shape[0]):
+        head = hist_meta[0] + 1
+        if head == cap:
+            head = 0
+        hist_meta[0] = head
+        if hist_meta[1] < cap:
+            hist_meta[1] += 1
+        for d in range(hist.shape[1]):
+            hist[head, d] = rows[k, d]
+        n = k % meta[0]
+        if k % changed_every == 0:
+            fresh[n] = False
+            if indexed:
+                note_change(index[10], n)
+        if indexed:
+            retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out)
+        else:
+            retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, True, sums, clock, scratch, out)
+        total += out[0]
+    return total
+
+
+def _near_rows(library, calls: int, seed: int = 1993) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    n = library.n_cases
+    cases = rng.integers(0, n, calls)
+    pos = (rng.random(calls) * library.lengths[cases]).astype(np.int64)
+    rows = library.cases[cases, pos] + rng.normal(0.0, NOISE, (calls, library.cases.shape[2]))
+    return np.clip(rows, 0.0, 1.0)
+
+
+def retrieval_us(library, indexed: bool, calls: int, repeats: int = 3) -> float:
+    """Microseconds per retrieval on ``library`` (the fastest of ``repeats`` runs of the same seeded calls)."""
+    rows = _near_rows(library, calls)
+    best = None
+    for _ in range(repeats):
+        hist = np.zeros_like(library.hist)
+        hist_meta = np.array([hist.shape[0] - 1, 0], dtype=np.int64)
+        if indexed:
+            prepare_index(library.index, library.ct, library.lengths, library.meta)
+        args = (hist, hist_meta, library.ct, library.lengths, library.meta, library.index)
+        _retrieval_loop(*args, rows[:10], indexed, 1)
+        t0 = time.perf_counter()
+        _retrieval_loop(*args, rows, indexed, 1)
+        us = (time.perf_counter() - t0) / calls * 1e6
+        best = us if best is None else min(best, us)
+    return best
+
+
+def _point(size: int, memory: str, fill: int, worlds: int, repeats: int, calls: int, extra: list[str]) -> dict:
+    from sins_cli.config import compose_config, settings_of
+    from sins_cli.model.library import library_arrays, library_of_arrays
+    from sins_cli.model.simulate import run_columns
+
+    settings = settings_of(compose_config(["experiment=single", "system=sins", "world.shortest_path=false",
+                                           f"sins.max_cases={size}", f"sins.memory={memory}", *extra]))
+    _, library, _ = run_columns(settings, "bench-memory", "fill", [{"clutter": 0.15, "worlds": fill}], 0, "sins")
+    saved = library_arrays(library)
+    best = None
+    for _ in range(repeats):
+        lib = library_of_arrays(saved, copy=True)
+        cols, lib, _ = run_columns(settings, "bench-memory", "timed", [{"clutter": 0.15, "worlds": worlds}], 0, "sins",
+                                   library=lib)
+        ms = float(cols["time_ms"].mean())
+        if best is None or ms < best[0]:
+            best = (ms, cols, lib)
+    ms, cols, lib = best
+    row = {"ms_per_world": ms, "cases": int(library.n_cases), "steps_per_world": float(cols["steps"].mean()),
+           "retrieval_us": retrieval_us(library_of_arrays(saved, copy=True), memory == "indexed", calls)}
+    meta = lib.index[0]
+    if memory == "indexed" and meta[4]:
+        row["leaves"] = int(meta[0])
+        row["leaves_visited_per_retrieval"] = float(meta[5] / meta[4])
+        row["cases_visited_per_retrieval"] = float(meta[7] / meta[4])
+    row["_columns"] = {k: v for k, v in cols.items() if k != "time_ms"}
+    return row
+
+
+def _same(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(np.asarray(a[k]), np.asarray(b[k]), equal_nan=True)
+                                        for k in a)
+
+
+def memory_curve(quick: bool = False, extra: list[str] | None = None, sizes=SIZES) -> dict:
+    """One flat mapping (a row each in the bench's table): for each library size and memory,
+    ``<size>_<memory>_ms_per_world``, ``_retrieval_us``, ``_over_smallest_flat`` (its time per world over the smallest
+    library's in the flat memory) and the indexed memory's leaves and cases visited per retrieval;
+    ``<size>_same_rows`` whether both memories gave the same rows; and the settings used (15% clutter)."""
+    fill, worlds, repeats, calls = (600, 100, 1, 500) if quick else (600, 500, 3, 5000)
+    out: dict = {"fill_worlds": fill, "timed_worlds": worlds}
+    base = None
+    for size in sizes:
+        point = {m: _point(size, m, fill, worlds, repeats, calls, list(extra or [])) for m in ("flat", "indexed")}
+        same = _same(point["flat"].pop("_columns"), point["indexed"].pop("_columns"))
+        base = point["flat"]["ms_per_world"] if base is None else base
+        for m, row in point.items():
+            row["over_smallest_flat"] = row["ms_per_world"] / base
+            out.update({f"{size}_{m}_{k}": v for k, v in row.items()})
+        out[f"{size}_same_rows"] = same
+    return out
