@@ -111,8 +111,9 @@ sins:
   # the paper; goal = among the matches the poor-match criterion accepts, the one whose next situation is
   # nearest goal_target (D90)
   selection: similar
-  # the desired situation of selection=goal, one value per perceived input in [0, 1] (D90)
-  goal_target: {obstacle_density: 0.0, absolute_motion: 1.0, relative_motion: 1.0, motion_towards_goal: 1.0}
+  # the desired situation of selection=goal, one value per perceived input in [0, 1]: obstacle density,
+  # absolute motion, relative motion, motion towards the goal (open space, full steps, straight at the goal; D90)
+  goal_target: [0.0, 1.0, 1.0, 1.0]
   # the case memory: flat = every case scanned, as in the paper; indexed = leaves of cases pruned by a
   # lower bound of SM, the same case retrieved, for libraries of up to 1,000 cases (D91)
   memory: flat

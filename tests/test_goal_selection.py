@@ -2,20 +2,16 @@
 accepts, the one whose next situation is nearest sins.goal_target; hand-built libraries whose answer is
 known, the indexed memory's choice against the flat one's, a run, and the config hash."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
-from sins_cli.config import compose_config
-from sins_cli.config.schema import GoalTarget
+from sins_cli.config import ConfigError, compose_config
 from sins_cli.kernels import control as C
 from sins_cli.kernels import learning as L
 from sins_cli.kernels import memory as M
 from sins_cli.kernels import retrieval as R
 from sins_cli.kernels import selection as S
 from sins_cli.kernels.records import OUTCOME, new_record
-from sins_cli.model.names import INPUT_NAMES
 from sins_cli.model.simulate import build_kernel, param_ranges
 
 from helpers import make_history, make_library, settings_for
@@ -161,9 +157,12 @@ def test_a_run_with_goal_selection():
 
 
 def test_the_target_is_one_value_per_perceived_input():
-    assert tuple(f.name for f in dataclasses.fields(GoalTarget)) == INPUT_NAMES
-    cfg = build_kernel(settings_for("sins", "sins.goal_target.relative_motion=0.25"))
+    cfg = build_kernel(settings_for("sins", "sins.goal_target=[0.0,1.0,0.25,1.0]"))
     assert list(cfg[0].goal_target) == [0.0, 1.0, 0.25, 1.0]
+    with pytest.raises(ConfigError, match=r"sins.goal_target: must be a list of the four inputs \(4 values\)"):
+        compose_config(["experiment=single", "sins.goal_target=[0.0,1.0]"])
+    with pytest.raises(ConfigError, match=r"sins.goal_target\[2\]"):
+        compose_config(["experiment=single", "sins.goal_target=[0.0,1.0,1.5,1.0]"])
 
 
 def _first_hash(*extra):
@@ -176,7 +175,7 @@ def _first_hash(*extra):
 
 def test_the_selection_enters_a_hash_only_away_from_the_papers():
     base, t = _first_hash()
-    assert base == _first_hash("sins.selection=similar", "sins.goal_target.obstacle_density=0.5")[0]
+    assert base == _first_hash("sins.selection=similar", "sins.goal_target=[0.5,1.0,1.0,1.0]")[0]
     assert base != _first_hash("sins.selection=goal")[0]
     # the system that pins the future work is in its own hash only
     from sins_cli.run.tasks import task_hash

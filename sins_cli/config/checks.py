@@ -169,6 +169,8 @@ def check_value(tp, meta: dict, v, key: str, optional: bool = False) -> None:
             raise ConfigError(f"{key}: must be {meta.get('what', 'a list')}, got {show(v)}")
         if meta.get("nonempty") and not v:
             raise ConfigError(f"{key}: must not be empty")
+        if meta.get("length") and len(v) != meta["length"]:
+            raise ConfigError(f"{key}: must be {meta.get('what', 'a list')} ({meta['length']} values), got {show(v)}")
         for i, x in enumerate(v):
             check_value(args[0], meta.get("item", {}), x, f"{key}[{i}]")
     elif origin is dict:

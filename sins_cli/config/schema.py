@@ -84,18 +84,6 @@ class SystemSpec:
 
 
 @dataclass
-class GoalTarget:
-    """The situation goal-directed selection steers towards (section 4; D90): one value per perceived input
-    (section 2.4.1), in the inputs' own normalised units [0, 1]."""
-
-    obstacle_density: float = key("the desired Obstacle-Density (0: no obstacle sensed)", lo=0.0, hi=1.0)
-    absolute_motion: float = key("the desired Absolute-Motion (1: a full step every step)", lo=0.0, hi=1.0)
-    relative_motion: float = key("the desired Relative-Motion (1: straight ahead, no wandering)", lo=0.0, hi=1.0)
-    motion_towards_goal: float = key("the desired Motion-Towards-Goal (1: every step towards the goal, 0.5: none)",
-                                     lo=0.0, hi=1.0)
-
-
-@dataclass
 class SinsSettings:
     """SINS, section 2.4 (docs/decisions.md explains every choice)."""
 
@@ -129,13 +117,14 @@ class SinsSettings:
     retrieval: str = key("incremental (fast, identical results) or exhaustive similarity computation",
                          choices=("incremental", "exhaustive"))
     save_cases: bool = key("save the case library at the end of each replication")
-    selection: str = key("which match adapts the schemas: similar = the most similar (section 2.4.2); goal = among "
-                         "the matches the poor-match criterion accepts, the one whose next situation is nearest "
-                         "sins.goal_target (section 4, D90)", choices=("similar", "goal"))
-    goal_target: GoalTarget = part(GoalTarget, "the desired situation of selection=goal (D90)")
-    memory: str = key("the case memory: flat = every case scanned (section 2.4.2); indexed = leaves of cases "
-                      "pruned by a lower bound of SM, the same case retrieved (section 4, D91)",
-                      choices=("flat", "indexed"))
+    selection: str = key("similar = the most similar match adapts the schemas (2.4.2); goal = among the accepted "
+                         "matches, the one predicting the situation nearest goal_target (section 4, D90)",
+                         choices=("similar", "goal"))
+    goal_target: List[float] = key("selection=goal's desired situation: obstacle density, absolute motion, relative "
+                                   "motion, motion towards the goal (D90)", what="a list of the four inputs",
+                                   item={"lo": 0.0, "hi": 1.0}, length=4)
+    memory: str = key("flat = every case scanned (2.4.2); indexed = leaves of cases pruned by a lower bound of "
+                      "SM, the same case retrieved (section 4, D91)", choices=("flat", "indexed"))
 
 
 @dataclass

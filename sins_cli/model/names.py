@@ -26,6 +26,8 @@ MEMORY_CHOICES = {"flat": _M.MEMORY_FLAT, "indexed": _M.MEMORY_INDEXED}         
 # change no row and stay out of every config hash (D92)
 FUTURE_WORK_KEYS = ("selection", "goal_target", "memory")
 PAPER_READINGS = {"selection": "similar", "memory": "flat"}
+# sins.goal_target when a settings dict has none: open space, full steps, straight at the goal (INPUT_NAMES' order)
+GOAL_TARGET = (0.0, 1.0, 1.0, 1.0)
 
 
 class AttrDict(dict):
