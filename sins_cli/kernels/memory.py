@@ -6,10 +6,12 @@ position. Here the cases are grouped into leaves (a k-d split of each case's mea
 C(q). A leaf's bound at p sums the squared distances of E(i) to its box at p - i in the order
 ``similarity_sum`` sums a case's pairs, so it is no larger than the sum of any of its cases at p, in
 floating point as in the reals: each term is smaller or equal and rounding is monotone (D91). Retrieval
-visits only the leaves whose bound can reach the best SM found so far and computes those cases' sums as
-the flat scan does (``recompute_row``), so it returns exactly the flat scan's (n_best, p_best), ties
-included (lowest n, then lowest p). The leaves' bounds follow the history incrementally as the flat
-sums do (D15); a leaf whose cases changed is made tight again and recomputed.
+visits only the leaves whose bound can reach the best SM found so far and computes those cases' sums in
+``similarity_sum``'s order (``case_sum``), so it returns exactly the flat scan's (n_best, p_best) and SM,
+ties included (lowest n, then lowest p). The leaves' bounds follow the history incrementally as the flat
+sums do (D15); a leaf whose cases changed is made tight again and recomputed. Cost: each search computes
+every leaf's bound and the sums of the cases of every leaf it visits; on learned libraries it visits
+about a third of them, so it pays only beyond several hundred cases (``sins bench``'s ``memory_curve``, D91).
 
 The index (``records.INDEX_ARRAYS``) lives with the library across the worlds of a sequence; it is never
 saved, and is rebuilt from the cases when it is missing, after as many case changes as there are cases,
@@ -35,16 +37,15 @@ import math
 import numpy as np
 from numba import njit
 
-from sins_cli.kernels.perception import N_VALUES
+from sins_cli.kernels.perception import N_VALUES, history_row
 from sins_cli.kernels.retrieval import SKIP_SLACK, _row_values
-from sins_cli.kernels.perception import history_row
 
 MEMORY_FLAT = 0
 MEMORY_INDEXED = 1
 
-LEAF = 8        # cases per leaf after a build
+LEAF = 8         # cases per leaf after a build (4 visits fewer cases but computes twice the bounds)
 CAP = 2 * LEAF   # a leaf takes new cases up to this many; beyond, the index is rebuilt
-CHANGED = 8      # cases changed between two searches the walk records (at most 2 happen)
+CHANGED = 8      # cases changed between two searches the index records (learning changes at most 2)
 
 
 def max_leaves(max_cases: int) -> int:
