@@ -29,7 +29,7 @@ or when the library has doubled since the build (``prepare_index``, at a world's
   across worlds: a world's last interval may change a case)
 
 A world's search state (``new_walk``): the leaves' bound sums (two buffers used in turn, as retrieval's
-sums), their fresh flags and each leaf's least bound.
+sums), their fresh flags, each leaf's least bound and whether this search visited it.
 """
 
 import math
@@ -67,8 +67,9 @@ def new_index(max_cases: int, width: int) -> tuple:
 @njit(cache=True)
 def new_walk(n_leaves, width):
     """A world's search state over an index of ``n_leaves`` leaves: (bound sums float64[2, n_leaves, W + 1],
-    fresh flags, least bounds)."""
-    return (np.zeros((2, n_leaves, width + 1)), np.zeros(n_leaves, dtype=np.bool_), np.zeros(n_leaves))
+    fresh flags, least bounds, visited flags)."""
+    return (np.zeros((2, n_leaves, width + 1)), np.zeros(n_leaves, dtype=np.bool_), np.zeros(n_leaves),
+            np.zeros(n_leaves, dtype=np.bool_))
 
 
 @njit(cache=True, _nrt=False)
@@ -314,7 +315,7 @@ def leaf_bounds(hist, hist_meta, index, walk, clock):
     least bound over p, divided by p + 1; a fresh leaf shifts its sums one interval as ``shift_row`` does,
     any other is recomputed as ``recompute_row`` sums (D15)."""
     imeta, _, _, _, maxlen, lo, hi, _, _, _, _ = index
-    sums, fresh, least = walk
+    sums, fresh, least, _ = walk
     cur = clock[0] & 1
     clock[0] += 1
     old = sums[1 - cur]
@@ -413,34 +414,35 @@ def _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, found):
 def retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out):
     """retrieve_best_case (section 2.4.2) over the index: the (n_best, p_best) minimising SM(E, C^n, p), ties
     to the lowest n, then the lowest p, as the flat scan (``retrieval.retrieve_best_case``) returns it.
-    Applies the changes noted since the last search, updates the leaves' bounds, visits the leaf of the
-    least bound, then every leaf whose bound reaches the best SM found. ``found`` is float64[3] (or
+    Applies the changes noted since the last search, updates the leaves' bounds, then visits the leaves
+    in the order of their least bounds while one can reach the best SM found. ``found`` is float64[3] (or
     longer). Writes (n_best, p_best) into ``out``; returns the best SM (inf with no case)."""
     apply_changes(index, walk, ct, lengths, meta)
     leaf_bounds(hist, hist_meta, index, walk, clock)
-    least = walk[2]
-    n_leaves = index[0][0]
+    least, seen = walk[2], walk[3]
+    imeta = index[0]
+    n_leaves = imeta[0]
     found[0] = math.inf
     found[1] = -1.0
     found[2] = -1.0
-    first = -1
-    m = math.inf
-    for leaf in range(n_leaves):
-        if least[leaf] < m:
-            m = least[leaf]
-            first = leaf
-    imeta = index[0]
     imeta[4] += 1
     imeta[6] += n_leaves
-    if first >= 0:
-        _visit_leaf(hist, hist_meta, ct, lengths, index, first, found)
-        imeta[5] += 1
-        imeta[7] += index[3][first]
     for leaf in range(n_leaves):
-        if leaf != first and least[leaf] <= found[0] * SKIP_SLACK:
-            _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, found)
-            imeta[5] += 1
-            imeta[7] += index[3][leaf]
+        seen[leaf] = False
+    # the leaves in the order of their bounds, while a bound can reach the best found: the fewest visits
+    while True:
+        nxt = -1
+        m = math.inf
+        for leaf in range(n_leaves):
+            if not seen[leaf] and least[leaf] < m:
+                m = least[leaf]
+                nxt = leaf
+        if nxt < 0 or not m <= found[0] * SKIP_SLACK:
+            break
+        seen[nxt] = True
+        _visit_leaf(hist, hist_meta, ct, lengths, index, nxt, found)
+        imeta[5] += 1
+        imeta[7] += index[3][nxt]
     out[0] = np.int64(found[1])
     out[1] = np.int64(found[2])
     return found[0]
