@@ -53,7 +53,7 @@ def test_a_hand_built_library_by_the_index():
     assert (sm, where) == (0.0, (2, 1))
     # with the perfect case gone, case 1's (0.5 - 0.6)^2 x 8 = 0.08 at p = 0 is the best
     lib.cases[2] = 1.0
-    M.note_change(lib.index[10], 2)
+    M.note_change(lib.index, 2)
     sm, where = Indexed(lib)(hist, meta)
     assert where == (1, 0) and sm == pytest.approx(0.08)
 
@@ -105,13 +105,13 @@ def test_the_index_retrieves_the_flat_scans_case_ties_included(seed, max_cases, 
             else:
                 lib.cases[c, int(rng.integers(0, length))] = values(8)
             fresh[c] = False
-            M.note_change(lib.index[10], c)
+            M.note_change(lib.index, c)
         if n < max_cases and rng.random() < 0.4:
             lib.cases[n, 0] = hist[meta[0]]
             lib.lengths[n] = 1
             lib.meta[0] = n + 1
             fresh[n] = False
-            M.note_change(lib.index[10], n)
+            M.note_change(lib.index, n)
 
 
 def test_a_leafs_bound_is_below_every_case_it_holds():

@@ -109,7 +109,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             out.explored += 1
         fresh[n] = False  # the case changed: retrieval recomputes its sums
         if indexed:
-            note_change(index[10], n)
+            note_change(index, n)
 
     # RETRIEVE: retrieve the best case (section 2.4.2), from every case or through the index (D91)
     if indexed:
@@ -143,7 +143,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             best_p = 0
             fresh[created] = False
             if indexed:
-                note_change(index[10], created)
+                note_change(index, created)
             out.created += 1
 
     # ADAPT: modify the current set of schema parameters (section 2.4.3)

@@ -73,9 +73,10 @@ def new_walk(n_leaves, width):
 
 
 @njit(cache=True, _nrt=False)
-def note_change(changed, n):
-    """Record that case n changed (learning or creation); past CHANGED the count saturates and the next
-    search rebuilds the index."""
+def note_change(index, n):
+    """Record in the index that case n changed (learning or creation); past CHANGED changes the next search
+    rebuilds the index."""
+    changed = index[-1]
     k = changed[0]
     if k < CHANGED:
         changed[1 + k] = n
@@ -203,7 +204,7 @@ def build_index(index, ct, lengths, meta):
     imeta[1] = 1
     imeta[2] = 0
     imeta[3] = n_cases
-    index[10][0] = 0  # the changes noted before are in the leaves now
+    index[-1][0] = 0  # the changes noted before (``changed``, the last array) are in the leaves now
 
 
 @njit(cache=True, _nrt=False)
@@ -256,7 +257,7 @@ def prepare_index(index, ct, lengths, meta):
 def apply_changes(index, walk, ct, lengths, meta):
     """The cases changed since the last search: new ones placed in a leaf, their leaves made tight again and
     their bounds recomputed; a leaf with no room (or too many changes) rebuilds the index."""
-    imeta, leaf_of, changed = index[0], index[1], index[10]
+    imeta, leaf_of, changed = index[0], index[1], index[-1]
     fresh = walk[1]
     rebuild = changed[0] > CHANGED
     if not rebuild:

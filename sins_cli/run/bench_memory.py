@@ -49,7 +49,7 @@ def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, indexed, ch
         if k % changed_every == 0:
             fresh[n] = False
             if indexed:
-                note_change(index[10], n)
+                note_change(index, n)
         if indexed:
             retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out)
         else:
