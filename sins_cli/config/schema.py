@@ -117,6 +117,14 @@ class SinsSettings:
     retrieval: str = key("incremental (fast, identical results) or exhaustive similarity computation",
                          choices=("incremental", "exhaustive"))
     save_cases: bool = key("save the case library at the end of each replication")
+    selection: str = key("similar = the most similar match adapts the schemas (2.4.2); goal = among the accepted "
+                         "matches, the one predicting the situation nearest goal_target (section 4, D90)",
+                         choices=("similar", "goal"))
+    goal_target: List[float] = key("selection=goal's desired situation: obstacle density, absolute motion, relative "
+                                   "motion, motion towards the goal (D90)", what="a list of the four inputs",
+                                   item={"lo": 0.0, "hi": 1.0}, length=4)
+    memory: str = key("flat = every case scanned (2.4.2); indexed = leaves of cases pruned by a lower bound of "
+                      "SM, the same case retrieved (section 4, D91)", choices=("flat", "indexed"))
 
 
 @dataclass
