@@ -60,8 +60,9 @@ systems:
   # a policy (a callable from observation to action, policy.target) as a system
   policy: {kind: policy}
   # SINS with the paper's future work (section 4): goal-directed selection and the indexed memory, which lets
-  # the library grow past the paper's 20 cases; its max_cases is a placeholder, chosen by the protocol (D90-D92)
-  sins_plus: {kind: sins, sins: {selection: goal, memory: indexed, max_cases: 200}}
+  # the library grow past the paper's 20 cases; its max_cases chosen on calibration worlds by its protocol
+  # (pipelines/tune_sins_plus.py, docs/sins-plus.md; D90-D92)
+  sins_plus: {kind: sins, sins: {selection: goal, memory: indexed, max_cases: 100}}
 
 # SINS, section 2.4 (docs/decisions.md explains every choice)
 sins:

@@ -6,8 +6,9 @@ experiment:
   sequences:
     c15: [{clutter: 0.15, worlds: "${worlds}"}]
     c50: [{clutter: 0.5, worlds: "${worlds}"}]
-  # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer)
-  systems: [static15, static50, staticH, random, sins, lm, lm_staticH, bandit, bandit_nocontext, sins_twin]
+  # sins_twin: SINS again on its own random stream, the null control of the paired test (not a peer); sins_plus:
+  # SINS with the paper's future work (docs/sins-plus.md)
+  systems: [static15, static50, staticH, random, sins, lm, lm_staticH, bandit, bandit_nocontext, sins_twin, sins_plus, sins_plus_twin]
   sins_grid: {}
   world_stream: beyond-unseen-large
   stages: []
@@ -18,3 +19,5 @@ world:
   start_goal_distance: 80.0
 systems:
   sins_twin: {kind: sins}
+  # SINS+ again on its own random stream: the null control of its paired tests
+  sins_plus_twin: ${systems.sins_plus}

@@ -23,6 +23,7 @@ from sins_cli.analysis.peers import (ORDER, PEERS, TWIN_RATE_MAX, choose_method,
 from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band
 from sins_cli.report.document import Document, prose
+from sins_cli.report.peers_plus import plus_section, plus_tables
 from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import open_report, safe_name, write_csv
 from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task_tables
@@ -77,6 +78,8 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
     provenance_section(doc, res)
     glance_section(doc, comp, [ws for ws, *_ in sets])
     controls_section(doc, ctrl, method)
+    plus_comp, plus_ctrl = plus_tables(sets, method)  # SINS+ in SINS's place, where it ran
+    plus_section(doc, plus_comp, plus_ctrl, [ws for ws, *_ in sets], method, tables)
     for ws, e, seq, rows, reps, est in sets:
         world_set_section(doc, ws, e, seq, rows, reps, est, comp, figures, tables, method, settings=settings)
     time_section(doc, sets, systems)

@@ -14,6 +14,7 @@ from sins_cli.analysis.peers import SELF, comparisons, control_summary, controls
 from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.report.document import Document
 from sins_cli.report.results import write_csv
+from sins_cli.report.tables import SHORT
 
 PLUS = "sins_plus"
 RIVALS = ("sins", "lm", "bandit")
@@ -84,4 +85,5 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
                              f"{formatting.number(hi, d)}]{mark}")
             if any(cells):
                 table.append([ws, f"`{rival}`", *cells])
-    doc.table(["world set", "SINS+ minus", *shown], table, right=set(range(2, len(shown) + 2)))
+    doc.table(["world set", "SINS+ minus", *[SHORT.get(e, "BARN score") for e in shown]], table,
+              right=set(range(2, len(shown) + 2)))
