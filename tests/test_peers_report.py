@@ -111,7 +111,7 @@ def test_the_peers_systems_leave_the_other_experiments_hashes_alone():
     assert set1[("static15", "c15", 0)] == "123aa99b56fd12e2"
     ov = ["experiment=peers_set1"]
     hashes = {(t.point, t.sequence, t.replication): t.config_hash for t in plan_tasks(compose_config(ov), ov)}
-    assert len(set(hashes.values())) == len(hashes) == 10 * 2 * 10  # nine systems and the twin
+    assert len(set(hashes.values())) == len(hashes) == 12 * 2 * 10  # ten systems and the two twins
 
 
 # --- the paired comparisons and their controls -----------------------------------------------------------
@@ -173,7 +173,9 @@ def test_the_controls_pass_and_a_comparison_that_ignores_its_direction_fails_the
 
 # --- experiment=peers end to end -------------------------------------------------------------------------
 
-NINE = ("sins", "lm", "lm_staticH", "bandit", "bandit_nocontext", "static15", "static50", "staticH", "random")
+# the systems a peers report shows (their twins, sins_twin and sins_plus_twin, are controls)
+SHOWN_SYSTEMS = ("sins", "lm", "lm_staticH", "bandit", "bandit_nocontext", "static15", "static50", "staticH", "random",
+        "sins_plus")
 
 
 def _peers_run(tmp_path, experiment, *extra):
@@ -185,12 +187,12 @@ def _peers_run(tmp_path, experiment, *extra):
 
 def _check_report(path, world_sets: int):
     text = path.read_text()
-    for s in NINE:
+    for s in SHOWN_SYSTEMS:
         assert f"| `{s}` |" in text, s
     assert text.count("## World set:") == world_sets
     assert "direction controls pass" in text and "pass by construction" in text and "## Time per world" in text and "BARN score" in text
     comp = pd.read_csv(path.parent / "tables" / "comparisons.csv")
-    assert set(comp["peer"]) == set(NINE) - {"sins"}
+    assert set(comp["peer"]) == set(SHOWN_SYSTEMS) - {"sins"}
     ctrl = pd.read_csv(path.parent / "tables" / "controls.csv")
     must = ctrl[ctrl["control"] != "twin"]
     assert must["can_fail"].any() and must.loc[~must["can_fail"], "passed"].all()  # self passes by construction
@@ -200,7 +202,7 @@ def _check_report(path, world_sets: int):
     assert (ctrl["control"] == "twin").any() and "| `sins_twin` |" not in text
 
 
-def test_one_peers_stage_runs_all_nine_systems_resumes_and_reports(tmp_path):
+def test_one_peers_stage_runs_all_its_systems_resumes_and_reports(tmp_path):
     out = _peers_run(tmp_path, "peers_unseen_c30")
     assert out.report.endswith("peers_unseen_c30/report.md")
     _check_report(tmp_path / "reports" / "peers_unseen_c30" / "report.md", 1)
