@@ -1,21 +1,6 @@
-"""Cases in words: what environment each case captures, what policy it recommends, and
-which cases are alike (the paper's section 4 finds cases "not easy to interpret").
-
-Every value of an association is in [0, 1] (section 2.4.1; the outputs are the schema
-parameters normalised by their ranges). A case is described by each value's mean over its
-positions and its trend, the change from its first to its last position:
-
-- level: ``low`` below ``LOW`` (1/3), ``high`` from ``HIGH`` (2/3) on, ``medium`` between;
-- trend: ``rising`` when the change exceeds ``TREND`` (0.2), ``falling`` when it is below
-  -``TREND``, else nothing (a case of one association has no trend).
-
-Each input's level has its own words (``INPUT_WORDS``; Motion-Towards-Goal is 0.5 for no
-progress, D7, so its medium band is "no progress"); each output reads "<level> <parameter>".
-Alike cases are clustered by average linkage on their mean 8-vectors, with the RMS
-difference per value as the distance, cut at ``CLUSTER_DISTANCE`` (0.15, under half a
-level band). ``docs/cases.md`` tells the words and thresholds next to what the paper says
-cases capture.
-"""
+"""``sins cases explain``: a case library in words (text, csv or json) and its figure. The words, their
+thresholds and the clustering are ``sins_cli.analysis.case_words``; the figure is the report's
+(``sins_cli.report.cases_section.explained_figure``); ``docs/cases.md`` tells them beside the paper."""
 
 from __future__ import annotations
 
