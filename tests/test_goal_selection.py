@@ -38,7 +38,7 @@ def one_interval(selection, cases, used, sm_stats, memory="flat"):
     if memory == "indexed":
         M.prepare_index(lib.index, lib.ct, lib.lengths, lib.meta)
     retrieval = (sums, clock, scratch, np.ones(lib.max_cases, dtype=np.bool_), np.zeros(2, dtype=np.int64),
-                 M.new_walk(lib.max_cases, lib.ct.shape[2]), np.zeros(4))
+                 M.new_walk(lib.index[2].shape[0], lib.ct.shape[2]), np.zeros(4))
     out = new_record(OUTCOME)
     # 4 steps of 1 u: density 0.5, motion 0.5, net 2 u (0.5), no progress (0.5)
     interval = (2.0, 2.0, 2.0, 0.0, 4, 0)
@@ -127,13 +127,13 @@ def test_the_indexed_choice_is_the_flat_choice_on_random_libraries():
         S.goal_case_flat(sums[(clock[0] - 1) & 1], lib.ct, lib.lengths, lib.meta, lib.stats, lib.used, 1, sm, reach,
                          target, flat)
         M.prepare_index(lib.index, lib.ct, lib.lengths, lib.meta)
-        walk = M.new_walk(lib.max_cases, lib.ct.shape[2])
+        walk = M.new_walk(lib.index[2].shape[0], lib.ct.shape[2])
         row, found, out2 = np.zeros(lib.ct.shape[2] + 4), np.zeros(4), np.zeros(2, dtype=np.int64)
         clock2 = np.zeros(1, dtype=np.int64)
         assert M.retrieve_indexed(hist, meta, lib.ct, lib.lengths, lib.meta, lib.index, walk, clock2, found,
                                   out2) == sm
         indexed = np.zeros(4)
-        S.goal_case_indexed(hist, meta, lib.ct, lib.lengths, lib.meta, lib.index, walk, row, lib.stats, lib.used, 1, sm, reach,
+        S.goal_case_indexed(hist, meta, lib.ct, lib.lengths, lib.index, walk, row, lib.stats, lib.used, 1, sm, reach,
                             target, indexed)
         assert list(indexed) == list(flat), trial
         assert flat[0] <= S.goal_distance(lib.ct, lib.lengths, out[0], out[1], target)  # the best is a candidate

@@ -125,7 +125,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
                                                                              cfg.create_min_uses):
         reach = acceptance_bound(stats, used, best_case, sm, cfg.create_min_uses)
         if indexed:
-            goal_case_indexed(hist, hist_meta, ct, lengths, meta, index, walk, scratch[1], stats, used,
+            goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, scratch[1], stats, used,
                               cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
         else:
             goal_case_flat(sums[(clock[0] - 1) & 1], ct, lengths, meta, stats, used, cfg.create_min_uses, sm,
@@ -234,7 +234,7 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     sums, clock, scratch = new_retrieval_state(1 if indexed else cases.shape[0], ct.shape[2])
     if indexed:
         prepare_index(index, ct, lengths, meta)
-    walk = new_walk(cases.shape[0] if indexed else 1, ct.shape[2])
+    walk = new_walk(index[2].shape[0] if indexed else 1, ct.shape[2])
     retrieval = (sums, clock, scratch, np.ones(cases.shape[0], dtype=np.bool_), np.zeros(2, dtype=np.int64), walk,
                  np.zeros(4))
     out.retrievals = 0

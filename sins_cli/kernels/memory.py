@@ -1,35 +1,35 @@
 """A case memory without the upper bound on cases: the paper's future work (section 4; docs/decisions.md D91).
 
 The paper bounds max-cases because retrieve_best_case (section 2.4.2) scans every case at every
-position. SM(E, C^n, p) = S / (p + 1), S the sum of the m + 1 terms d(E(i), C^n(p - i)), i = 0..m,
-m = min(p, l_E - 1), each term a squared distance of two associations. A match with SM <= U therefore has
-a term d(E(i), C^n(p - i)) <= U (p + 1) / (m + 1): no term can exceed the mean of all of them. So the
-search needs, for each history entry E(i), only the case positions (n, q) within that distance of it,
-found by a range query over all positions (``memory_tree``, a k-d tree), and computes the exact sums of
-the matches (n, q + i) those pairs name, as ``similarity_sum`` sums them (``case_sum``). U is the best SM
-found so far, first from a few matches computed outright: (0, 0), last search's best one position on
-(the sequence followed one interval further) and the positions in the leaf nearest E(0). It returns
-exactly the flat scan's (n_best, p_best) and SM, ties included (lowest n, then lowest p; D91).
+position. Here the cases are grouped into leaves (a k-d split of each case's mean association, at most
+``LEAF`` cases each), and each leaf keeps, for every position q, the box [lo, hi] of its cases' values
+C(q). A leaf's bound at p sums the squared distances of E(i) to its box at p - i in the order
+``similarity_sum`` sums a case's pairs, so it is no larger than the sum of any of its cases at p, in
+floating point as in the reals: each term is smaller or equal and rounding is monotone (D91). Retrieval
+visits only the leaves whose bound can reach the best SM found so far and computes those cases' sums in
+``similarity_sum``'s order (``case_sum``), so it returns exactly the flat scan's (n_best, p_best) and SM,
+ties included (lowest n, then lowest p). The leaves' bounds follow the history incrementally as the flat
+sums do (D15); a leaf whose cases changed is made tight again and recomputed. Cost: each search computes
+every leaf's bound and the sums of the cases of every leaf it visits; on learned libraries it visits
+about a third of them, so it pays only beyond several hundred cases (``sins bench``'s ``memory_curve``, D91).
 
-Each history row keeps its query's answer (a hit list: every position within a radius of that row's
-values, with its squared distance), so an entry's query is made once, when it is E(0), and again only
-when the search needs a larger radius than its list holds (each query asks ``GROW`` times the radius
-needed). A case that learning changed or created is noted (``note_change``); the next search moves its
-points in the tree and puts it right in every list, so the lists always hold exactly the positions within
-their radius. The index (``records.INDEX_ARRAYS``) lives with the library across a sequence, is never
-saved, and is rebuilt when it is missing, after as many case changes as there are points
-(``prepare_index``, at a world's start), or when the tree's overflow of new points is full:
+The index (``records.INDEX_ARRAYS``) lives with the library across the worlds of a sequence; it is never
+saved, and is rebuilt from the cases when it is missing, after as many case changes as there are cases,
+or when the library has doubled since the build (``prepare_index``, at a world's start):
 
-- the tree's arrays (``memory_tree``: ``meta``, ``slot_of``, ``key``, ``pts``, ``leaf_of``, ``nodes``,
-  ``parent``, ``box``, ``perm``, ``kscr``, ``scr``, ``stack``); ``meta`` also counts [5] searches, [6] matches
-  computed, [13] hit-list entries read, and holds [9, 10] the last best (n, p), [11] the search's stamp,
-  [14] the longest case
-- ``lkey`` int64[W, P], ``ld`` float64[W, P]: each history row's hit list (keys n * W + q, distances);
-  ``lmeta`` float64[W, 3]: its length, radius (-1: none) and k (``hit_list``); ``lval`` float64[W, 8]: the values it is for
-- ``stamp`` int64[max_cases * W]: the search that last computed each match
-- ``changed`` int64[CHANGED + 1]: the cases changed since the last search, their count first
+- ``meta``    int64[8]: leaves, built (0/1), case changes since the build, cases at the build; then
+  counters for the benchmark: searches, leaves visited, leaves there were, cases visited
+- ``leaf_of`` int64[max_cases]: each case's leaf (-1: none yet)
+- ``members`` int64[max_leaves, CAP], ``count`` int64[max_leaves]: each leaf's cases
+- ``maxlen``  int64[max_leaves]: its longest case
+- ``lo``, ``hi`` float64[max_leaves, 8, W]: its boxes, value d of position q at [l, d, q]
+- ``order``, ``feat``, ``ranges``: the build's scratch (int64[max_cases], float64[max_cases, 8],
+  int64[max_leaves * 2 + 2, 2])
+- ``changed`` int64[CHANGED + 1]: the cases changed since the last search, their count first (kept
+  across worlds: a world's last interval may change a case)
 
-A world's search state (``new_walk``): the cases goal-directed selection considers, their stamps.
+A world's search state (``new_walk``): the leaves' bound sums (two buffers used in turn, as retrieval's
+sums), their fresh flags, each leaf's least bound and whether this search visited it.
 """
 
 import math
@@ -37,38 +37,38 @@ import math
 import numpy as np
 from numba import njit
 
-from sins_cli.kernels.memory_tree import META, STACK, build_tree, max_nodes, nearest_first, point_distance, range_query, \
-    update_point, weight
 from sins_cli.kernels.perception import N_VALUES, history_row
 from sins_cli.kernels.retrieval import SKIP_SLACK, _row_values
 
 from sins_cli.kernels.codes import MEMORY_FLAT, MEMORY_INDEXED  # noqa: F401
 
+LEAF = 8         # cases per leaf after a build (4 visits fewer cases but computes twice the bounds)
+CAP = 2 * LEAF   # a leaf takes new cases up to this many; beyond, the index is rebuilt
 CHANGED = 8      # cases changed between two searches the index records (learning changes at most 2)
-GROW = 1.0       # a query asks this many times the radius the search needs, so later searches reuse it
+
+
+def max_leaves(max_cases: int) -> int:
+    """Leaves an index may hold: a build leaves more than LEAF / 2 cases in each leaf but one."""
+    return max_cases // (LEAF // 2) + 2
 
 
 def new_index(max_cases: int, width: int) -> tuple:
     """An index not yet built (``records.INDEX_ARRAYS``) for a library of ``max_cases`` cases of ``width``
     stored positions."""
-    pts = max_cases * width
-    nn = max_nodes(pts)
-    lmeta = np.zeros((width, 3))
-    lmeta[:, 1] = -1.0
-    return (np.zeros(META, dtype=np.int64), np.full(pts, -1, dtype=np.int64), np.zeros(pts, dtype=np.int64),
-            np.zeros((pts, N_VALUES)), np.zeros(pts, dtype=np.int64), np.zeros((nn, 5), dtype=np.int64),
-            np.zeros(nn, dtype=np.int64), np.zeros((nn, 2, N_VALUES)), np.zeros(pts, dtype=np.int64),
-            np.zeros(pts, dtype=np.int64), np.zeros((pts, N_VALUES + 1)), np.zeros((STACK, 3), dtype=np.int64),
-            np.zeros((width, pts), dtype=np.int64), np.zeros((width, pts)), lmeta, np.zeros((width, N_VALUES)),
-            np.zeros(pts, dtype=np.int64), np.zeros(CHANGED + 1, dtype=np.int64))
+    nl = max_leaves(max_cases)
+    return (np.zeros(8, dtype=np.int64), np.full(max_cases, -1, dtype=np.int64),
+            np.zeros((nl, CAP), dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64),
+            np.zeros((nl, N_VALUES, width)), np.zeros((nl, N_VALUES, width)),
+            np.zeros(max_cases, dtype=np.int64), np.zeros((max_cases, N_VALUES)),
+            np.zeros((2 * nl + 2, 2), dtype=np.int64), np.zeros(CHANGED + 1, dtype=np.int64))
 
 
 @njit(cache=True)
-def new_walk(max_cases, width):
-    """A world's search state: (the cases goal-directed selection considers, int64[max_cases]; their stamps;
-    the stamp, int64[1])."""
-    return (np.zeros(max_cases, dtype=np.int64), np.zeros(max_cases, dtype=np.int64),
-            np.zeros(1, dtype=np.int64))
+def new_walk(n_leaves, width):
+    """A world's search state over an index of ``n_leaves`` leaves: (bound sums float64[2, n_leaves, W + 1],
+    fresh flags, least bounds, visited flags)."""
+    return (np.zeros((2, n_leaves, width + 1)), np.zeros(n_leaves, dtype=np.bool_), np.zeros(n_leaves),
+            np.zeros(n_leaves, dtype=np.bool_))
 
 
 @njit(cache=True, _nrt=False)
@@ -82,82 +82,276 @@ def note_change(index, n):
     changed[0] = k + 1
 
 
+# --- the leaves ----------------------------------------------------------------------------------------
+
 @njit(cache=True, _nrt=False)
-def _rebuild(index, ct, lengths, meta):
-    """The tree built again from the cases, the longest case found, every hit list dropped."""
-    build_tree(index, ct, lengths, meta)
+def tighten_leaf(index, ct, lengths, leaf):
+    """The boxes of one leaf, exactly its cases' smallest and largest value at every position."""
+    _, _, members, count, maxlen, lo, hi, _, _, _, _ = index
     longest = 0
-    for n in range(meta[0]):
-        longest = max(longest, lengths[n])
-    index[0][14] = longest
-    lmeta = index[14]
-    for r in range(lmeta.shape[0]):
-        lmeta[r, 0] = 0.0
-        lmeta[r, 1] = -1.0
-    index[-1][0] = 0
+    for k in range(count[leaf]):
+        longest = max(longest, lengths[members[leaf, k]])
+    maxlen[leaf] = longest
+    for d in range(N_VALUES):
+        for q in range(longest):
+            lo[leaf, d, q] = math.inf
+            hi[leaf, d, q] = -math.inf
+    for k in range(count[leaf]):
+        n = members[leaf, k]
+        for d in range(N_VALUES):
+            for q in range(lengths[n]):
+                v = ct[n, d, q]
+                if v < lo[leaf, d, q]:
+                    lo[leaf, d, q] = v
+                if v > hi[leaf, d, q]:
+                    hi[leaf, d, q] = v
+
+
+@njit(cache=True, _nrt=False)
+def _before(feat, dim, a, b):
+    """The build's order: case a before case b by their mean value ``dim``, then by index (a total order)."""
+    fa = feat[a, dim]
+    fb = feat[b, dim]
+    return fa < fb or (fa == fb and a < b)
+
+
+@njit(cache=True, _nrt=False)
+def _sift(order, start, root, end, feat, dim):
+    while True:
+        child = 2 * root + 1
+        if child >= end:
+            return
+        if child + 1 < end and _before(feat, dim, order[start + child], order[start + child + 1]):
+            child += 1
+        if _before(feat, dim, order[start + root], order[start + child]):
+            t = order[start + root]
+            order[start + root] = order[start + child]
+            order[start + child] = t
+            root = child
+        else:
+            return
+
+
+@njit(cache=True, _nrt=False)
+def _sort_range(order, a, b, feat, dim):
+    """Heap sort of order[a:b] by ``_before``, in place (no allocation)."""
+    m = b - a
+    for root in range(m // 2 - 1, -1, -1):
+        _sift(order, a, root, m, feat, dim)
+    for end in range(m - 1, 0, -1):
+        t = order[a]
+        order[a] = order[a + end]
+        order[a + end] = t
+        _sift(order, a, 0, end, feat, dim)
+
+
+@njit(cache=True, _nrt=False)
+def build_index(index, ct, lengths, meta):
+    """Group the library's cases into leaves: split the cases at the median of the mean value with the
+    largest spread (ties: the lowest value index) until a group has at most LEAF cases; then make each
+    leaf's boxes tight."""
+    imeta, leaf_of, members, count, maxlen, lo, hi, order, feat, ranges, _ = index
+    n_cases = meta[0]
+    for n in range(n_cases):
+        length = lengths[n]
+        for d in range(N_VALUES):
+            s = 0.0
+            for q in range(length):
+                s += ct[n, d, q]
+            feat[n, d] = s / length
+        order[n] = n
+    for n in range(n_cases, leaf_of.shape[0]):
+        leaf_of[n] = -1
+    leaves = 0
+    top = 0
+    if n_cases > 0:
+        ranges[0, 0] = 0
+        ranges[0, 1] = n_cases
+        top = 1
+    while top > 0:
+        top -= 1
+        a = ranges[top, 0]
+        b = ranges[top, 1]
+        if b - a <= LEAF:
+            count[leaves] = b - a
+            for k in range(b - a):
+                members[leaves, k] = order[a + k]
+                leaf_of[order[a + k]] = leaves
+            tighten_leaf(index, ct, lengths, leaves)
+            leaves += 1
+            continue
+        dim = 0
+        spread = -1.0
+        for d in range(N_VALUES):
+            mn = math.inf
+            mx = -math.inf
+            for k in range(a, b):
+                v = feat[order[k], d]
+                mn = min(mn, v)
+                mx = max(mx, v)
+            if mx - mn > spread:
+                spread = mx - mn
+                dim = d
+        _sort_range(order, a, b, feat, dim)
+        mid = (a + b) // 2
+        ranges[top, 0] = mid  # the upper half waits; the lower one is split first
+        ranges[top, 1] = b
+        ranges[top + 1, 0] = a
+        ranges[top + 1, 1] = mid
+        top += 2
+    imeta[0] = leaves
+    imeta[1] = 1
+    imeta[2] = 0
+    imeta[3] = n_cases
+    index[-1][0] = 0  # the changes noted before (``changed``, the last array) are in the leaves now
+
+
+@njit(cache=True, _nrt=False)
+def _box_distance0(index, leaf, ct, n):
+    """Squared distance of case n's first association to the leaf's box at position 0."""
+    lo = index[5]
+    hi = index[6]
+    s = 0.0
+    for d in range(N_VALUES):
+        e = ct[n, d, 0]
+        g = e - min(max(e, lo[leaf, d, 0]), hi[leaf, d, 0])
+        s += g * g
+    return s
+
+
+@njit(cache=True, _nrt=False)
+def insert_case(index, ct, lengths, n):
+    """Put a new case in the leaf whose first box is nearest its first association, among the leaves with
+    room (ties: the lowest leaf); returns the leaf, or -1 when no leaf has room."""
+    imeta, leaf_of, members, count, _, _, _, _, _, _, _ = index
+    best = -1
+    best_d = math.inf
+    for leaf in range(imeta[0]):
+        if count[leaf] >= CAP:
+            continue
+        d = _box_distance0(index, leaf, ct, n)
+        if d < best_d:
+            best_d = d
+            best = leaf
+    if best < 0:
+        return -1
+    members[best, count[best]] = n
+    count[best] += 1
+    leaf_of[n] = best
+    tighten_leaf(index, ct, lengths, best)
+    return best
 
 
 @njit(cache=True, _nrt=False)
 def prepare_index(index, ct, lengths, meta):
-    """At a world's start: (re)build the index when it is not built or when its cases changed as many times
-    as it has points (its boxes have grown loose; D91)."""
+    """At a world's start: (re)build the index when it is not built, when its cases changed as many times as
+    there are cases, or when the library has doubled since the build (D91)."""
     imeta = index[0]
-    if imeta[0] == 0 or imeta[3] >= max(imeta[1], 64):
-        _rebuild(index, ct, lengths, meta)
+    n = meta[0]
+    if imeta[1] == 0 or imeta[2] >= max(n, LEAF) or n >= 2 * max(imeta[3], LEAF):
+        build_index(index, ct, lengths, meta)
 
 
 @njit(cache=True, _nrt=False)
-def _fix_lists(index, lengths, width, n):
-    """Case n in every hit list again: its old entries dropped, its positions within the list's radius
-    added (the list holds exactly the positions within its radius)."""
-    slot_of, pts = index[1], index[3]
-    lkey, ld, lmeta, lval = index[12], index[13], index[14], index[15]
-    for r in range(lmeta.shape[0]):
-        radius = lmeta[r, 1]
-        if radius < 0.0:
-            continue
-        count = np.int64(lmeta[r, 0])
-        keep = 0
-        for k in range(count):
-            if lkey[r, k] // width != n:
-                lkey[r, keep] = lkey[r, k]
-                ld[r, keep] = ld[r, k]
-                keep += 1
-        e = _row_values(lval, r)
-        for q in range(lengths[n]):
-            d = point_distance(e, pts, slot_of[n * width + q])
-            if d <= radius * weight(q, lmeta[r, 2]):
-                lkey[r, keep] = n * width + q
-                ld[r, keep] = d
-                keep += 1
-        lmeta[r, 0] = keep
-
-
-@njit(cache=True, _nrt=False)
-def apply_changes(index, ct, lengths, meta):
-    """The cases changed since the last search: their points moved or added in the tree and the hit lists
-    put right; a full overflow (or too many changes) rebuilds the index."""
-    imeta, changed = index[0], index[-1]
-    width = ct.shape[2]
+def apply_changes(index, walk, ct, lengths, meta):
+    """The cases changed since the last search: new ones placed in a leaf, their leaves made tight again and
+    their bounds recomputed; a leaf with no room (or too many changes) rebuilds the index."""
+    imeta, leaf_of, changed = index[0], index[1], index[-1]
+    fresh = walk[1]
     rebuild = changed[0] > CHANGED
     if not rebuild:
         for k in range(changed[0]):
             n = changed[1 + k]
-            for q in range(lengths[n]):
-                if not update_point(index, ct, n, q):
+            leaf = leaf_of[n]
+            if leaf < 0:
+                leaf = insert_case(index, ct, lengths, n)
+                if leaf < 0:
                     rebuild = True
                     break
-            if rebuild:
-                break
-            imeta[14] = max(imeta[14], lengths[n])
-            imeta[3] += 1
-            _fix_lists(index, lengths, width, n)
+            else:
+                tighten_leaf(index, ct, lengths, leaf)
+            fresh[leaf] = False
+            imeta[2] += 1
     changed[0] = 0
     if rebuild:
-        _rebuild(index, ct, lengths, meta)
+        build_index(index, ct, lengths, meta)
+        for leaf in range(fresh.shape[0]):
+            fresh[leaf] = False
 
 
 # --- the search ----------------------------------------------------------------------------------------
+
+@njit(cache=True, _nrt=False, inline="always")
+def _box_columns(a, leaf):
+    return (a[leaf, 0], a[leaf, 1], a[leaf, 2], a[leaf, 3], a[leaf, 4], a[leaf, 5], a[leaf, 6], a[leaf, 7])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _box_distance(e, lo, hi, q):
+    """Squared distance of the values ``e`` to the box at position q, summed over the 8 values in the order of
+    ``retrieval._squared_distance``; each term is at most that of any point of the box (D91)."""
+    g = e[0] - min(max(e[0], lo[0][q]), hi[0][q])
+    s = g * g
+    g = e[1] - min(max(e[1], lo[1][q]), hi[1][q])
+    s += g * g
+    g = e[2] - min(max(e[2], lo[2][q]), hi[2][q])
+    s += g * g
+    g = e[3] - min(max(e[3], lo[3][q]), hi[3][q])
+    s += g * g
+    g = e[4] - min(max(e[4], lo[4][q]), hi[4][q])
+    s += g * g
+    g = e[5] - min(max(e[5], lo[5][q]), hi[5][q])
+    s += g * g
+    g = e[6] - min(max(e[6], lo[6][q]), hi[6][q])
+    s += g * g
+    g = e[7] - min(max(e[7], lo[7][q]), hi[7][q])
+    s += g * g
+    return s
+
+
+@njit(cache=True, _nrt=False)
+def leaf_bounds(hist, hist_meta, index, walk, clock):
+    """Every leaf's bound sums at this interval (column p + 1 bounds (p + 1) SM of its cases at p) and its
+    least bound over p, divided by p + 1; a fresh leaf shifts its sums one interval as ``shift_row`` does,
+    any other is recomputed as ``recompute_row`` sums (D15)."""
+    imeta, _, _, _, maxlen, lo, hi, _, _, _, _ = index
+    sums, fresh, least, _ = walk
+    cur = clock[0] & 1
+    clock[0] += 1
+    old = sums[1 - cur]
+    new = sums[cur]
+    head = hist_meta[0]
+    cap = hist.shape[0]
+    e0 = _row_values(hist, head)
+    for leaf in range(imeta[0]):
+        length = maxlen[leaf]
+        lo_c = _box_columns(lo, leaf)
+        hi_c = _box_columns(hi, leaf)
+        dst = new[leaf]
+        if fresh[leaf]:
+            src = old[leaf]
+            for p in range(length):
+                dst[p + 1] = src[p] + _box_distance(e0, lo_c, hi_c, p)
+        else:
+            for p in range(length):
+                dst[p + 1] = 0.0
+            top = min(length - 1, hist_meta[1] - 1)
+            row = history_row(hist, hist_meta, top)
+            for i in range(top, -1, -1):
+                e = _row_values(hist, row)
+                for q in range(length - i):
+                    dst[i + q + 1] += _box_distance(e, lo_c, hi_c, q)
+                row += 1
+                if row == cap:
+                    row = 0
+            fresh[leaf] = True
+        m = math.inf
+        for p in range(length):
+            v = dst[p + 1] / (p + 1.0)
+            m = v if v < m else m
+        least[leaf] = m
+    return cur
+
 
 @njit(cache=True, _nrt=False)
 def case_sum(hist, hist_meta, ct, n, p, limit):
@@ -197,135 +391,58 @@ def case_sum(hist, hist_meta, ct, n, p, limit):
 
 
 @njit(cache=True, _nrt=False)
-def _consider(hist, hist_meta, ct, index, n, p, found):
-    """The exact SM of match (n, p), once a search, against ``found`` = (best SM, n, p): the least wins,
-    ties to the lowest n, then the lowest p."""
-    stamp = index[16]
-    k = n * ct.shape[2] + p
-    imeta = index[0]
-    if stamp[k] == imeta[11]:
-        return
-    stamp[k] = imeta[11]
-    imeta[6] += 1
-    best = found[0]
-    v = case_sum(hist, hist_meta, ct, n, p, best * SKIP_SLACK * (p + 1.0))
-    if v == math.inf:
-        return
-    sm = v / (p + 1.0)
-    if sm < best or (sm == best and (n < found[1] or (n == found[1] and p < found[2]))):
-        found[0] = sm
-        found[1] = n
-        found[2] = p
-
-
-@njit(cache=True, _nrt=False)
-def hit_list(hist, hist_meta, ct, lengths, index, i, bound):
-    """The hit list of history row E(i) holding every position q within ``bound`` (p + 1) / (m + 1) of it
-    (p = q + i, m = min(p, l_E - 1)): the kept one if it is for these values and wide enough, else a new
-    query. A list holds the positions within its radius times ``weight(q, k)``, k = l_E - 1 - i when it
-    was made; (p + 1) / (m + 1) <= weight(q, l_E - 1 - i), so a new list asks GROW ``bound`` with
-    that k. Returns its row."""
-    lkey, ld, lmeta, lval = index[12], index[13], index[14], index[15]
-    r = history_row(hist, hist_meta, i)
-    length = hist_meta[1]
-    same = lmeta[r, 1] >= 0.0
-    for d in range(N_VALUES):
-        same = same and lval[r, d] == hist[r, d]
-    for q in range(index[0][14] - i):
-        p = q + i
-        same = same and bound * (p + 1.0) / (min(p, length - 1) + 1.0) <= lmeta[r, 1] * weight(q, lmeta[r, 2])
-    if not same:
-        for d in range(N_VALUES):
-            lval[r, d] = hist[r, d]
-        radius = bound * GROW
-        k_old = length - 1 - i
-        lmeta[r, 0] = range_query(index, _row_values(hist, r), radius, k_old, lengths, ct.shape[2], lkey[r], ld[r])
-        lmeta[r, 1] = radius
-        lmeta[r, 2] = k_old
-        index[0][15] += np.int64(lmeta[r, 0])
-        index[0][16] += np.int64(min(radius, 10.0) * 1e6)
-        index[0][17] += 1 if radius > 0.1 else 0
-        index[0][18] += 1 if i > 0 else 0
-        index[0][19] += 1 if k_old < 14 else 0
-    return r
-
-
-@njit(cache=True, _nrt=False, inline="always")
-def _entries(hist_meta, index):
-    """The history rows a match can pair with a case position: min(l_E, the longest case)."""
-    return min(hist_meta[1], index[0][14])
+def _visit_leaf(hist, hist_meta, ct, lengths, index, leaf, found):
+    """Exact SM of every case of one leaf at every position where it can reach the best so far, computed as
+    the flat scan computes it; keeps in ``found`` = (best SM, n, p) the least, ties to the lowest n, then
+    the lowest p."""
+    members, count = index[2], index[3]
+    for k in range(count[leaf]):
+        n = members[leaf, k]
+        for p in range(lengths[n]):
+            best = found[0]
+            v = case_sum(hist, hist_meta, ct, n, p, best * SKIP_SLACK * (p + 1.0))
+            if v == math.inf:
+                continue
+            sm = v / (p + 1.0)
+            if sm < best or (sm == best and (n < found[1] or (n == found[1] and p < found[2]))):
+                found[0] = sm
+                found[1] = n
+                found[2] = p
 
 
 @njit(cache=True, _nrt=False)
 def retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out):
-    """retrieve_best_case (section 2.4.2) through the index: the (n_best, p_best) minimising SM(E, C^n, p),
-    ties to the lowest n, then the lowest p, exactly as the flat scan (``retrieval.retrieve_best_case``)
-    returns it (module doc). ``walk`` and ``clock`` are unused (the flat memory's signature); ``found`` is
-    float64[3] (or longer). Writes (n_best, p_best) into ``out``; returns the best SM (inf with no case)."""
-    apply_changes(index, ct, lengths, meta)
+    """retrieve_best_case (section 2.4.2) over the index: the (n_best, p_best) minimising SM(E, C^n, p), ties
+    to the lowest n, then the lowest p, as the flat scan (``retrieval.retrieve_best_case``) returns it.
+    Applies the changes noted since the last search, updates the leaves' bounds, then visits the leaves
+    in the order of their least bounds while one can reach the best SM found. ``found`` is float64[3] (or
+    longer). Writes (n_best, p_best) into ``out``; returns the best SM (inf with no case)."""
+    apply_changes(index, walk, ct, lengths, meta)
+    leaf_bounds(hist, hist_meta, index, walk, clock)
+    least, seen = walk[2], walk[3]
     imeta = index[0]
-    width = ct.shape[2]
-    imeta[5] += 1
-    imeta[11] += 1
+    n_leaves = imeta[0]
     found[0] = math.inf
     found[1] = -1.0
     found[2] = -1.0
-    out[0] = -1
-    out[1] = -1
-    if meta[0] == 0:
-        return math.inf
-    _consider(hist, hist_meta, ct, index, 0, 0, found)
-    pn = imeta[9]
-    pp = imeta[10] + 1
-    if 0 <= pn < meta[0] and pp < lengths[pn]:
-        _consider(hist, hist_meta, ct, index, pn, pp, found)
-    first = nearest_first(index, _row_values(hist, hist_meta[0]), lengths, width)
-    if first >= 0:
-        _consider(hist, hist_meta, ct, index, first // width, 0, found)
-    last = hist_meta[1] - 1
-    lkey, ld, lmeta = index[12], index[13], index[14]
-    imeta[21] += np.int64(min(found[0], 10.0) * 1e6)
-    for i in range(_entries(hist_meta, index)):
-        r = hit_list(hist, hist_meta, ct, lengths, index, i, found[0] * SKIP_SLACK)
-        imeta[13] += np.int64(lmeta[r, 0])
-        for k in range(np.int64(lmeta[r, 0])):
-            n = lkey[r, k] // width
-            p = lkey[r, k] % width + i
-            if p >= lengths[n] or ld[r, k] > found[0] * (p + 1.0) / (min(p, last) + 1.0) * SKIP_SLACK:
-                continue
-            _consider(hist, hist_meta, ct, index, n, p, found)
-    imeta[20] += np.int64(min(found[0], 10.0) * 1e6)
-    imeta[9] = np.int64(found[1])
-    imeta[10] = np.int64(found[2])
+    imeta[4] += 1
+    imeta[6] += n_leaves
+    for leaf in range(n_leaves):
+        seen[leaf] = False
+    # the leaves in the order of their bounds, while a bound can reach the best found: the fewest visits
+    while True:
+        nxt = -1
+        m = math.inf
+        for leaf in range(n_leaves):
+            if not seen[leaf] and least[leaf] < m:
+                m = least[leaf]
+                nxt = leaf
+        if nxt < 0 or not m <= found[0] * SKIP_SLACK:
+            break
+        seen[nxt] = True
+        _visit_leaf(hist, hist_meta, ct, lengths, index, nxt, found)
+        imeta[5] += 1
+        imeta[7] += index[3][nxt]
     out[0] = np.int64(found[1])
     out[1] = np.int64(found[2])
     return found[0]
-
-
-@njit(cache=True, _nrt=False)
-def candidate_cases(hist, hist_meta, ct, lengths, meta, index, walk, reach):
-    """The cases that may hold a match with SM <= ``reach`` (every other case's matches are all farther),
-    into ``walk[0]``; returns how many. As in ``retrieve_indexed``, such a match has a term within
-    reach (p + 1) / (m + 1)."""
-    cases, cstamp, wmeta = walk
-    wmeta[0] += 1
-    width = ct.shape[2]
-    count = 0
-    if hist_meta[1] == 0:  # no history: every SM is 0
-        for n in range(meta[0]):
-            cases[n] = n
-        return meta[0]
-    last = hist_meta[1] - 1
-    lkey, ld, lmeta = index[12], index[13], index[14]
-    for i in range(_entries(hist_meta, index)):
-        r = hit_list(hist, hist_meta, ct, lengths, index, i, reach * SKIP_SLACK)
-        for k in range(np.int64(lmeta[r, 0])):
-            n = lkey[r, k] // width
-            p = lkey[r, k] % width + i
-            if p >= lengths[n] or ld[r, k] > reach * (p + 1.0) / (min(p, last) + 1.0) * SKIP_SLACK:
-                continue
-            if cstamp[n] != wmeta[0]:
-                cstamp[n] = wmeta[0]
-                cases[count] = n
-                count += 1
-    return count

@@ -25,8 +25,7 @@ BANDIT = 4   # a peer: a contextual bandit's choice of a parameter vector each i
 # the order of the library tuple run_world unpacks (``Library.arrays`` builds it)
 LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist", "index")
 # the order of the index tuple (``library.index``) of the indexed case memory (``kernels.memory``, D91)
-INDEX_ARRAYS = ("meta", "slot_of", "key", "pts", "leaf_of", "nodes", "parent", "box", "perm", "kscr", "scr", "stack",
-                "lkey", "ld", "lmeta", "lval", "stamp", "changed")
+INDEX_ARRAYS = ("meta", "leaf_of", "members", "count", "maxlen", "lo", "hi", "order", "feat", "ranges", "changed")
 # the order of the bandit's state tuple (``kernels.bandit``), carried across a sequence's worlds
 PEER_ARRAYS = ("arms", "posterior")
 

@@ -23,7 +23,7 @@ from numba import njit
 
 from sins_cli.kernels.learning import recommended_position
 from sins_cli.kernels.perception import N_INPUTS
-from sins_cli.kernels.memory import candidate_cases, case_sum
+from sins_cli.kernels.memory import case_sum
 from sins_cli.kernels.retrieval import SKIP_SLACK
 
 from sins_cli.kernels.codes import SELECT_GOAL, SELECT_SIMILAR  # noqa: F401
@@ -92,15 +92,19 @@ def goal_case_flat(sums, ct, lengths, meta, stats, used, min_uses, sm_best, reac
 
 
 @njit(cache=True, _nrt=False)
-def goal_case_indexed(hist, hist_meta, ct, lengths, meta, index, walk, row, stats, used, min_uses, sm_best, reach,
-                      target, pick):
+def goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, row, stats, used, min_uses, sm_best, reach, target,
+                      pick):
     """The goal-directed choice over the indexed memory (``kernels.memory``), after ``retrieve_indexed`` this
-    interval: only the cases ``candidate_cases`` names can hold an accepted match (SM <= ``reach``); their
-    SMs are computed as the flat scan computes them, so the choice is the flat memory's."""
+    interval: only the leaves whose bound reaches ``reach`` can hold an accepted match; their cases' SMs are
+    computed as the flat scan computes them, so the choice is the flat memory's."""
     _start_pick(pick)
-    cases = walk[0]
-    for k in range(candidate_cases(hist, hist_meta, ct, lengths, meta, index, walk, reach)):
-        n = cases[k]
-        for p in range(lengths[n]):
-            row[p] = case_sum(hist, hist_meta, ct, n, p, reach * SKIP_SLACK * (p + 1.0))
-        consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)
+    members, count = index[2], index[3]
+    least = walk[2]
+    for leaf in range(index[0][0]):
+        if least[leaf] > reach * SKIP_SLACK:
+            continue
+        for k in range(count[leaf]):
+            n = members[leaf, k]
+            for p in range(lengths[n]):
+                row[p] = case_sum(hist, hist_meta, ct, n, p, reach * SKIP_SLACK * (p + 1.0))
+            consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)

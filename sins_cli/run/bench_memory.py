@@ -32,7 +32,7 @@ def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, indexed, ch
     cap = hist.shape[0]
     sums, clock, scratch = new_retrieval_state(1 if indexed else ct.shape[0], ct.shape[2])
     fresh = np.ones(ct.shape[0], dtype=np.bool_)
-    walk = new_walk(ct.shape[0], ct.shape[2])
+    walk = new_walk(index[2].shape[0], ct.shape[2])
     found = np.zeros(4)
     out = np.zeros(2, dtype=np.int64)
     total = 0
@@ -106,12 +106,10 @@ def _point(size: int, memory: str, fill: int, worlds: int, repeats: int, calls: 
     row = {"ms_per_world": ms, "cases": int(library.n_cases), "steps_per_world": float(cols["steps"].mean()),
            "retrieval_us": retrieval_us(library_of_arrays(saved, copy=True), memory == "indexed", calls)}
     meta = lib.index[0]
-    if memory == "indexed" and meta[5]:
-        row["points"] = int(meta[1])
-        row["matches_computed_per_retrieval"] = float(meta[6] / meta[5])
-        row["queries_per_retrieval"] = float(meta[7] / meta[5])
-        row["nodes_visited_per_query"] = float(meta[8] / max(meta[7], 1))
-        row["hits_read_per_retrieval"] = float(meta[13] / meta[5])
+    if memory == "indexed" and meta[4]:
+        row["leaves"] = int(meta[0])
+        row["leaves_visited_per_retrieval"] = float(meta[5] / meta[4])
+        row["cases_visited_per_retrieval"] = float(meta[7] / meta[4])
     row["_columns"] = {k: v for k, v in cols.items() if k != "time_ms"}
     return row
 
