@@ -44,9 +44,13 @@ from sins_cli.kernels.navigation import avoid_and_sense, execute_step
 from sins_cli.kernels.perception import N_OUTPUTS, perceive
 from sins_cli.kernels.records import (BANDIT, LIBRARY_ARRAYS, LM, OUTCOME, PEER_ARRAYS, RANDOM, SCENE,  # noqa: F401
                                       SETTINGS, SINS, STATIC)
-from sins_cli.kernels.memory import MEMORY_INDEXED, new_walk, note_change, prepare_index, retrieve_indexed
+from sins_cli.kernels.memory import MEMORY_APPROXIMATE, MEMORY_INDEXED, new_walk, note_change, prepare_index, \
+    retrieve_indexed
+from sins_cli.kernels.memory_near import retrieve_near
+from sins_cli.kernels.memory_tree import prepare_near
 from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
-from sins_cli.kernels.selection import SELECT_GOAL, acceptance_bound, goal_case_flat, goal_case_indexed
+from sins_cli.kernels.selection import SELECT_GOAL, acceptance_bound, goal_case_flat, goal_case_indexed, \
+    goal_case_near
 from sins_cli.kernels.rng import next_uniform
 
 
@@ -83,6 +87,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
     hist, hist_meta = env
     sums, clock, scratch, fresh, best, walk, pick = retrieval
     indexed = cfg.memory == MEMORY_INDEXED
+    approximate = cfg.memory == MEMORY_APPROXIMATE  # D93
     density_sum, motion_sum, net, progress, steps, collisions = interval
     max_step = cfg.max_step
 
@@ -108,12 +113,14 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             explore_schemas(cases, lengths, n, p, rho, rng_state, cfg.explore_case_range)
             out.explored += 1
         fresh[n] = False  # the case changed: retrieval recomputes its sums
-        if indexed:
+        if indexed or approximate:
             note_change(index, n)
 
     # RETRIEVE: retrieve the best case (section 2.4.2), from every case or through the index (D91)
     if indexed:
         sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, pick, best)
+    elif approximate:
+        sm = retrieve_near(hist, hist_meta, ct, lengths, meta, index, cfg.memory_leaves, pick, best)
     else:
         sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch,
                                 best)
@@ -127,6 +134,9 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
         if indexed:
             goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, scratch[1], stats, used,
                               cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
+        elif approximate:
+            goal_case_near(hist, hist_meta, ct, lengths, index, best_case, scratch[1], stats, used,
+                           cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
         else:
             goal_case_flat(sums[(clock[0] - 1) & 1], ct, lengths, meta, stats, used, cfg.create_min_uses, sm,
                            reach, cfg.goal_target, pick)
@@ -142,7 +152,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             best_case = created
             best_p = 0
             fresh[created] = False
-            if indexed:
+            if indexed or approximate:
                 note_change(index, created)
             out.created += 1
 
@@ -234,6 +244,8 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     sums, clock, scratch = new_retrieval_state(1 if indexed else cases.shape[0], ct.shape[2])
     if indexed:
         prepare_index(index, ct, lengths, meta)
+    if kind == SINS and cfg.memory == MEMORY_APPROXIMATE:
+        prepare_near(index[-2], index[-1], ct, lengths, meta)
     walk = new_walk(index[2].shape[0] if indexed else 1, ct.shape[2])
     retrieval = (sums, clock, scratch, np.ones(cases.shape[0], dtype=np.bool_), np.zeros(2, dtype=np.int64), walk,
                  np.zeros(4))

@@ -25,8 +25,9 @@ or when the library has doubled since the build (``prepare_index``, at a world's
 - ``lo``, ``hi`` float64[max_leaves, 8, W]: its boxes, value d of position q at [l, d, q]
 - ``order``, ``feat``, ``ranges``: the build's scratch (int64[max_cases], float64[max_cases, 8],
   int64[max_leaves * 2 + 2, 2])
+- ``near``: the approximate memory's arrays (``memory_tree``, D93), built only when that memory is used
 - ``changed`` int64[CHANGED + 1]: the cases changed since the last search, their count first (kept
-  across worlds: a world's last interval may change a case)
+  across worlds: a world's last interval may change a case; either memory reads it)
 
 A world's search state (``new_walk``): the leaves' bound sums (two buffers used in turn, as retrieval's
 sums), their fresh flags, each leaf's least bound and whether this search visited it.
@@ -37,10 +38,11 @@ import math
 import numpy as np
 from numba import njit
 
+from sins_cli.kernels.memory_tree import new_near
 from sins_cli.kernels.perception import N_VALUES, history_row
 from sins_cli.kernels.retrieval import SKIP_SLACK, _row_values
 
-from sins_cli.kernels.codes import MEMORY_FLAT, MEMORY_INDEXED  # noqa: F401
+from sins_cli.kernels.codes import MEMORY_APPROXIMATE, MEMORY_FLAT, MEMORY_INDEXED  # noqa: F401
 
 LEAF = 8         # cases per leaf after a build (4 visits fewer cases but computes twice the bounds)
 CAP = 2 * LEAF   # a leaf takes new cases up to this many; beyond, the index is rebuilt
@@ -60,7 +62,7 @@ def new_index(max_cases: int, width: int) -> tuple:
             np.zeros((nl, CAP), dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64),
             np.zeros((nl, N_VALUES, width)), np.zeros((nl, N_VALUES, width)),
             np.zeros(max_cases, dtype=np.int64), np.zeros((max_cases, N_VALUES)),
-            np.zeros((2 * nl + 2, 2), dtype=np.int64), np.zeros(CHANGED + 1, dtype=np.int64))
+            np.zeros((2 * nl + 2, 2), dtype=np.int64), new_near(max_cases, width), np.zeros(CHANGED + 1, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -87,7 +89,7 @@ def note_change(index, n):
 @njit(cache=True, _nrt=False)
 def tighten_leaf(index, ct, lengths, leaf):
     """The boxes of one leaf, exactly its cases' smallest and largest value at every position."""
-    _, _, members, count, maxlen, lo, hi, _, _, _, _ = index
+    _, _, members, count, maxlen, lo, hi = index[:7]
     longest = 0
     for k in range(count[leaf]):
         longest = max(longest, lengths[members[leaf, k]])
@@ -150,7 +152,7 @@ def build_index(index, ct, lengths, meta):
     """Group the library's cases into leaves: split the cases at the median of the mean value with the
     largest spread (ties: the lowest value index) until a group has at most LEAF cases; then make each
     leaf's boxes tight."""
-    imeta, leaf_of, members, count, maxlen, lo, hi, order, feat, ranges, _ = index
+    imeta, leaf_of, members, count, maxlen, lo, hi, order, feat, ranges = index[:10]
     n_cases = meta[0]
     for n in range(n_cases):
         length = lengths[n]
@@ -223,7 +225,7 @@ def _box_distance0(index, leaf, ct, n):
 def insert_case(index, ct, lengths, n):
     """Put a new case in the leaf whose first box is nearest its first association, among the leaves with
     room (ties: the lowest leaf); returns the leaf, or -1 when no leaf has room."""
-    imeta, leaf_of, members, count, _, _, _, _, _, _, _ = index
+    imeta, leaf_of, members, count = index[:4]
     best = -1
     best_d = math.inf
     for leaf in range(imeta[0]):
@@ -314,7 +316,7 @@ def leaf_bounds(hist, hist_meta, index, walk, clock):
     """Every leaf's bound sums at this interval (column p + 1 bounds (p + 1) SM of its cases at p) and its
     least bound over p, divided by p + 1; a fresh leaf shifts its sums one interval as ``shift_row`` does,
     any other is recomputed as ``recompute_row`` sums (D15)."""
-    imeta, _, _, _, maxlen, lo, hi, _, _, _, _ = index
+    imeta, _, _, _, maxlen, lo, hi = index[:7]
     sums, fresh, least, _ = walk
     cur = clock[0] & 1
     clock[0] += 1

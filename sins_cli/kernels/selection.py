@@ -75,6 +75,29 @@ def consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n,
 
 
 @njit(cache=True, _nrt=False)
+def goal_case_near(hist, hist_meta, ct, lengths, index, best_case, row, stats, used, min_uses, sm_best, reach, target,
+                   pick):
+    """The goal-directed choice over the approximate memory (``kernels.memory_near``, D93), after
+    ``retrieve_near`` this interval: among the accepted matches of the best case and of the cases of the
+    positions that search found nearest E(0) (not every case: the choice is approximate too)."""
+    _start_pick(pick)
+    near = index[-2]
+    nkey = near[12]
+    width = ct.shape[2]
+    count = near[0][11]
+    for j in range(-1, count):
+        n = best_case if j < 0 else near[16][nkey[j]]
+        seen = j >= 0 and n == best_case
+        for i in range(j):
+            seen = seen or near[16][nkey[i]] == n
+        if seen:
+            continue
+        for p in range(lengths[n]):
+            row[p] = case_sum(hist, hist_meta, ct, n, p, reach * SKIP_SLACK * (p + 1.0))
+        consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)
+
+
+@njit(cache=True, _nrt=False)
 def _start_pick(pick):
     pick[0] = math.inf
     pick[1] = math.inf

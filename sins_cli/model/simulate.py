@@ -21,7 +21,7 @@ from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.seeds import system_states
 from sins_cli.model.kinds import kind_of
 from sins_cli.model.library import Library, new_library
-from sins_cli.model.names import (ALIGN_CHOICES, GOAL_TARGET, LM_SITUATIONS, MEMORY_CHOICES, PAPER_READINGS,
+from sins_cli.model.names import (ALIGN_CHOICES, GOAL_TARGET, LM_SITUATIONS, MEMORY_CHOICES, MEMORY_LEAVES, PAPER_READINGS,
                                   PARAM_NAMES, RETRIEVAL_MODES, RHO_CHOICES, SELECTION_CHOICES, WEIGHT_CHOICES,
                                   AttrDict)
 from sins_cli.model.packed import finite_ratio, pack_worlds, random_worlds, sequence_world_seeds
@@ -111,6 +111,7 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     # one value per perceived input, in INPUT_NAMES' order (D90)
     cfg.goal_target[:] = [float(v) for v in sins.get("goal_target", GOAL_TARGET)]
     cfg.memory = MEMORY_CHOICES[sins.get("memory", PAPER_READINGS["memory"])]
+    cfg.memory_leaves = int(sins.get("memory_leaves", MEMORY_LEAVES))  # read by memory=approximate only (D93)
     return rec
 
 

@@ -1,4 +1,5 @@
-"""The cost of a case library's size, flat memory against indexed (section 4's utility problem; D91).
+"""The cost of a case library's size, flat memory against indexed and approximate (section 4's utility problem;
+D91, D93).
 
 ``memory_curve`` runs SINS at each library size (``sins.max_cases``) with each memory: first a fill
 sequence of worlds, from an empty library, long enough to fill it (the library then stays full:
@@ -8,7 +9,12 @@ retrieve the same cases (D91), so their rows must be identical but for the time:
 whether they were. ``retrieval_us`` times one retrieval alone on the filled library, each after a new
 association near one the library holds (a random case's random association with Gaussian noise of
 ``NOISE`` on each value, clipped to [0, 1], seeded), as a library in use sees. For the indexed memory the
-row also gives the leaves and cases its searches visited.
+row also gives the leaves and cases its searches visited. For the approximate memory (``sins.memory_leaves``
+at its default unless ``extra`` sets it) the row gives its error: on the same retrievals as ``retrieval_us``,
+the fraction that returned another case than the flat scan on the same library (the one the approximate memory
+learned) and the SM's mean relative excess; over the timed
+worlds, its runs' mean steps, solved fraction and virtual collisions (every memory's row has them) beside the
+flat memory's; and the matches computed and tree nodes visited per retrieval.
 """
 
 from __future__ import annotations
@@ -19,6 +25,8 @@ import numpy as np
 from numba import njit
 
 from sins_cli.kernels.memory import new_walk, note_change, prepare_index, retrieve_indexed
+from sins_cli.kernels.memory_near import retrieve_near
+from sins_cli.kernels.memory_tree import prepare_near
 from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
 
 SIZES = (20, 50, 100, 200, 500, 1000)
@@ -26,9 +34,12 @@ NOISE = 0.05  # the spread of a new association around one the library holds (no
 
 
 @njit(cache=True)
-def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, indexed, changed_every):
-    """One retrieval per row of ``rows`` (each the newest association in turn), flat or indexed; every
-    ``changed_every`` calls one case counts as changed, as learning leaves one most intervals."""
+def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, mode, changed_every, error, record):
+    """One retrieval per row of ``rows`` (each the newest association in turn), flat (mode 0), indexed (1) or
+    approximate (2, with ``sins.memory_leaves`` ``error``); every ``changed_every`` calls one case counts as
+    changed, as learning leaves one most intervals. ``record`` (float64[rows, 2]: the case and SM of each,
+    or of shape (0, 2)) keeps the results."""
+    indexed = mode == 1
     cap = hist.shape[0]
     sums, clock, scratch = new_retrieval_state(1 if indexed else ct.shape[0], ct.shape[2])
     fresh = np.ones(ct.shape[0], dtype=np.bool_)
@@ -48,12 +59,17 @@ def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, indexed, ch
         n = k % meta[0]
         if k % changed_every == 0:
             fresh[n] = False
-            if indexed:
+            if mode > 0:
                 note_change(index, n)
         if indexed:
-            retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out)
+            sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out)
+        elif mode == 2:
+            sm = retrieve_near(hist, hist_meta, ct, lengths, meta, index, error, found, out)
         else:
-            retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, True, sums, clock, scratch, out)
+            sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, True, sums, clock, scratch, out)
+        if record.shape[0] > k:
+            record[k, 0] = out[0]
+            record[k, 1] = sm
         total += out[0]
     return total
 
@@ -67,19 +83,27 @@ def _near_rows(library, calls: int, seed: int = 1993) -> np.ndarray:
     return np.clip(rows, 0.0, 1.0)
 
 
-def retrieval_us(library, indexed: bool, calls: int, repeats: int = 3) -> float:
-    """Microseconds per retrieval on ``library`` (the fastest of ``repeats`` runs of the same seeded calls)."""
+MODES = {"flat": 0, "indexed": 1, "approximate": 2}
+
+
+def retrieval_us(library, memory: str, calls: int, repeats: int = 3, error: int = 32,
+                 record: np.ndarray | None = None) -> float:
+    """Microseconds per retrieval on ``library`` (the fastest of ``repeats`` runs of the same seeded calls);
+    ``record`` (float64[calls, 2]) receives each call's case and SM."""
     rows = _near_rows(library, calls)
+    mode = MODES[memory]
     best = None
     for _ in range(repeats):
         hist = np.zeros_like(library.hist)
         hist_meta = np.array([hist.shape[0] - 1, 0], dtype=np.int64)
-        if indexed:
+        if mode == 1:
             prepare_index(library.index, library.ct, library.lengths, library.meta)
+        if mode == 2:
+            prepare_near(library.index[-2], library.index[-1], library.ct, library.lengths, library.meta)
         args = (hist, hist_meta, library.ct, library.lengths, library.meta, library.index)
-        _retrieval_loop(*args, rows[:10], indexed, 1)
+        _retrieval_loop(*args, rows[:10], mode, 1, error, np.zeros((0, 2)))
         t0 = time.perf_counter()
-        _retrieval_loop(*args, rows, indexed, 1)
+        _retrieval_loop(*args, rows, mode, 1, error, record if record is not None else np.zeros((0, 2)))
         us = (time.perf_counter() - t0) / calls * 1e6
         best = us if best is None else min(best, us)
     return best
@@ -103,13 +127,27 @@ def _point(size: int, memory: str, fill: int, worlds: int, repeats: int, calls: 
         if best is None or ms < best[0]:
             best = (ms, cols, lib)
     ms, cols, lib = best
+    record = np.zeros((calls, 2))
+    error = int(settings["sins"].get("memory_leaves", 32))
     row = {"ms_per_world": ms, "cases": int(library.n_cases), "steps_per_world": float(cols["steps"].mean()),
-           "retrieval_us": retrieval_us(library_of_arrays(saved, copy=True), memory == "indexed", calls)}
+           "solved": float(np.mean(cols["solved"])), "collisions_per_world": float(cols["virtual_collisions"].mean()),
+           "retrieval_us": retrieval_us(library_of_arrays(saved, copy=True), memory, calls, error=error,
+                                        record=record)}
+    if memory == "approximate":  # its error: the flat scan's retrievals on the same library and rows
+        flat = np.zeros((calls, 2))
+        retrieval_us(library_of_arrays(saved, copy=True), "flat", calls, repeats=1, record=flat)
+        row["other_case"] = float(np.mean(flat[:, 0] != record[:, 0]))
+        row["sm_excess"] = float(np.mean((record[:, 1] - flat[:, 1]) / np.maximum(flat[:, 1], 1e-12)))
     meta = lib.index[0]
     if memory == "indexed" and meta[4]:
         row["leaves"] = int(meta[0])
         row["leaves_visited_per_retrieval"] = float(meta[5] / meta[4])
         row["cases_visited_per_retrieval"] = float(meta[7] / meta[4])
+    near = lib.index[-2][0]
+    if memory == "approximate" and near[5]:
+        row["memory_leaves"] = error
+        row["matches_computed_per_retrieval"] = float(near[6] / near[5])
+        row["nodes_visited_per_retrieval"] = float(near[8] / near[5])
     row["_columns"] = {k: v for k, v in cols.items() if k != "time_ms"}
     return row
 
@@ -119,20 +157,26 @@ def _same(a: dict, b: dict) -> bool:
                                         for k in a)
 
 
-def memory_curve(quick: bool = False, extra: list[str] | None = None, sizes=SIZES) -> dict:
+def memory_curve(quick: bool = False, extra: list[str] | None = None, sizes=SIZES,
+                 memories=("flat", "indexed", "approximate")) -> dict:
     """One flat mapping (a row each in the bench's table): for each library size and memory,
     ``<size>_<memory>_ms_per_world``, ``_retrieval_us``, ``_over_smallest_flat`` (its time per world over the smallest
-    library's in the flat memory) and the indexed memory's leaves and cases visited per retrieval;
-    ``<size>_same_rows`` whether both memories gave the same rows; and the settings used (15% clutter)."""
+    library's in the flat memory), the runs' steps, solved fraction and collisions, the indexed memory's leaves and
+    cases visited per retrieval and the approximate memory's error (``_other_case``: the fraction of the timed
+    retrievals that returned another case than the flat scan on the same library; ``_sm_excess``: their SM's mean
+    relative excess);
+    ``<size>_same_rows`` whether the flat and indexed memories gave the same rows; and the settings used (15%
+    clutter)."""
     fill, worlds, repeats, calls = (600, 100, 1, 500) if quick else (600, 500, 3, 5000)
     out: dict = {"fill_worlds": fill, "timed_worlds": worlds}
     base = None
     for size in sizes:
-        point = {m: _point(size, m, fill, worlds, repeats, calls, list(extra or [])) for m in ("flat", "indexed")}
-        same = _same(point["flat"].pop("_columns"), point["indexed"].pop("_columns"))
+        point = {m: _point(size, m, fill, worlds, repeats, calls, list(extra or [])) for m in memories}
+        columns = {m: row.pop("_columns") for m, row in point.items()}
+        if "indexed" in point:
+            out[f"{size}_same_rows"] = _same(columns["flat"], columns["indexed"])
         base = point["flat"]["ms_per_world"] if base is None else base
         for m, row in point.items():
             row["over_smallest_flat"] = row["ms_per_world"] / base
             out.update({f"{size}_{m}_{k}": v for k, v in row.items()})
-        out[f"{size}_same_rows"] = same
     return out
