@@ -6,6 +6,7 @@ enters a hash only with memory=approximate."""
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from sins_cli.kernels import memory as M
@@ -92,15 +93,17 @@ def test_larger_libraries_with_a_few_leaves_do_retrieve_other_cases():
     assert others > 0
 
 
-def test_a_run_with_the_approximate_memory():
+@pytest.mark.parametrize("selection", ["similar", "goal"])
+def test_a_run_with_the_approximate_memory(selection):
     """A run completes with the approximate memory; with every leaf and a library of at most 32 positions
-    (8 cases of 4) it gives the flat memory's rows."""
+    (8 cases of 4) it gives the flat memory's rows, with either selection (goal-directed selection then
+    considers every case)."""
     from sins_cli.model.simulate import run_columns
 
     got = {}
     for memory in ("flat", "approximate"):
         s = settings_for("sins", "sins.max_cases=8", "sins.max_size=4", f"sins.memory={memory}",
-                         "sins.memory_leaves=100000", "world.shortest_path=false")
+                         "sins.memory_leaves=100000", f"sins.selection={selection}", "world.shortest_path=false")
         cols, lib, _ = run_columns(s, "memory", "c15", [{"clutter": 0.15, "worlds": 20}], 0, "sins")
         got[memory] = cols
     assert got["flat"]["n_cases"][-1] == 8
