@@ -117,10 +117,10 @@ sins:
   goal_target: [0.0, 1.0, 1.0, 1.0]
   # the case memory: flat = every case scanned, as in the paper; indexed = leaves of cases pruned by a
   # lower bound of SM, the same case retrieved, for libraries of up to 1,000 cases (D91); approximate = only
-  # the matches at the case positions nearest E(0), not exact (D93)
+  # the matches at the case positions nearest E(0), not exact (D94)
   memory: flat
   # memory=approximate: the leaves of the tree of case positions a search reads at most, nearest E(0) first;
-  # fewer are faster and retrieve another case more often (D93)
+  # fewer are faster and retrieve another case more often (D94)
   memory_leaves: 32
 
 # Learning Momentum, a peer of SINS: MissionLab 7.0's default strategy (sins_cli/kernels/momentum.py, D45)

@@ -1,4 +1,4 @@
-"""The approximate case memory (sins_cli/kernels/memory_near.py, D93): every search returns a real match with
+"""The approximate case memory (sins_cli/kernels/memory_near.py, D94): every search returns a real match with
 its exact SM, never better than the flat scan's; with every leaf and no more positions than it takes as
 neighbours it is the flat scan, ties included, on random libraries that change between searches; its key
 enters a hash only with memory=approximate."""

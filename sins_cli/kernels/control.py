@@ -87,7 +87,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
     hist, hist_meta = env
     sums, clock, scratch, fresh, best, walk, pick = retrieval
     indexed = cfg.memory == MEMORY_INDEXED
-    approximate = cfg.memory == MEMORY_APPROXIMATE  # D93
+    approximate = cfg.memory == MEMORY_APPROXIMATE  # D94
     density_sum, motion_sum, net, progress, steps, collisions = interval
     max_step = cfg.max_step
 

@@ -25,7 +25,7 @@ or when the library has doubled since the build (``prepare_index``, at a world's
 - ``lo``, ``hi`` float64[max_leaves, 8, W]: its boxes, value d of position q at [l, d, q]
 - ``order``, ``feat``, ``ranges``: the build's scratch (int64[max_cases], float64[max_cases, 8],
   int64[max_leaves * 2 + 2, 2])
-- ``near``: the approximate memory's arrays (``memory_tree``, D93), built only when that memory is used
+- ``near``: the approximate memory's arrays (``memory_tree``, D94), built only when that memory is used
 - ``changed`` int64[CHANGED + 1]: the cases changed since the last search, their count first (kept
   across worlds: a world's last interval may change a case; either memory reads it)
 

@@ -1,5 +1,5 @@
 """An approximate case memory (``sins.memory=approximate``): the paper's future work (section 4), faster
-than exact retrieval and not exact (docs/decisions.md D93).
+than exact retrieval and not exact (docs/decisions.md D94).
 
 The exact indexed memory (``kernels.memory``, D91) cannot prune enough on learned libraries. This one
 computes the exact SM, as ``similarity_sum`` sums it, of only these matches: (0, 0), last search's choice
@@ -11,7 +11,7 @@ early once no box left is nearer than the k-th neighbour found, so with enough l
 exact ones). The best of these matches is returned (ties: the lowest n, then the lowest p). With every leaf
 and no more positions than neighbours taken, every match is computed and the flat scan's case and SM are
 returned (a test checks it); otherwise it may be worse, by an error ``sins bench``'s ``memory_curve`` measures (how often another case, the SM's excess,
-and the runs' steps, solved worlds and collisions; D93). Goal-directed selection (D90) chooses among the
+and the runs' steps, solved worlds and collisions; D94). Goal-directed selection (D90) chooses among the
 cases of these matches (``selection.goal_case_near``).
 """
 
@@ -41,7 +41,7 @@ def _consider(hist, hist_meta, ct, near, n, p, found):
         found[2] = p
 
 
-NEIGHBOURS_TAKEN = 32  # the positions nearest E(0) whose aligned matches a search computes (D93)
+NEIGHBOURS_TAKEN = 32  # the positions nearest E(0) whose aligned matches a search computes (D94)
 
 
 @njit(cache=True, _nrt=False, inline="always")

@@ -1,4 +1,4 @@
-"""The approximate case memory's point tree (``kernels.memory_near``, docs/decisions.md D93): a k-d tree
+"""The approximate case memory's point tree (``kernels.memory_near``, docs/decisions.md D94): a k-d tree
 over every case position.
 
 Every case position C^n(q) is a point, keyed n * W + q (W the library's stored width). A build splits the

@@ -27,7 +27,7 @@ LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist", "in
 # the order of the index tuple (``library.index``) of the indexed case memory (``kernels.memory``, D91)
 INDEX_ARRAYS = ("meta", "leaf_of", "members", "count", "maxlen", "lo", "hi", "order", "feat", "ranges", "near",
                 "changed")
-# the order of the approximate memory's tuple (``index[-2]``; ``kernels.memory_tree``, D93)
+# the order of the approximate memory's tuple (``index[-2]``; ``kernels.memory_tree``, D94)
 NEAR_ARRAYS = ("meta", "slot_of", "key", "pts", "leaf_of", "nodes", "parent", "box", "perm", "kscr", "scr", "stack",
                "nkey", "nd", "hkey", "hval", "kcase", "kpos")
 # the order of the bandit's state tuple (``kernels.bandit``), carried across a sequence's worlds
@@ -75,8 +75,8 @@ SETTINGS = record_dtype([
     # the paper's future work (section 4)
     ("selection", "i8"),            # selection.SELECT_SIMILAR or SELECT_GOAL (D90)
     ("goal_target", "f8", (4,)),    # the desired four inputs of SELECT_GOAL, normalised (D90)
-    ("memory", "i8"),               # memory.MEMORY_FLAT, MEMORY_INDEXED (D91) or MEMORY_APPROXIMATE (D93)
-    ("memory_leaves", "i8"),        # MEMORY_APPROXIMATE: the tree leaves a search reads at most (D93)
+    ("memory", "i8"),               # memory.MEMORY_FLAT, MEMORY_INDEXED (D91) or MEMORY_APPROXIMATE (D94)
+    ("memory_leaves", "i8"),        # MEMORY_APPROXIMATE: the tree leaves a search reads at most (D94)
     # Learning Momentum, a peer (kernels.momentum, D45); its interval is control_interval
     ("lm_no_movement", "f8"),       # NO_MOVEMENT below this mean motion / max_step
     ("lm_progress", "f8"),          # PROGRESS above this mean motion to goal / mean motion

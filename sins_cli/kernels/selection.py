@@ -77,7 +77,7 @@ def consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n,
 @njit(cache=True, _nrt=False)
 def goal_case_near(hist, hist_meta, ct, lengths, index, best_case, row, stats, used, min_uses, sm_best, reach, target,
                    pick):
-    """The goal-directed choice over the approximate memory (``kernels.memory_near``, D93), after
+    """The goal-directed choice over the approximate memory (``kernels.memory_near``, D94), after
     ``retrieve_near`` this interval: among the accepted matches of the best case and of the cases of the
     positions that search found nearest E(0) (not every case: the choice is approximate too)."""
     _start_pick(pick)

@@ -20,14 +20,14 @@ ALIGN_CHOICES = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}            
 RETRIEVAL_MODES = {"incremental": True, "exhaustive": False}                          # sins.retrieval (D15)
 SELECTION_CHOICES = {"similar": _L.SELECT_SIMILAR, "goal": _L.SELECT_GOAL}          # sins.selection (D90)
 MEMORY_CHOICES = {"flat": _L.MEMORY_FLAT, "indexed": _L.MEMORY_INDEXED,             # sins.memory (D91)
-                  "approximate": _L.MEMORY_APPROXIMATE}                             # (D93)
+                  "approximate": _L.MEMORY_APPROXIMATE}                             # (D94)
 # the paper's future work (section 4): its keys, and the words that are the paper's own SINS; at those the keys
 # change no row and stay out of every config hash (D92)
 FUTURE_WORK_KEYS = ("selection", "goal_target", "memory", "memory_leaves")
 PAPER_READINGS = {"selection": "similar", "memory": "flat"}
 # sins.goal_target when a settings dict has none: open space, full steps, straight at the goal (INPUT_NAMES' order)
 GOAL_TARGET = (0.0, 1.0, 1.0, 1.0)
-# sins.memory_leaves when a settings dict has none (read by memory=approximate only, D93)
+# sins.memory_leaves when a settings dict has none (read by memory=approximate only, D94)
 MEMORY_LEAVES = 32
 
 

@@ -111,7 +111,7 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     # one value per perceived input, in INPUT_NAMES' order (D90)
     cfg.goal_target[:] = [float(v) for v in sins.get("goal_target", GOAL_TARGET)]
     cfg.memory = MEMORY_CHOICES[sins.get("memory", PAPER_READINGS["memory"])]
-    cfg.memory_leaves = int(sins.get("memory_leaves", MEMORY_LEAVES))  # read by memory=approximate only (D93)
+    cfg.memory_leaves = int(sins.get("memory_leaves", MEMORY_LEAVES))  # read by memory=approximate only (D94)
     return rec
 
 

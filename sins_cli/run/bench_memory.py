@@ -1,5 +1,5 @@
 """The cost of a case library's size, flat memory against indexed and approximate (section 4's utility problem;
-D91, D93).
+D91, D94).
 
 ``memory_curve`` runs SINS at each library size (``sins.max_cases``) with each memory: first a fill
 sequence of worlds, from an empty library, long enough to fill it (the library then stays full:

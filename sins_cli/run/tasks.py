@@ -126,7 +126,7 @@ def _paper_future_work(sins: dict) -> dict:
         out.pop("goal_target", None)
     if out.get("memory", PAPER_READINGS["memory"]) == PAPER_READINGS["memory"]:
         out.pop("memory", None)
-    if out.get("memory") != "approximate":  # memory_leaves is read by the approximate memory only (D93)
+    if out.get("memory") != "approximate":  # memory_leaves is read by the approximate memory only (D94)
         out.pop("memory_leaves", None)
     return out
 
