@@ -36,21 +36,27 @@ def plan(overrides: list[str]):
         raise ConfigError("experiment: the robustness grid runs the whole paper (experiment=paper)")
     conditions = R.conditions_of(compose_config(own))
     base = R.base_leaves(own)
-    diffs = {c.name: R.check_reading(c, own, base) for c in conditions if c.kind != R.BASELINE}  # mistakes first
+    diffs = {c.name: R.check_reading(c, own, base) for c in conditions
+             if c.kind not in (R.BASELINE, R.PEERS)}  # mistakes first; a peers condition has its seed's changes
     cfg, plans = plan_run(own)
+    peer_plans = plan_run(own + ["experiment=peers"])[1] if any(c.kind == R.PEERS for c in conditions) else []
     derived = {}
     for cond in conditions:
-        if cond.kind == R.BASELINE:
-            derived[cond.name] = [(stage, tasks[0].experiment if tasks else stage, tasks) for stage, _s, tasks in plans]
+        mine = peer_plans if cond.kind == R.PEERS else plans
+        if cond.kind == R.BASELINE or cond.name == R.PEERS:
+            derived[cond.name] = [(stage, tasks[0].experiment if tasks else stage, tasks) for stage, _s, tasks in mine]
         else:
-            derived[cond.name] = R.derive(cond, plans, diffs[cond.name])
+            derived[cond.name] = R.derive(cond, mine, diffs[cond.seed_name if cond.kind == R.PEERS else cond.name])
     return cfg, conditions, derived
 
 
 def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
     """What the grid will do: conditions, tasks, worlds, how many are done or reused, and the time."""
+    from sins_cli.run import robustness as R
+
     seeds = sum(1 for c in conditions if c.kind == "seed")
     readings = sum(1 for c in conditions if c.kind == "reading")
+    peers = sum(1 for c in conditions if c.kind == R.PEERS)
     stage_plans = [("", [], tasks) for c in conditions for _s, _e, tasks in derived[c.name]]
     est = estimate(cfg, stage_plans)  # the tasks not finished in their own experiment
     total = sum(len(t) for _s, _e, t in stage_plans)
@@ -67,8 +73,9 @@ def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
     from sins_cli.run.plan import WORLDS_PER_S
 
     seconds = run_worlds / (WORLDS_PER_S * workers)
+    with_peers = f", the peers on {peers} root seed{'s' if peers != 1 else ''}" if peers else ""
     line = (f"[robustness] {len(conditions)} conditions (the baseline, {seeds} other root seed{'s' if seeds != 1 else ''}, "
-            f"{readings} reading{'s' if readings != 1 else ''}): "
+            f"{readings} reading{'s' if readings != 1 else ''}{with_peers}): "
             f"{total:,} tasks, {worlds:,} worlds; {total - est.tasks:,} already done, {est.tasks - run_tasks:,} "
             f"reused from another condition, {run_tasks:,} to run ({run_worlds:,} worlds, about {seconds:.0f} s "
             f"on {workers} worker{'s' if workers != 1 else ''})")
@@ -107,18 +114,22 @@ def _stage_cfg(cfg, experiment: str, tasks: list):
 
 
 def _run_locked(cfg, overrides, conditions, derived, index, quiet, log, paper_report: bool = True) -> str:
+    from sins_cli.run import robustness as R
     from sins_cli.run import reuse
     from sins_cli.run.executors import shared_pool
     from sins_cli.run.stages import run_planned
 
     t0 = time.perf_counter()
+    own = [o for o in overrides if not o.startswith("experiment=")]
+    peers_cfg = compose_config(own + ["experiment=peers"]) if any(c.kind == R.PEERS for c in conditions) else None
     with shared_pool():
         for cond in conditions:
             tc = time.perf_counter()
             ran = reused = worlds = 0
+            base_cfg = peers_cfg if cond.kind == R.PEERS else cfg  # a stage's provenance is its experiment's config
             for _stage, experiment, tasks in derived[cond.name]:
                 reused += reuse.adopt_shared(cfg.results_dir, tasks, index)
-                summary = run_planned(_stage_cfg(cfg, experiment, tasks), tasks, True)
+                summary = run_planned(_stage_cfg(base_cfg, experiment, tasks), tasks, True)
                 ran += summary.ran
                 worlds += summary.worlds
                 reuse.add_to_index(index, cfg.results_dir, experiment)

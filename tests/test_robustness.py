@@ -40,7 +40,8 @@ def test_a_conditions_derived_tasks_are_the_tasks_hydra_plans_for_it(baseline_pl
 
 @pytest.fixture(scope="module")
 def grid(tmp_path_factory):
-    """baseline, a reading of SINS alone, and a reading outside every hash (it changes no row)."""
+    """baseline, a reading of SINS alone, a reading outside every hash (it changes no row), and the peers on the
+    report's seed (``robustness.peers``' default)."""
     from pipelines import robustness
 
     root = tmp_path_factory.mktemp("robustness")
@@ -64,8 +65,10 @@ def test_the_grid_writes_its_report_grid_figure_and_the_paper_reports_column(gri
     from sins_cli.report.robustness import robustness_column
 
     root, _ov, lines, path = grid
-    assert lines[0].startswith("[robustness] 3 conditions (the baseline, 0 other root seeds, 2 readings)")
+    assert lines[0].startswith("[robustness] 4 conditions (the baseline, 0 other root seeds, 2 readings, the peers on "
+                               "1 root seed)")
     text = (root / "reports" / "robustness" / "report.md").read_text()
+    assert "## SINS+ and SINS against the peers, on every root seed" in text and "on 1 root seed: " in text
     assert "figures/verdict_grid.png" in text and (root / "reports" / "robustness" / "figures" / "verdict_grid.png").is_file()
     assert "verdict_grid.svg" not in text  # report.formats' default: png only
     summary = pq.read_table(root / "results" / "robustness" / "summary.parquet").to_pandas()

@@ -32,3 +32,6 @@ readings:
   collision_at_sphere_edge: [robot.collision_distance=4.1]
 # the conditions to run: null runs every seed and reading; e.g. [seed-1, explore_range_case]
 conditions: null
+# the peers experiments (experiment=peers: SINS+, SINS, LM, the bandits) under every other root seed too
+# (docs/robustness.md, D93); the readings do not apply to them
+peers: true

@@ -91,9 +91,16 @@ def replication_table(df: pd.DataFrame, *, settings: EstimatorSettings = DEFAULT
     return reps
 
 
-def _values(reps: pd.DataFrame, sequence: str, system: str, estimator: str) -> pd.Series:
-    g = reps[(reps["sequence"] == sequence) & (reps["system"] == system)]
-    return g.set_index("replication")[estimator].sort_index()
+def _by_system(reps: pd.DataFrame, sequence: str) -> dict:
+    """system -> its rows of ``sequence``, indexed by replication in order (what ``_values`` reads)."""
+    mine = reps[reps["sequence"] == sequence]
+    return {s: g.set_index("replication").sort_index() for s, g in mine.groupby("system", sort=False)}
+
+
+def _values(groups: dict, system: str, estimator: str) -> pd.Series:
+    """One system's per-replication values of one estimator (``_by_system``'s groups); empty when it did not run."""
+    g = groups.get(system)
+    return pd.Series(dtype=float) if g is None else g[estimator]
 
 
 def t_interval(d: np.ndarray) -> tuple[float, float]:
@@ -129,9 +136,10 @@ def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, b
     if base not in systems:
         return pd.DataFrame()
     rows = []
+    groups = _by_system(reps, sequence)
     for peer in [s for s in systems if s != base]:
         for e in estimators:
-            c = compare_values(_values(reps, sequence, base, e), _values(reps, sequence, peer, e), e,
+            c = compare_values(_values(groups, base, e), _values(groups, peer, e), e,
                                f"peers {world_set} {e} {base} - {peer}", method)
             rows.append({"world_set": world_set, "peer": peer, "estimator": e, **c})
     return pd.DataFrame(rows)
@@ -163,6 +171,7 @@ def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base
              method: str = "bootstrap") -> pd.DataFrame:
     """The known-answer controls of the comparison on this world set (module docstring)."""
     systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
+    groups = _by_system(reps, sequence)
     rows = []
 
     def add(control, system, e, a, b, expected, can_fail):
@@ -174,12 +183,12 @@ def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base
 
     for s in systems:
         for e in estimators:
-            v = _values(reps, sequence, s, e)
+            v = _values(groups, s, e)
             if len(v) and not v.isna().any():
                 add(SELF, s, e, v, v, UNCLEAR, False)
     if base in systems:
         for e in estimators:
-            a = _values(reps, sequence, base, e)
+            a = _values(groups, base, e)
             if a.isna().any() or len(a) == 0:
                 continue
             for estimator, control, copy_of, expected in HAND_CONTROLS:
@@ -189,8 +198,8 @@ def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base
                 if (copy.to_numpy() != a.to_numpy(float)).all():  # a real shift in every replication
                     add(control, base, e, copy, a, expected, True)
             twin = TWINS.get(base)
-            if twin and twin in set(reps.loc[reps["sequence"] == sequence, "system"]):
-                add("twin", base, e, a, _values(reps, sequence, twin, e), UNCLEAR, False)
+            if twin and twin in groups:
+                add("twin", base, e, a, _values(groups, twin, e), UNCLEAR, False)
     return pd.DataFrame(rows)
 
 

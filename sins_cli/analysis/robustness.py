@@ -101,3 +101,56 @@ def flips(verdicts: pd.DataFrame, comparisons: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["claim", "condition", "kind", "baseline_verdict", "verdict", "comparison",
                                        "baseline_estimate", "baseline_lo", "baseline_hi", "estimate", "lo", "hi",
                                        "comparison_verdict", "baseline_comparison_verdict"])
+
+
+# SINS and SINS+ against the peers under every root seed (docs/robustness.md, D93)
+PEER_COLUMNS = ["condition", "seed_condition", "base", "peer", "world_set", "estimator", "estimate", "lo", "hi",
+                "method", "verdict"]
+
+
+def peer_rows(condition: str, seed_condition: str, base: str, comp: pd.DataFrame) -> list[dict]:
+    """One row per comparison of ``base`` with a peer (``sins_cli.analysis.peers.comparisons``), with the interval
+    that decided it."""
+    rows = []
+    for r in comp.itertuples():
+        lo, hi = (r.lo, r.hi) if r.method == "bootstrap" else (r.t_lo, r.t_hi)
+        rows.append({"condition": condition, "seed_condition": seed_condition, "base": base, "peer": r.peer,
+                     "world_set": r.world_set, "estimator": r.estimator, "estimate": float(r.estimate),
+                     "lo": float(lo), "hi": float(hi), "method": r.method, "verdict": r.verdict})
+    return rows
+
+
+def peer_summary(rows: pd.DataFrame) -> pd.DataFrame:
+    """Per comparison (base, peer, world set, estimator): the baseline's verdict, on how many root seeds (the
+    baseline's included) the verdict is the same, and the label: robust when it is the same on every seed."""
+    key = ["base", "peer", "world_set", "estimator"]
+    base = rows[rows["seed_condition"] == "baseline"].set_index(key)["verdict"]
+    out = []
+    for k, g in rows.groupby(key, sort=False):
+        b = base.get(k)
+        if b is None:
+            continue
+        same = int((g["verdict"] == b).sum())
+        out.append({**dict(zip(key, k)), "baseline": b, "same": same, "seeds": len(g),
+                    "robustness": ROBUST if same == len(g) else SEED,
+                    "other_verdicts": ", ".join(f"{c}: {v}" for c, v in zip(g["seed_condition"], g["verdict"])
+                                                if v != b)})
+    return pd.DataFrame(out, columns=key + ["baseline", "same", "seeds", "robustness", "other_verdicts"])
+
+
+def peer_counts(rows: pd.DataFrame, summary: pd.DataFrame, better: str, worse: str) -> pd.DataFrame:
+    """Per (base, peer): for every condition, the comparisons where the base is better / worse; and how many of
+    the baseline's better and worse verdicts are robust."""
+    out = []
+    for (b, p), g in rows.groupby(["base", "peer"], sort=False):
+        s = summary[(summary["base"] == b) & (summary["peer"] == p)]
+        row = {"base": b, "peer": p, "comparisons": int(len(s))}
+        for cond, c in g.groupby("seed_condition", sort=False):
+            row[f"{cond}_better"] = int((c["verdict"] == better).sum())
+            row[f"{cond}_worse"] = int((c["verdict"] == worse).sum())
+        for v, name in ((better, "better"), (worse, "worse")):
+            mine = s[s["baseline"] == v]
+            row[f"baseline_{name}"] = int(len(mine))
+            row[f"robust_{name}"] = int((mine["robustness"] == ROBUST).sum())
+        out.append(row)
+    return pd.DataFrame(out)

@@ -154,6 +154,8 @@ class RobustnessConfig:
     conditions: Optional[List[str]] = key("the conditions to run (seed-<S> for a root seed, or a reading's "
                                           "name); null runs every one", what="a list of condition names",
                                           item={"kind": "name"})
+    peers: bool = key("true also runs the peers experiments (SINS+, SINS, Learning Momentum, the bandits) under "
+                      "every other root seed")
 
 
 @dataclass

@@ -37,8 +37,10 @@ DECIMALS = {**formatting.DECIMALS, BARN: 3}
 
 
 def world_set_name(experiment: str, sequence: str) -> str:
-    """e.g. 'set-1 worlds, c15' for (peers_set1, c15)."""
-    return f"{TITLES.get(experiment, experiment)}, {sequence}"
+    """e.g. 'set-1 worlds, c15' for (peers_set1, c15), and for the same stage under another condition of the
+    robustness grid (peers_set1__robust-seed-1, c15)."""
+    stage = experiment.split("__", 1)[0]
+    return f"{TITLES.get(stage, experiment)}, {sequence}"
 
 
 def _max_step(manifest: dict) -> float:
@@ -51,21 +53,8 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
     with ``settings`` (the config's ``estimators``), its figures in ``formats`` (``report.formats``); returns
     report.md."""
     res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name, formats)
-    sets = []  # (world set, experiment, sequence, rows, replication table, estimators)
-    for e in res.present():
-        df = with_reference(res.frames[e], _max_step(res.manifests[e]))
-        df = df.assign(system=df["point"].map(system_of))
-        for seq in sorted(df["sequence"].unique()):
-            rows = df[df["sequence"] == seq]
-            sets.append((world_set_name(e, seq), e, seq, rows, replication_table(rows, settings=settings),
-                         estimators_in(rows)))
-    ctrl = pd.concat([controls(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
-    method = choose_method(control_summary(ctrl)["twin_rate"])  # the rule of D52, before any comparison
-    if method != "bootstrap":
-        ctrl = pd.concat([controls(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
-                         ignore_index=True)
-    comp = pd.concat([comparisons(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
-                     ignore_index=True)
+    sets = world_sets(res, settings)
+    comp, ctrl, method = decide_sets(sets)
     write_csv(comp, tables / "comparisons.csv")
     write_csv(ctrl, tables / "controls.csv")
     write_task_tables(res, tables)
@@ -86,6 +75,35 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
     doc.h(2, "Method")
     doc.p(prose("peers_method"))
     return doc.write(out)
+
+
+def world_sets(res, settings: EstimatorSettings = DEFAULT_SETTINGS) -> list:
+    """The world sets of the results ``res`` (``load_results``): per experiment and sequence, (world set, experiment,
+    sequence, rows, replication table, estimators)."""
+    sets = []
+    for e in res.present():
+        df = with_reference(res.frames[e], _max_step(res.manifests[e]))
+        df = df.assign(system=df["point"].map(system_of))
+        for seq in sorted(df["sequence"].unique()):
+            rows = df[df["sequence"] == seq]
+            sets.append((world_set_name(e, seq), e, seq, rows, replication_table(rows, settings=settings),
+                         estimators_in(rows)))
+    return sets
+
+
+def decide_sets(sets: list, method: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame, str]:
+    """(comparisons, controls, method) of SINS on every world set; the interval is ``method`` when given, else the
+    one the rule of D52 chooses from the twin's false-difference rate, before any comparison is made."""
+    ctrl = None
+    if method is None:
+        ctrl = pd.concat([controls(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
+        method = choose_method(control_summary(ctrl)["twin_rate"])
+    if ctrl is None or method != "bootstrap":
+        ctrl = pd.concat([controls(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
+                         ignore_index=True)
+    comp = pd.concat([comparisons(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
+                     ignore_index=True)
+    return comp, ctrl, method
 
 
 def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> None:

@@ -42,7 +42,7 @@ def evaluate_conditions(cfg, conditions, derived) -> tuple[pd.DataFrame, pd.Data
     read per-world columns, not the estimator settings: a reading of ``estimators.*`` changes no verdict."""
     verdicts, comps = [], []
     method = None
-    for cond in conditions:
+    for cond in [c for c in conditions if c.kind in ("baseline", "seed", "reading")]:  # not the peers' (D93)
         experiments = [e for _s, e, _t in derived[cond.name]]
         data = load_results(cfg.results_dir, experiments).by_role()
         claims = C.evaluate(data)
@@ -117,6 +117,13 @@ def build_robustness(cfg, overrides, conditions, derived) -> Path:
     rob = cfg.robustness
     configured = {"seeds": 1 + len({int(x) for x in rob.seeds} - {int(cfg.seed)}), "readings": len(rob.readings)}
     write_store(cfg.results_dir, verdicts, comps, summary, method, configured)
+    from sins_cli.report import robustness_peers as P
+
+    peers = P.evaluate_peers(cfg, conditions, derived)
+    if peers is None:
+        P.clear_peers(cfg.results_dir)
+    else:
+        P.write_peers(cfg.results_dir, *peers)
     meta = {c.name: (c.kind, " ".join(c.overrides)) for c in conditions}
     return draw_report(cfg.results_dir, Path(cfg.reports_dir) / "robustness", meta, tuple(cfg.report.formats))
 
@@ -179,6 +186,9 @@ def draw_report(results_dir, out: Path, meta: dict, formats=("png",)) -> Path:
                     f"{_fmt(r.estimate)} [{_fmt(r.lo)}, {_fmt(r.hi)}]"] for r in fl.itertuples()])
     else:
         doc.p("No condition changes any claim's verdict.")
+    from sins_cli.report.robustness_peers import peers_section
+
+    peers_section(doc, results_dir, tables)
     doc.h(2, "The conditions")
     doc.table(["condition", "kind", "overrides"], [[c, k, f"`{o}`" if o else "(the report's own run)"]
                                                   for c, (k, o) in meta.items()])

@@ -24,6 +24,7 @@ from sins_cli.run.tasks import Task, task_hash
 
 SUFFIX = "__robust-"
 BASELINE = "baseline"
+PEERS = "peers"  # the kind (and the name of the baseline) of the peers' conditions: experiment=peers per root seed
 # settings a reading may not change: what makes the run the paper's (the sets' sizes and grids, the seed,
 # which is the other axis), where it goes, and how it is decided; world files would change the tasks' inputs
 FIXED_SETTINGS = ("seed", "worlds", "replications", "max_steps", "experiment", "system", "systems", "results_dir",
@@ -43,7 +44,16 @@ class Condition:
 
     @property
     def suffix(self) -> str:
-        return "" if self.kind == BASELINE else f"{SUFFIX}{self.name}"
+        """What the condition's experiments add to their stage's name: nothing for the baselines; a peers
+        condition on a root seed shares its seed condition's suffix (its stages have other names)."""
+        if self.kind == BASELINE or self.name == PEERS:
+            return ""
+        return f"{SUFFIX}{self.name[len(PEERS) + 1:] if self.kind == PEERS else self.name}"
+
+    @property
+    def seed_name(self) -> str:
+        """The seed condition a peers condition runs beside (``baseline`` for the peers' own)."""
+        return BASELINE if self.name == PEERS else self.name[len(PEERS) + 1:]
 
 
 def conditions_of(cfg) -> list[Condition]:
@@ -59,8 +69,9 @@ def conditions_of(cfg) -> list[Condition]:
         if not _NAME.match(name):
             raise ConfigError(f"robustness.readings.{name}: a reading's name is letters, digits, '_', '.' and '-' "
                               "(at most 64)")
-        if name == BASELINE or name.startswith("seed-"):
-            raise ConfigError(f"robustness.readings.{name}: the name is taken by a seed condition or the baseline")
+        if name in (BASELINE, PEERS) or name.startswith(("seed-", PEERS + "-")):
+            raise ConfigError(f"robustness.readings.{name}: the name is taken by a seed condition, the "
+                              "baseline or the peers' conditions")
         out.append(Condition(name, "reading", [str(o) for o in overrides]))
     if rob.conditions is not None:
         known = [c.name for c in out]
@@ -69,6 +80,9 @@ def conditions_of(cfg) -> list[Condition]:
                 raise ConfigError(f"robustness.conditions: no condition {str(n)!r} (known: {', '.join(known[1:])})")
         keep = {str(n) for n in rob.conditions}
         out = [c for c in out if c.kind == BASELINE or c.name in keep]
+    if bool(rob.get("peers", False)):  # the peers under the baseline's seed and every seed condition kept
+        out += [Condition(PEERS, PEERS)] + [Condition(f"{PEERS}-{c.name}", PEERS, list(c.overrides))
+                                            for c in out if c.kind == "seed"]
     return out
 
 
