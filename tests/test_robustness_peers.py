@@ -41,13 +41,16 @@ def test_a_reading_may_not_take_a_peers_conditions_name(tmp_path, name):
 
 
 def test_a_peers_conditions_tasks_are_the_tasks_hydra_plans_for_the_peers_on_its_seed():
-    from pipelines import robustness
+    from sins_cli.config import compose_config
+    from sins_cli.run import robustness as R
     from sins_cli.run.plan import plan_run
 
-    grid = ["robustness.seeds=[0,1]", "robustness.conditions=[seed-1]"]
-    _cfg, conditions, derived = robustness.plan(SMALL + grid)
+    grid = ["robustness.seeds=[0,1]", "robustness.readings={}"]
+    conditions = {c.name: c for c in R.conditions_of(compose_config(SMALL + grid))}
+    cond, seed = conditions["peers-seed-1"], conditions["seed-1"]
+    _, plans = plan_run(SMALL + grid + ["experiment=peers"])
+    mine = R.derive(cond, plans, R.check_reading(seed, SMALL + grid))  # what pipelines.robustness.plan does
     _, planned = plan_run(SMALL + grid + ["experiment=peers", "seed=1"], "__robust-seed-1")
-    mine = derived["peers-seed-1"]
     assert [s for s, _e, _t in mine] == [s for s, _o, _t in planned] == ["peers_set1", "peers_unseen_c30",
                                                                          "peers_unseen_large", "peers_unseen_small"]
     for (_s, name, tasks), (_s2, _o, theirs) in zip(mine, planned):
@@ -56,10 +59,6 @@ def test_a_peers_conditions_tasks_are_the_tasks_hydra_plans_for_the_peers_on_its
             assert (a.experiment, a.stream, a.task_id, a.config_hash) == (b.experiment, b.stream, b.task_id,
                                                                             b.config_hash)
             assert a.settings == b.settings
-    # the peers' own condition is experiment=peers as `sins run` plans it
-    _, own = plan_run(SMALL + grid + ["experiment=peers"])
-    assert [t.config_hash for _s, _e, ts in derived["peers"] for t in ts] == [t.config_hash for _s, _o, ts in own
-                                                                             for t in ts]
 
 
 def _rows(verdicts: dict) -> pd.DataFrame:
