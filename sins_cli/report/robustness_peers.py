@@ -119,18 +119,20 @@ def peers_section(doc: Document, results_dir, tables_dir) -> None:
                       f"{int(c['robust_better'])} of {int(c['baseline_better'])}",
                       f"{int(c['robust_worse'])} of {int(c['baseline_worse'])}"])
     doc.table(head, table, right=set(range(1, len(head))))
-    plus = summary[(summary["base"] == "sins_plus") & (summary["peer"] == "sins")
-                   & summary["baseline"].isin([BETTER, WORSE])]
+    mine = rows[(rows["base"] == "sins_plus") & (rows["peer"] == "sins")]
+    moved = mine[mine["verdict"].isin([BETTER, WORSE])][["world_set", "estimator"]].drop_duplicates()
+    plus = summary[(summary["base"] == "sins_plus") & (summary["peer"] == "sins")].merge(moved)
     if len(plus):
-        doc.p("SINS+ against SINS: every verdict of the baseline that is better or worse, and the seeds that "
-              "give another:")
+        doc.p("SINS+ against SINS: every comparison that is better or worse on some seed, its verdict on the "
+              "report's own seed, and the seeds that give another:")
         doc.table(["world set", "estimator", "baseline", "same on", "other seeds"],
                   [[r.world_set, r.estimator, r.baseline, f"{r.same} of {r.seeds}", r.other_verdicts or "none"]
                    for r in plus.itertuples()])
     failing = ctrl[ctrl["could_fail_passed"] < ctrl["could_fail"]]
-    doc.p("The known-answer controls that can fail, per seed: "
-          + "; ".join(f"{NAMES.get(r.base, r.base)} {r.seed_condition} {r.could_fail_passed} of {r.could_fail}"
-                      for r in ctrl.itertuples()) + "."
+    doc.p("The known-answer controls that can fail, and the twin's comparisons that report a difference (chance "
+          "alone: nominally 5%), per seed: "
+          + "; ".join(f"{NAMES.get(r.base, r.base)} {r.seed_condition} {r.could_fail_passed} of {r.could_fail}, "
+                      f"twin {r.twin_differences} of {r.twin_total}" for r in ctrl.itertuples()) + "."
           + (" Conditions whose controls did not all pass: "
              + ", ".join(sorted(set(failing["condition"]))) + "." if len(failing) else ""))
     write_csv(rows, tables_dir / "peers_comparisons.csv")
