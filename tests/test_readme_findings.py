@@ -33,7 +33,7 @@ def _numbers(text: str) -> set:
 
 def test_every_number_of_the_peers_and_beyond_findings_is_in_their_reports():
     for head, report in (("**SINS against its peers**", "peers"), ("**SINS+, the paper's future work**", "peers"),
-                         ("**Beyond the paper**", "beyond")):
+                         ("**SINS+ and its peers across root seeds**", "robustness"), ("**Beyond the paper**", "beyond")):
         para = _paragraph(head)
         para = re.sub(r"\(\[reports/[^)]*\)\)?|D\d+|C\d+|`[^`]*`|\d+% clutter", " ", para)  # links, decisions, code, the clutter levels
         have = _numbers((ROOT / "reports" / report / "report.md").read_text(encoding="utf-8"))

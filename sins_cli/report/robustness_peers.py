@@ -15,7 +15,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sins_cli.analysis import robustness as A
-from sins_cli.analysis.peers import control_summary
+from sins_cli.analysis.peers import TWIN_RATE_MAX, control_summary
 from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.model.files import write_table
 from sins_cli.report.document import Document
@@ -128,11 +128,19 @@ def peers_section(doc: Document, results_dir, tables_dir) -> None:
         doc.table(["world set", "estimator", "baseline", "same on", "other seeds"],
                   [[r.world_set, r.estimator, r.baseline, f"{r.same} of {r.seeds}", r.other_verdicts or "none"]
                    for r in plus.itertuples()])
+    pooled = []
+    for base, g in ctrl.groupby("base", sort=False):
+        d, n = int(g["twin_differences"].sum()), int(g["twin_total"].sum())
+        if n:
+            over = int((g["twin_differences"] > TWIN_RATE_MAX * g["twin_total"]).sum())
+            pooled.append(f"{NAMES.get(base, base)}'s twin {d} of {n} ({d / n:.1%}; above the {TWIN_RATE_MAX:.0%} up to "
+                          f"which D52 lets the bootstrap decide on {over} of {len(g)} seeds)")
     failing = ctrl[ctrl["could_fail_passed"] < ctrl["could_fail"]]
     doc.p("The known-answer controls that can fail, and the twin's comparisons that report a difference (chance "
           "alone: nominally 5%), per seed: "
           + "; ".join(f"{NAMES.get(r.base, r.base)} {r.seed_condition} {r.could_fail_passed} of {r.could_fail}, "
                       f"twin {r.twin_differences} of {r.twin_total}" for r in ctrl.itertuples()) + "."
+          + (" Over all seeds: " + "; ".join(pooled) + "." if pooled else "")
           + (" Conditions whose controls did not all pass: "
              + ", ".join(sorted(set(failing["condition"]))) + "." if len(failing) else ""))
     write_csv(rows, tables_dir / "peers_comparisons.csv")
