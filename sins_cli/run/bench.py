@@ -238,16 +238,21 @@ def _pipeline(extra: list[str]) -> dict:
     out["rerun_noop_s"] = noop
     out["cold_extra_s"] = cold - warm
     out["worlds_per_s_pipeline"] = worlds / sets_s if sets_s > 0 else 0.0
-    out["robustness_s"] = _robustness(extra)
+    out["robustness_s"], out["robustness_peers_s"] = _robustness(extra)
     return out
 
 
-def _robustness(extra: list[str]) -> float:
+_CONDITION_LINE = re.compile(r"^\[robustness\] (peers(?:-seed-\d+)?): .* ([0-9.]+) s$")
+
+
+def _robustness(extra: list[str]) -> tuple[float, float]:
     """``sins robustness`` at its defaults from nothing (an empty results_dir, as on a fresh clone: the
-    baseline runs too), in a fresh process."""
+    baseline runs too), in a fresh process; and the part of it its peers' conditions ran (D93), from their
+    lines."""
     with tempfile.TemporaryDirectory() as tmp:
-        seconds, _ = _wall([f"results_dir={tmp}/r", f"reports_dir={tmp}/rep", *extra], command="robustness")
-    return seconds
+        seconds, err = _wall([f"results_dir={tmp}/r", f"reports_dir={tmp}/rep", *extra], command="robustness")
+    peers = sum(float(m.group(2)) for m in map(_CONDITION_LINE.match, err.splitlines()) if m)
+    return seconds, peers
 
 
 def _phases(extra: list[str], quick: bool) -> dict:
