@@ -107,3 +107,25 @@ def test_a_stamp_that_lies_is_not_trusted_over_the_digest(ran, tmp_path, monkeyp
     seen = _reads(monkeypatch)
     summary = run_stage("set1", GRID + [f"results_dir={results}"], quiet=True)
     assert summary.ran == 0 and len(seen) == len(stamps)
+
+
+def test_a_checkout_is_dirty_when_its_code_changed_not_when_only_its_generated_reports_did(tmp_path):
+    import subprocess
+
+    from sins_cli.run.store import git_info
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "reports" / "report.md").write_text("a\n")
+    (tmp_path / "code.py").write_text("a = 1\n")
+    git("add", "-A")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "x")
+    assert git_info(tmp_path)["dirty"] is False
+    (tmp_path / "reports" / "report.md").write_text("b\n")  # a run redrew its report
+    assert git_info(tmp_path)["dirty"] is False
+    (tmp_path / "code.py").write_text("a = 2\n")
+    info = git_info(tmp_path)
+    assert info["dirty"] is True and len(info["commit"]) == 40

@@ -85,13 +85,16 @@ def check_writable(results_dir: str | Path, key: str = "results_dir") -> None:
         raise StoreError(f"{key}: cannot write to {where!r}: {exc.strerror or exc}") from None
 
 
-def git_info() -> dict:
-    here = Path(__file__).resolve().parent
+def git_info(here: Path | None = None) -> dict:
+    """The commit of the checkout ``here`` (this package's by default) and whether its tracked files differ from it."""
+    here = Path(__file__).resolve().parent if here is None else Path(here)
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
                                 timeout=10).stdout.strip()
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                                capture_output=True, text=True, timeout=10).stdout.strip()
+        # dirty: a tracked file differs from the commit, the generated reports/ aside (a run redraws them; they are
+        # its output, not its code)
+        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top,exclude)reports"],
+                                cwd=here, capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return {"commit": "unknown", "dirty": None}
     return {"commit": commit or "unknown", "dirty": bool(status) if commit else None}
