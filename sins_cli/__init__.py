@@ -16,6 +16,29 @@ from pathlib import Path as _Path
 
 __version__ = "0.1.0"
 
-# Compiled kernels are cached inside the project (git-ignored) so that a second run skips
-# compilation; set NUMBA_CACHE_DIR yourself to put them elsewhere.
-_os.environ.setdefault("NUMBA_CACHE_DIR", str(_Path(__file__).resolve().parent.parent / ".numba_cache"))
+
+
+def _source_key(root=None) -> str:
+    """A digest of every source file's path, size and modification time. numba's cache checks only the file of the
+    function it loads, not the kernels that function calls from other files, so a cache kept across a change of
+    any kernel could run the old code: each state of the sources gets a cache directory of its own."""
+    import hashlib
+
+    root = _Path(__file__).resolve().parent if root is None else _Path(root)
+    h = hashlib.sha256()
+    todo = [root]
+    while todo:
+        with _os.scandir(todo.pop()) as entries:
+            for e in sorted(entries, key=lambda e: e.name):
+                if e.is_dir(follow_symlinks=False) and e.name != "__pycache__":
+                    todo.append(_Path(e.path))
+                elif e.name.endswith(".py"):
+                    st = e.stat()
+                    h.update(f"{_os.path.relpath(e.path, root)}\0{st.st_size}\0{st.st_mtime_ns}\n".encode())
+    return h.hexdigest()[:16]
+
+
+# Compiled kernels are cached inside the project (git-ignored), one directory per state of the sources, so that a
+# second run skips compilation; set NUMBA_CACHE_DIR yourself to put them elsewhere.
+if "NUMBA_CACHE_DIR" not in _os.environ:
+    _os.environ["NUMBA_CACHE_DIR"] = str(_Path(__file__).resolve().parent.parent / ".numba_cache" / _source_key())

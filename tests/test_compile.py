@@ -108,3 +108,26 @@ def test_a_compile_lock_is_held_by_one_process_at_a_time(tmp_path):
     again = subprocess.run([sys.executable, "-c", _HOLD, "navigate", "0"], capture_output=True, text=True, env=env,
                            timeout=120)
     assert again.stdout.strip() == "held"  # a dead holder's lock is free
+
+
+def test_the_kernel_cache_has_a_directory_per_state_of_the_sources(tmp_path):
+    """numba checks only the loaded function's own file: a change to any source file must select another cache."""
+    import os
+
+    from sins_cli import _source_key
+
+    (tmp_path / "kernels").mkdir()
+    (tmp_path / "kernels" / "a.py").write_text("x = 1\n")
+    (tmp_path / "b.py").write_text("y = 1\n")
+    (tmp_path / "kernels" / "__pycache__").mkdir()
+    key = _source_key(tmp_path)
+    assert _source_key(tmp_path) == key
+    (tmp_path / "kernels" / "__pycache__" / "a.cpython-311.pyc").write_bytes(b"\0")  # not a source
+    (tmp_path / "notes.txt").write_text("not a source either")
+    assert _source_key(tmp_path) == key
+    st = os.stat(tmp_path / "kernels" / "a.py")
+    os.utime(tmp_path / "kernels" / "a.py", ns=(st.st_atime_ns, st.st_mtime_ns + 1000))  # a kernel edited
+    edited = _source_key(tmp_path)
+    assert edited != key
+    (tmp_path / "kernels" / "c.py").write_text("z = 1\n")  # a kernel added
+    assert _source_key(tmp_path) not in (key, edited)

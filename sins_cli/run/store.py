@@ -7,12 +7,10 @@ Layout under ``results_dir``::
     cases/experiment=<name>/<task>.parquet                      SINS case library after each replication
     traces/experiment=<name>/system=<system>/<task>.parquet     per-step traces of chosen worlds
 
-``metrics`` is a standard hive-partitioned Parquet dataset (pyarrow, pandas,
-DuckDB, polars read it). Files are written to a hidden temporary name, fsynced
-and renamed into place, so a reader never sees a partial file, and the manifest is
-rewritten the same way after each task: an interrupted run loses nothing that
-finished and the next run resumes. Names starting with '.' or '_' are ignored
-by Parquet dataset readers.
+``metrics`` is a standard hive-partitioned Parquet dataset (pyarrow, pandas, DuckDB, polars read it). Files
+are written to a hidden temporary name, fsynced and renamed into place, so a reader never sees a partial file,
+and the manifest is rewritten the same way after each task: an interrupted run loses nothing that finished and
+the next run resumes. Names starting with '.' or '_' are ignored by Parquet dataset readers.
 
 Each manifest entry records its files' row counts and sha256 digests (its metrics file,
 and its trace and case library when the task wrote them). Every read checks a file
@@ -86,15 +84,14 @@ def check_writable(results_dir: str | Path, key: str = "results_dir") -> None:
 
 
 def git_info(here: Path | None = None) -> dict:
-    """The commit of the checkout ``here`` (this package's by default) and whether its tracked files differ from it."""
+    """The commit of checkout ``here`` (default: this package's); dirty: a tracked file but reports/ changed."""
     here = Path(__file__).resolve().parent if here is None else Path(here)
+
+    def git(*args) -> str:
+        return subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, timeout=10).stdout.strip()
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
-                                timeout=10).stdout.strip()
-        # dirty: a tracked file differs from the commit, the generated reports/ aside (a run redraws them; they are
-        # its output, not its code)
-        status = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":(top,exclude)reports"],
-                                cwd=here, capture_output=True, text=True, timeout=10).stdout.strip()
+        commit, status = git("rev-parse", "HEAD"), git("status", "--porcelain", "--untracked-files=no", "--",
+                                                       ":(top,exclude)reports")
     except (OSError, subprocess.SubprocessError):
         return {"commit": "unknown", "dirty": None}
     return {"commit": commit or "unknown", "dirty": bool(status) if commit else None}
