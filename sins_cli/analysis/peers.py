@@ -129,9 +129,36 @@ def compare_values(a: pd.Series, b: pd.Series, estimator: str, key: str, method:
             "method": method, "verdict": direction_verdict(*use, DIRECTION[estimator])}
 
 
+def pair_order(base: str, peer: str) -> tuple[str, str]:
+    """The pair's own orientation, whichever of the two is the base: a system compared as a base (``TWINS``'s
+    keys, in that order) before any other, otherwise (base, peer). The bootstrap's key names this orientation,
+    so that "a against b" and "b against a" draw the same resamples and mirror each other (D96)."""
+    rank = {s: i for i, s in enumerate(TWINS)}
+    ra, rb = rank.get(base, len(rank)), rank.get(peer, len(rank))
+    return (peer, base) if rb < ra else (base, peer)
+
+
+def mirrored(c: dict, estimator: str) -> dict:
+    """A ``compare_values`` result of b - a as the one of a - b: the estimate and both intervals negated (exact in
+    floating point), the verdict taken from the negated interval."""
+    out = dict(c, estimate=-c["estimate"], lo=-c["hi"], hi=-c["lo"], t_lo=-c["t_hi"], t_hi=-c["t_lo"])
+    if c["verdict"] != NA:
+        use = (out["lo"], out["hi"]) if c["method"] == "bootstrap" else (out["t_lo"], out["t_hi"])
+        out["verdict"] = direction_verdict(*use, DIRECTION[estimator])
+    return out
+
+
+def compare_pair(groups: dict, world_set: str, estimator: str, base: str, peer: str, method: str) -> dict:
+    """``base`` - ``peer`` on one estimator, computed in the pair's own orientation (``pair_order``)."""
+    first, second = pair_order(base, peer)
+    c = compare_values(_values(groups, first, estimator), _values(groups, second, estimator), estimator,
+                       f"peers {world_set} {estimator} {first} - {second}", method)
+    return c if first == base else mirrored(c, estimator)
+
+
 def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins",
                 method: str = "bootstrap") -> pd.DataFrame:
-    """SINS against every other system of the world set, per estimator."""
+    """SINS (or ``base``) against every other system of the world set, per estimator."""
     systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
     if base not in systems:
         return pd.DataFrame()
@@ -139,9 +166,8 @@ def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, b
     groups = _by_system(reps, sequence)
     for peer in [s for s in systems if s != base]:
         for e in estimators:
-            c = compare_values(_values(groups, base, e), _values(groups, peer, e), e,
-                               f"peers {world_set} {e} {base} - {peer}", method)
-            rows.append({"world_set": world_set, "peer": peer, "estimator": e, **c})
+            rows.append({"world_set": world_set, "peer": peer, "estimator": e,
+                         **compare_pair(groups, world_set, e, base, peer, method)})
     return pd.DataFrame(rows)
 
 
