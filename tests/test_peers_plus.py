@@ -50,3 +50,24 @@ def test_without_sins_plus_there_is_no_section(tmp_path):
     doc = Document("t")
     plus_section(doc, comp, ctrl, ["set-1 worlds, c50"], "bootstrap", tmp_path)
     assert comp.empty and "SINS+" not in doc.markdown() and not list(tmp_path.iterdir())
+
+
+def _twin_apart(reps: pd.DataFrame, by: float) -> pd.DataFrame:
+    """SINS+'s twin shifted by ``by`` of every estimator's value: its comparisons with SINS+ then differ."""
+    out = reps.copy()
+    twin = out["system"] == "sins_plus_twin"
+    for e in ESTIMATORS:
+        out.loc[twin, e] *= 1 + by
+    return out
+
+
+def test_sins_plus_own_twin_reading_is_added_only_where_its_rate_is_above_the_limit(tmp_path):
+    """A twin like SINS+ (the null): one sentence, the same interval. A twin apart from SINS+ in every estimator
+    (rate 100%): the verdicts again under the t interval D52 would choose, beside the ones the report decided."""
+    for by, expected in ((0.0, "chooses the same interval"), (0.2, "would choose the Student t interval")):
+        comp, ctrl = plus_tables(_sets(_twin_apart(_reps(), by)), "bootstrap")
+        doc = Document("t")
+        plus_section(doc, comp, ctrl, ["set-1 worlds, c50"], "bootstrap", tmp_path)
+        text = doc.markdown()
+        assert expected in text
+        assert ("a second reading" in text) == (by > 0)

@@ -10,8 +10,9 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.peers import SELF, comparisons, control_summary, controls, verdict_counts
-from sins_cli.analysis.verdicts import BETTER, WORSE
+from sins_cli.analysis.peers import (DIRECTION, SELF, TWIN_RATE_MAX, choose_method, comparisons, control_summary,
+                                     controls, verdict_counts)
+from sins_cli.analysis.verdicts import BETTER, WORSE, direction_verdict
 from sins_cli.report.document import Document
 from sins_cli.report.results import write_csv
 from sins_cli.report.tables import SHORT
@@ -66,6 +67,7 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
         lines.append(f"against `{rival}`: SINS+ is better in {int((g['verdict'] == BETTER).sum())} and worse in "
                      f"{int((g['verdict'] == WORSE).sum())} of {len(g)} comparisons")
     doc.ul(lines)
+    own_twin_reading(doc, comp, s, method)
     shown = [e for e in SHOWN if e in set(comp["estimator"])]
     doc.p("SINS+ minus each system, per world set, paired by replication (95% CI):")
     table = []
@@ -87,3 +89,30 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
                 table.append([ws, f"`{rival}`", *cells])
     doc.table(["world set", "SINS+ minus", *[SHORT.get(e, "BARN score") for e in shown]], table,
               right=set(range(2, len(shown) + 2)))
+
+
+def own_twin_reading(doc: Document, comp: pd.DataFrame, summary: dict, method: str) -> None:
+    """SINS+'s own twin against D52's limit, and, where D52's rule applied to that twin would choose another
+    interval than the baseline's, the verdicts under that interval (a second reading, added after SINS+'s twin
+    rate was first seen; the comparisons above stay decided by the baseline's interval, D93)."""
+    rate = summary["twin_rate"]
+    if rate != rate:
+        return
+    own = choose_method(rate)
+    text = (f"SINS+'s twin differs from SINS+ in {summary['twin_differences']} of {summary['twin_total']} comparisons "
+            f"({rate:.1%}; D52's limit {TWIN_RATE_MAX:.0%}). The comparisons above use the interval D52 chose from "
+            f"SINS's twin ({'bootstrap' if method == 'bootstrap' else 'Student t'}).")
+    if own == method:
+        doc.p(text + " D52's rule applied to SINS+'s own twin chooses the same interval.")
+        return
+    cols = ("lo", "hi") if own == "bootstrap" else ("t_lo", "t_hi")
+    verdicts = [direction_verdict(r[cols[0]], r[cols[1]], DIRECTION[r["estimator"]]) for _, r in comp.iterrows()]
+    again = comp.assign(verdict=verdicts)
+    parts = []
+    for rival in [r for r in RIVALS if r in set(again["peer"])]:
+        g, h = again[again["peer"] == rival], comp[comp["peer"] == rival]
+        parts.append(f"`{rival}` {int((g['verdict'] == BETTER).sum())} / {int((g['verdict'] == WORSE).sum())} "
+                     f"(above: {int((h['verdict'] == BETTER).sum())} / {int((h['verdict'] == WORSE).sum())})")
+    doc.p(text + f" D52's rule applied to SINS+'s own twin would choose the {'bootstrap' if own == 'bootstrap' else 'Student t'}"
+          " interval; read with it (a second reading, added after this rate was seen, not the rule), SINS+ is "
+          "better / worse than " + ", ".join(parts) + ".")
