@@ -117,7 +117,8 @@ sins:
   goal_target: [0.0, 1.0, 1.0, 1.0]
   # the case memory: flat = every case scanned, as in the paper; indexed = leaves of cases pruned by a
   # lower bound of SM, the same case retrieved, for libraries of up to 1,000 cases (D91); approximate = only
-  # the matches at the case positions nearest E(0), not exact (D94)
+  # the matches at the case positions nearest E(0), not exact (D94); columnar = the flat scan laid out
+  # position by position for SIMD, the same case retrieved (D97)
   memory: flat
   # memory=approximate: the leaves of the tree of case positions a search reads at most, nearest E(0) first;
   # fewer are faster and retrieve another case more often (D94)

@@ -44,13 +44,14 @@ from sins_cli.kernels.navigation import avoid_and_sense, execute_step
 from sins_cli.kernels.perception import N_OUTPUTS, perceive
 from sins_cli.kernels.records import (BANDIT, LIBRARY_ARRAYS, LM, OUTCOME, PEER_ARRAYS, RANDOM, SCENE,  # noqa: F401
                                       SETTINGS, SINS, STATIC)
-from sins_cli.kernels.memory import MEMORY_APPROXIMATE, MEMORY_INDEXED, new_walk, note_change, prepare_index, \
-    retrieve_indexed
+from sins_cli.kernels.memory import MEMORY_APPROXIMATE, MEMORY_COLUMNAR, MEMORY_INDEXED, new_walk, note_change, \
+    prepare_index, retrieve_indexed
+from sins_cli.kernels.memory_columns import new_column_sums, prepare_columns, retrieve_columns
 from sins_cli.kernels.memory_near import retrieve_near
 from sins_cli.kernels.memory_tree import prepare_near
 from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
-from sins_cli.kernels.selection import SELECT_GOAL, acceptance_bound, goal_case_flat, goal_case_indexed, \
-    goal_case_near
+from sins_cli.kernels.selection import SELECT_GOAL, acceptance_bound, goal_case_columns, goal_case_flat, \
+    goal_case_indexed, goal_case_near
 from sins_cli.kernels.rng import next_uniform
 
 
@@ -88,6 +89,8 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
     sums, clock, scratch, fresh, best, walk, pick = retrieval
     indexed = cfg.memory == MEMORY_INDEXED
     approximate = cfg.memory == MEMORY_APPROXIMATE  # D94
+    columnar = cfg.memory == MEMORY_COLUMNAR  # D97
+    noted = indexed or approximate or columnar  # the memories that follow the library's changes
     density_sum, motion_sum, net, progress, steps, collisions = interval
     max_step = cfg.max_step
 
@@ -113,7 +116,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             explore_schemas(cases, lengths, n, p, rho, rng_state, cfg.explore_case_range)
             out.explored += 1
         fresh[n] = False  # the case changed: retrieval recomputes its sums
-        if indexed or approximate:
+        if noted:
             note_change(index, n)
 
     # RETRIEVE: retrieve the best case (section 2.4.2), from every case or through the index (D91)
@@ -121,6 +124,8 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
         sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, pick, best)
     elif approximate:
         sm = retrieve_near(hist, hist_meta, ct, lengths, meta, index, cfg.memory_leaves, pick, best)
+    elif columnar:
+        sm = retrieve_columns(hist, hist_meta, ct, lengths, meta, index[-3], index[-1], sums, clock, scratch[1], best)
     else:
         sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch,
                                 best)
@@ -134,6 +139,9 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
         if indexed:
             goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, scratch[1], stats, used,
                               cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
+        elif columnar:
+            goal_case_columns(index[-3], sums, clock, ct, lengths, meta, scratch[1], stats, used, cfg.create_min_uses,
+                              sm, reach, cfg.goal_target, pick)
         elif approximate:
             goal_case_near(hist, hist_meta, ct, lengths, index, best_case, scratch[1], stats, used,
                            cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
@@ -152,7 +160,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             best_case = created
             best_p = 0
             fresh[created] = False
-            if indexed or approximate:
+            if noted:
                 note_change(index, created)
             out.created += 1
 
@@ -241,7 +249,11 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     # retrieval's state (see retrieval.retrieve_best_case), fresh for each world; the indexed memory keeps no
     # per-case sums, only its leaves' (kernels.memory, D91)
     indexed = kind == SINS and cfg.memory == MEMORY_INDEXED
-    sums, clock, scratch = new_retrieval_state(1 if indexed else cases.shape[0], ct.shape[2])
+    sums, clock, scratch = new_retrieval_state(1 if indexed or cfg.memory == MEMORY_COLUMNAR else cases.shape[0],
+                                               ct.shape[2])
+    if kind == SINS and cfg.memory == MEMORY_COLUMNAR:  # its sums position by position (kernels.memory_columns, D97)
+        sums = new_column_sums(cases.shape[0], ct.shape[2])
+        prepare_columns(index[-3], ct, lengths, meta)
     if indexed:
         prepare_index(index, ct, lengths, meta)
     if kind == SINS and cfg.memory == MEMORY_APPROXIMATE:

@@ -25,6 +25,7 @@ or when the library has doubled since the build (``prepare_index``, at a world's
 - ``lo``, ``hi`` float64[max_leaves, 8, W]: its boxes, value d of position q at [l, d, q]
 - ``order``, ``feat``, ``ranges``: the build's scratch (int64[max_cases], float64[max_cases, 8],
   int64[max_leaves * 2 + 2, 2])
+- ``columns``: the columnar memory's arrays (``memory_columns``, D97), built only when that memory is used
 - ``near``: the approximate memory's arrays (``memory_tree``, D94), built only when that memory is used
 - ``changed`` int64[CHANGED + 1]: the cases changed since the last search, their count first (kept
   across worlds: a world's last interval may change a case; either memory reads it)
@@ -38,11 +39,12 @@ import math
 import numpy as np
 from numba import njit
 
+from sins_cli.kernels.memory_columns import new_columns
 from sins_cli.kernels.memory_tree import new_near
 from sins_cli.kernels.perception import N_VALUES, history_row
 from sins_cli.kernels.retrieval import SKIP_SLACK, _row_values
 
-from sins_cli.kernels.codes import MEMORY_APPROXIMATE, MEMORY_FLAT, MEMORY_INDEXED  # noqa: F401
+from sins_cli.kernels.codes import MEMORY_APPROXIMATE, MEMORY_COLUMNAR, MEMORY_FLAT, MEMORY_INDEXED  # noqa: F401
 
 LEAF = 8         # cases per leaf after a build (4 visits fewer cases but computes twice the bounds)
 CAP = 2 * LEAF   # a leaf takes new cases up to this many; beyond, the index is rebuilt
@@ -62,7 +64,7 @@ def new_index(max_cases: int, width: int) -> tuple:
             np.zeros((nl, CAP), dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64),
             np.zeros((nl, N_VALUES, width)), np.zeros((nl, N_VALUES, width)),
             np.zeros(max_cases, dtype=np.int64), np.zeros((max_cases, N_VALUES)),
-            np.zeros((2 * nl + 2, 2), dtype=np.int64), new_near(max_cases, width), np.zeros(CHANGED + 1, dtype=np.int64))
+            np.zeros((2 * nl + 2, 2), dtype=np.int64), new_columns(max_cases, width), new_near(max_cases, width), np.zeros(CHANGED + 1, dtype=np.int64))
 
 
 @njit(cache=True)

@@ -25,8 +25,10 @@ BANDIT = 4   # a peer: a contextual bandit's choice of a parameter vector each i
 # the order of the library tuple run_world unpacks (``Library.arrays`` builds it)
 LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist", "index")
 # the order of the index tuple (``library.index``) of the indexed case memory (``kernels.memory``, D91)
-INDEX_ARRAYS = ("meta", "leaf_of", "members", "count", "maxlen", "lo", "hi", "order", "feat", "ranges", "near",
+INDEX_ARRAYS = ("meta", "leaf_of", "members", "count", "maxlen", "lo", "hi", "order", "feat", "ranges", "columns", "near",
                 "changed")
+# the order of the columnar memory's tuple (``index[-3]``; ``kernels.memory_columns``, D97)
+COLUMN_ARRAYS = ("meta", "slot_of", "case_at", "slen", "count", "V", "todo")
 # the order of the approximate memory's tuple (``index[-2]``; ``kernels.memory_tree``, D94)
 NEAR_ARRAYS = ("meta", "slot_of", "key", "pts", "leaf_of", "nodes", "parent", "box", "perm", "kscr", "scr", "stack",
                "nkey", "nd", "hkey", "hval", "kcase", "kpos")

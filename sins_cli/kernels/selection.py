@@ -24,6 +24,7 @@ from numba import njit
 from sins_cli.kernels.learning import recommended_position
 from sins_cli.kernels.perception import N_INPUTS
 from sins_cli.kernels.memory import case_sum
+from sins_cli.kernels.memory_columns import column_row
 from sins_cli.kernels.retrieval import SKIP_SLACK
 
 from sins_cli.kernels.codes import SELECT_GOAL, SELECT_SIMILAR  # noqa: F401
@@ -131,3 +132,13 @@ def goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, row, stats, use
             for p in range(lengths[n]):
                 row[p] = case_sum(hist, hist_meta, ct, n, p, reach * SKIP_SLACK * (p + 1.0))
             consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)
+
+
+@njit(cache=True, _nrt=False)
+def goal_case_columns(cols, sums, clock, ct, lengths, meta, row, stats, used, min_uses, sm_best, reach, target, pick):
+    """The goal-directed choice over the columnar memory (``kernels.memory_columns``, D97): every case's sums of
+    the last search, as ``goal_case_flat`` reads them from the flat scan's."""
+    _start_pick(pick)
+    for n in range(meta[0]):
+        column_row(cols, sums, clock, n, lengths[n], row)
+        consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)

@@ -20,7 +20,7 @@ ALIGN_CHOICES = {"next": _L.ALIGN_NEXT, "printed": _L.ALIGN_PRINTED}            
 RETRIEVAL_MODES = {"incremental": True, "exhaustive": False}                          # sins.retrieval (D15)
 SELECTION_CHOICES = {"similar": _L.SELECT_SIMILAR, "goal": _L.SELECT_GOAL}          # sins.selection (D90)
 MEMORY_CHOICES = {"flat": _L.MEMORY_FLAT, "indexed": _L.MEMORY_INDEXED,             # sins.memory (D91)
-                  "approximate": _L.MEMORY_APPROXIMATE}                             # (D94)
+                  "approximate": _L.MEMORY_APPROXIMATE, "columnar": _L.MEMORY_COLUMNAR}  # (D94, D97)
 # the paper's future work (section 4): its keys, and the words that are the paper's own SINS; at those the keys
 # change no row and stay out of every config hash (D92)
 FUTURE_WORK_KEYS = ("selection", "goal_target", "memory", "memory_leaves")

@@ -8,9 +8,8 @@ in the same run. ``retrieval_us`` times retrieve_best_case alone on the library
 SINS learned there (a new random association and one changed case per call).
 ``env_steps_per_s`` and ``vector_env_steps_per_s`` are the Gymnasium environments'
 control intervals per second (``sins_cli.run.env.env_rates``). ``memory_curve`` gives, for libraries of
-20 to 1,000 cases, the flat, indexed and approximate memory's ms per world and retrieval microseconds (and the
-approximate memory's error, D94)
-(``sins_cli.run.bench_memory``).
+20 to 1,000 cases, the flat, indexed, approximate and columnar memory's ms per world and retrieval
+microseconds (and the approximate memory's error, D94) (``sins_cli.run.bench_memory``).
 ``phases_sets`` and ``phases_report`` say where a run's time goes (``sins_cli.run.phases``): the
 seconds of each phase of its stages, summed over the processes and threads where they happen (busy
 time: a pool's workers run at once), and of each section of its report; ``--quick`` times set 1 at
@@ -337,7 +336,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     result.update(_phases(extra, quick))  # where a run's time goes, by phase
     from sins_cli.run.bench_memory import memory_curve
 
-    result["memory_curve"] = memory_curve(quick, extra)  # flat, indexed, approximate: 20 to 1,000 cases (D91, D94)
+    result["memory_curve"] = memory_curve(quick, extra)  # flat, indexed, approximate, columnar (D91, D94, D97)
     if not quick:  # the pipeline: minutes (four runs of the paper's commands)
         result.update(_pipeline(extra))
     result.update(_scaling(extra, quick))  # the sets at 1, 2 and 4 times the worlds

@@ -1,12 +1,12 @@
-"""The cost of a case library's size, flat memory against indexed and approximate (section 4's utility problem;
-D91, D94).
+"""The cost of a case library's size, flat memory against indexed, approximate and columnar (section 4's utility
+problem; D91, D94, D97).
 
 ``memory_curve`` runs SINS at each library size (``sins.max_cases``) with each memory: first a fill
 sequence of worlds, from an empty library, long enough to fill it (the library then stays full:
 ``sins.replacement=none``), then, with the library it learned, ``worlds`` more worlds whose kernel time is
-measured (``time_ms``, D21; the fastest of ``repeats`` runs from the same library). The two memories
-retrieve the same cases (D91), so their rows must be identical but for the time: ``same_rows`` says
-whether they were. ``retrieval_us`` times one retrieval alone on the filled library, each after a new
+measured (``time_ms``, D21; the fastest of ``repeats`` runs from the same library). The exact memories
+(flat, indexed, columnar) retrieve the same cases (D91, D97), so their rows must be identical but for the
+time: ``same_rows`` says whether they were. ``retrieval_us`` times one retrieval alone on the filled library, each after a new
 association near one the library holds (a random case's random association with Gaussian noise of
 ``NOISE`` on each value, clipped to [0, 1], seeded), as a library in use sees. For the indexed memory the
 row also gives the leaves and cases its searches visited. For the approximate memory (``sins.memory_leaves``
@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from sins_cli.kernels.memory import new_walk, note_change, prepare_index, retrieve_indexed
+from sins_cli.kernels.memory_columns import new_column_sums, prepare_columns, retrieve_columns
 from sins_cli.kernels.memory_near import retrieve_near
 from sins_cli.kernels.memory_tree import prepare_near
 from sins_cli.kernels.retrieval import new_retrieval_state, retrieve_best_case
@@ -35,15 +36,16 @@ NOISE = 0.05  # the spread of a new association around one the library holds (no
 
 @njit(cache=True)
 def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, mode, changed_every, error, record):
-    """One retrieval per row of ``rows`` (each the newest association in turn), flat (mode 0), indexed (1) or
-    approximate (2, with ``sins.memory_leaves`` ``error``); every ``changed_every`` calls one case counts as
+    """One retrieval per row of ``rows`` (each the newest association in turn), flat (mode 0), indexed (1),
+    approximate (2, with ``sins.memory_leaves`` ``error``) or columnar (3); every ``changed_every`` calls one case counts as
     changed, as learning leaves one most intervals. ``record`` (float64[rows, 2]: the case and SM of each,
     or of shape (0, 2)) keeps the results."""
     indexed = mode == 1
     cap = hist.shape[0]
-    sums, clock, scratch = new_retrieval_state(1 if indexed else ct.shape[0], ct.shape[2])
+    sums, clock, scratch = new_retrieval_state(1 if mode in (1, 3) else ct.shape[0], ct.shape[2])
     fresh = np.ones(ct.shape[0], dtype=np.bool_)
     walk = new_walk(index[2].shape[0], ct.shape[2])
+    column_sums = new_column_sums(ct.shape[0] if mode == 3 else 1, ct.shape[2])
     found = np.zeros(4)
     out = np.zeros(2, dtype=np.int64)
     total = 0
@@ -65,6 +67,9 @@ def _retrieval_loop(hist, hist_meta, ct, lengths, meta, index, rows, mode, chang
             sm = retrieve_indexed(hist, hist_meta, ct, lengths, meta, index, walk, clock, found, out)
         elif mode == 2:
             sm = retrieve_near(hist, hist_meta, ct, lengths, meta, index, error, found, out)
+        elif mode == 3:
+            sm = retrieve_columns(hist, hist_meta, ct, lengths, meta, index[-3], index[-1], column_sums, clock,
+                                  scratch[1], out)
         else:
             sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, True, sums, clock, scratch, out)
         if record.shape[0] > k:
@@ -83,7 +88,8 @@ def _near_rows(library, calls: int, seed: int = 1993) -> np.ndarray:
     return np.clip(rows, 0.0, 1.0)
 
 
-MODES = {"flat": 0, "indexed": 1, "approximate": 2}
+MODES = {"flat": 0, "indexed": 1, "approximate": 2, "columnar": 3}
+EXACT = ("indexed", "columnar")  # the memories that must give the flat memory's rows
 
 
 def retrieval_us(library, memory: str, calls: int, repeats: int = 3, error: int = 32,
@@ -98,6 +104,8 @@ def retrieval_us(library, memory: str, calls: int, repeats: int = 3, error: int 
         hist_meta = np.array([hist.shape[0] - 1, 0], dtype=np.int64)
         if mode == 1:
             prepare_index(library.index, library.ct, library.lengths, library.meta)
+        if mode == 3:
+            prepare_columns(library.index[-3], library.ct, library.lengths, library.meta)
         if mode == 2:
             prepare_near(library.index[-2], library.index[-1], library.ct, library.lengths, library.meta)
         args = (hist, hist_meta, library.ct, library.lengths, library.meta, library.index)
@@ -158,23 +166,24 @@ def _same(a: dict, b: dict) -> bool:
 
 
 def memory_curve(quick: bool = False, extra: list[str] | None = None, sizes=SIZES,
-                 memories=("flat", "indexed", "approximate")) -> dict:
+                 memories=("flat", "indexed", "approximate", "columnar")) -> dict:
     """One flat mapping (a row each in the bench's table): for each library size and memory,
     ``<size>_<memory>_ms_per_world``, ``_retrieval_us``, ``_over_smallest_flat`` (its time per world over the smallest
     library's in the flat memory), the runs' steps, solved fraction and collisions, the indexed memory's leaves and
     cases visited per retrieval and the approximate memory's error (``_other_case``: the fraction of the timed
     retrievals that returned another case than the flat scan on the same library; ``_sm_excess``: their SM's mean
     relative excess);
-    ``<size>_same_rows`` whether the flat and indexed memories gave the same rows; and the settings used (15%
-    clutter)."""
+    ``<size>_same_rows`` whether the exact memories (indexed, columnar) gave the flat memory's rows; and the
+    settings used (15% clutter)."""
     fill, worlds, repeats, calls = (600, 100, 1, 500) if quick else (600, 500, 3, 5000)
     out: dict = {"fill_worlds": fill, "timed_worlds": worlds}
     base = None
     for size in sizes:
         point = {m: _point(size, m, fill, worlds, repeats, calls, list(extra or [])) for m in memories}
         columns = {m: row.pop("_columns") for m, row in point.items()}
-        if "indexed" in point:
-            out[f"{size}_same_rows"] = _same(columns["flat"], columns["indexed"])
+        exact = [m for m in EXACT if m in point]
+        if exact:
+            out[f"{size}_same_rows"] = all(_same(columns["flat"], columns[m]) for m in exact)
         base = point["flat"]["ms_per_world"] if base is None else base
         for m, row in point.items():
             row["over_smallest_flat"] = row["ms_per_world"] / base
