@@ -128,15 +128,18 @@ def sampled_upper_bound(world, per_circle=64):
             if 0 <= px <= world.width and 0 <= py <= world.height and not inside.any():
                 pts.append((px, py))
     P = np.array(pts)
-    # segment-disk distances for every pair, vectorised
-    a = P[:, None, None, :]
+    # segment-disk distances for every pair, vectorised over a block of start points at a time (the
+    # same element-wise arithmetic; a block keeps the arrays in cache, the whole P x P x disks did not)
     b = P[None, :, None, :]
     c = np.stack([world.obs_x, world.obs_y], axis=1)[None, None, :, :]
-    e = b - a
-    ll = np.maximum((e * e).sum(-1), 1e-300)
-    s = np.clip(((c - a) * e).sum(-1) / ll, 0.0, 1.0)
-    q = a + s[..., None] * e - c
-    free = (np.sqrt((q * q).sum(-1)) >= world.obs_r[None, None, :]).all(-1)
+    free = np.empty((len(P), len(P)), dtype=bool)
+    for lo in range(0, len(P), 64):
+        a = P[lo:lo + 64, None, None, :]
+        e = b - a
+        ll = np.maximum((e * e).sum(-1), 1e-300)
+        s = np.clip(((c - a) * e).sum(-1) / ll, 0.0, 1.0)
+        q = a + s[..., None] * e - c
+        free[lo:lo + 64] = (np.sqrt((q * q).sum(-1)) >= world.obs_r[None, None, :]).all(-1)
     w = np.hypot(P[:, None, 0] - P[None, :, 0], P[:, None, 1] - P[None, :, 1])
     dist = np.full(len(P), math.inf)
     dist[0] = 0.0
