@@ -9,9 +9,8 @@ floating point as in the reals: each term is smaller or equal and rounding is mo
 visits only the leaves whose bound can reach the best SM found so far and computes those cases' sums in
 ``similarity_sum``'s order (``case_sum``), so it returns exactly the flat scan's (n_best, p_best) and SM,
 ties included (lowest n, then lowest p). The leaves' bounds follow the history incrementally as the flat
-sums do (D15); a leaf whose cases changed is made tight again and recomputed. Cost: each search computes
-every leaf's bound and the sums of the cases of every leaf it visits; on learned libraries it visits
-about a third of them, so it pays only beyond several hundred cases (``sins bench``'s ``memory_curve``, D91).
+sums do (D15); a leaf whose cases changed is made tight again and recomputed. Cost: every leaf's bound and
+the sums of the cases of the leaves visited, about a third on learned libraries (``memory_curve``, D91).
 
 The index (``records.INDEX_ARRAYS``) lives with the library across the worlds of a sequence; it is never
 saved, and is rebuilt from the cases when it is missing, after as many case changes as there are cases,
@@ -25,8 +24,8 @@ or when the library has doubled since the build (``prepare_index``, at a world's
 - ``lo``, ``hi`` float64[max_leaves, 8, W]: its boxes, value d of position q at [l, d, q]
 - ``order``, ``feat``, ``ranges``: the build's scratch (int64[max_cases], float64[max_cases, 8],
   int64[max_leaves * 2 + 2, 2])
-- ``columns``: the columnar memory's arrays (``memory_columns``, D97), built only when that memory is used
-- ``near``: the approximate memory's arrays (``memory_tree``, D94), built only when that memory is used
+- ``columns``, ``near``: the columnar and approximate memories' arrays (``memory_columns``, D97; ``memory_tree``,
+  D94), built only when that memory is used
 - ``changed`` int64[CHANGED + 1]: the cases changed since the last search, their count first (kept
   across worlds: a world's last interval may change a case; either memory reads it)
 
@@ -43,7 +42,6 @@ from sins_cli.kernels.memory_columns import new_columns
 from sins_cli.kernels.memory_tree import new_near
 from sins_cli.kernels.perception import N_VALUES, history_row
 from sins_cli.kernels.retrieval import SKIP_SLACK, _row_values
-
 from sins_cli.kernels.codes import MEMORY_APPROXIMATE, MEMORY_COLUMNAR, MEMORY_FLAT, MEMORY_INDEXED  # noqa: F401
 
 LEAF = 8         # cases per leaf after a build (4 visits fewer cases but computes twice the bounds)
