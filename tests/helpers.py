@@ -64,6 +64,29 @@ def make_library(cases_list, max_cases=None, max_size=None):
     return lib
 
 
+
+def random_values(rng, coarse: bool):
+    """values(shape): uniform in [0, 1], or rounded to quarters with ``coarse`` (so that ties are common)."""
+    def values(shape):
+        v = rng.uniform(size=shape)
+        return np.round(v * 4) / 4 if coarse else v
+    return values
+
+
+def random_library(rng, values, max_cases: int, max_size: int):
+    """A library partly filled (0 to max_cases cases) with cases of random lengths and ``values``."""
+    n0 = int(rng.integers(0, max_cases + 1))
+    return make_library([values((rng.integers(1, max_size + 1), 8)) for _ in range(n0)], max_cases=max_cases,
+                        max_size=max_size)
+
+
+def push_association(hist, meta, row) -> None:
+    """The next interval's E(0): the circular history one row on, as ``perceive`` moves it."""
+    cap = hist.shape[0]
+    meta[0] = (meta[0] + 1) % cap
+    meta[1] = min(meta[1] + 1, cap)
+    hist[meta[0]] = row
+
 # --- the CLI, in-process ---------------------------------------------------------------------------
 
 def invoke(*args):

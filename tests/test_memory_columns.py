@@ -11,7 +11,7 @@ from sins_cli.kernels import memory as M
 from sins_cli.kernels import memory_columns as C
 from sins_cli.kernels import retrieval as R
 
-from helpers import make_history, make_library, settings_for
+from helpers import make_history, make_library, push_association, random_library, random_values, settings_for
 from test_memory_index import scan_oracle
 
 
@@ -67,22 +67,14 @@ def test_the_columns_retrieve_the_flat_scans_case_ties_included(seed, max_cases,
     layout): (SM, n, p) is the scan's over similarity_metric and the flat memory's, bit for bit, and the layout
     stays ordered. Coarse values (quarters) make ties common."""
     rng = np.random.default_rng(seed)
-
-    def values(shape):
-        v = rng.uniform(size=shape)
-        return np.round(v * 4) / 4 if coarse else v
-
-    n0 = int(rng.integers(0, max_cases + 1))
-    lib = make_library([values((rng.integers(1, max_size + 1), 8)) for _ in range(n0)], max_cases=max_cases,
-                       max_size=max_size)
+    values = random_values(rng, coarse)
+    lib = random_library(rng, values, max_cases, max_size)
     hist, meta = make_history(np.zeros((0, 8)), capacity=max_size)
     columns = Columnar(lib)
     sums, clock, scratch = R.new_retrieval_state(max_cases, lib.ct.shape[2])
     fresh = np.ones(max_cases, dtype=np.bool_)
     for _ in range(intervals):
-        meta[0] = (meta[0] + 1) % max_size
-        meta[1] = min(meta[1] + 1, max_size)
-        hist[meta[0]] = values(8)
+        push_association(hist, meta, values(8))
         flat_out = np.zeros(2, dtype=np.int64)
         flat = R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, fresh, True, sums, clock, scratch,
                                     flat_out)

@@ -14,30 +14,22 @@ from sins_cli.kernels import memory_near as N
 from sins_cli.kernels import memory_tree as T
 from sins_cli.kernels import retrieval as R
 
-from helpers import make_history, make_library, settings_for
+from helpers import make_history, make_library, push_association, random_library, random_values, settings_for
 
 
 def _searches(seed, max_cases, max_size, intervals, coarse, leaves):
     """(flat (SM, n, p), approximate (SM, n, p), the approximate match's SM by similarity_metric) at each
     interval of a random library, partly filled, changed and grown between searches."""
     rng = np.random.default_rng(seed)
-
-    def values(shape):
-        v = rng.uniform(size=shape)
-        return np.round(v * 4) / 4 if coarse else v
-
-    n0 = int(rng.integers(0, max_cases + 1))
-    lib = make_library([values((rng.integers(1, max_size + 1), 8)) for _ in range(n0)], max_cases=max_cases,
-                       max_size=max_size)
+    values = random_values(rng, coarse)
+    lib = random_library(rng, values, max_cases, max_size)
     hist, meta = make_history(np.zeros((0, 8)), capacity=max_size)
     T.prepare_near(lib.index[-2], lib.index[-1], lib.ct, lib.lengths, lib.meta)
     sums, clock, scratch = R.new_retrieval_state(max_cases, lib.ct.shape[2])
     fresh = np.ones(max_cases, dtype=np.bool_)
     found = np.zeros(4)
     for _ in range(intervals):
-        meta[0] = (meta[0] + 1) % max_size
-        meta[1] = min(meta[1] + 1, max_size)
-        hist[meta[0]] = values(8)
+        push_association(hist, meta, values(8))
         flat_out, near_out = np.zeros(2, dtype=np.int64), np.zeros(2, dtype=np.int64)
         flat = R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, fresh, True, sums, clock, scratch,
                                     flat_out)
