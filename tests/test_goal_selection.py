@@ -9,12 +9,13 @@ from sins_cli.config import ConfigError, compose_config
 from sins_cli.kernels import control as C
 from sins_cli.kernels import learning as L
 from sins_cli.kernels import memory as M
+from sins_cli.kernels import memory_columns as MC
 from sins_cli.kernels import retrieval as R
 from sins_cli.kernels import selection as S
 from sins_cli.kernels.records import OUTCOME, new_record
 from sins_cli.model.simulate import build_kernel, param_ranges
 
-from helpers import make_history, make_library, settings_for
+from helpers import make_history, make_library, push_association, settings_for
 
 A = [0.5] * 8
 DENSE = [1.0, 0.0, 0.0, 0.0, 0.1, 0.1, 0.1, 0.1]   # next: crowded, not moving; outputs all 0.1
@@ -38,7 +39,8 @@ def one_interval(selection, cases, used, sm_stats, memory="flat"):
     if memory == "indexed":
         M.prepare_index(lib.index, lib.ct, lib.lengths, lib.meta)
     retrieval = (sums, clock, scratch, np.ones(lib.max_cases, dtype=np.bool_), np.zeros(2, dtype=np.int64),
-                 M.new_walk(lib.index[2].shape[0], lib.ct.shape[2]), np.zeros(4))
+                 M.new_walk(lib.index[2].shape[0], lib.ct.shape[2]), np.zeros(4),
+                 MC.new_column_sums(1, lib.ct.shape[2]))
     out = new_record(OUTCOME)
     # 4 steps of 1 u: density 0.5, motion 0.5, net 2 u (0.5), no progress (0.5)
     interval = (2.0, 2.0, 2.0, 0.0, 4, 0)
@@ -103,7 +105,26 @@ def test_goal_distance_by_hand():
     assert S.goal_distance(lib.ct, lib.lengths, 0, 2, target) == 4.0
 
 
-def test_the_indexed_choice_is_the_flat_choice_on_random_libraries():
+def _columnar_choice(lib, E, capacity, sm, reach, target):
+    """The goal-directed choice through the columnar memory (D99) after a world's searches over E, oldest
+    first (its float32 sums follow the intervals one by one); its last search must find ``sm``."""
+    cols = lib.index[-3]
+    MC.prepare_columns(cols, lib.ct, lib.lengths, lib.meta)
+    sums = MC.new_column_sums(lib.cases.shape[0], lib.ct.shape[2])
+    clock, row, out = np.zeros(1, dtype=np.int64), np.zeros(lib.ct.shape[2] + 4), np.zeros(2, dtype=np.int64)
+    hist, meta = make_history(np.zeros((0, 8)), capacity=capacity)
+    for association in E[::-1]:
+        push_association(hist, meta, association)
+        found = MC.retrieve_columns(hist, meta, lib.ct, lib.lengths, lib.meta, cols, lib.index[-1], sums, clock, row,
+                                   out)
+    assert found == sm
+    pick = np.zeros(4)
+    S.goal_case_columns(hist, meta, cols, sums, clock, lib.ct, lib.lengths, lib.meta, row, lib.stats, lib.used, 1,
+                        sm, reach, target, pick)
+    return pick
+
+
+def test_the_indexed_and_columnar_choices_are_the_flat_choice_on_random_libraries():
     rng = np.random.default_rng(11)
     target = np.array([0.0, 1.0, 1.0, 1.0])
     chosen = 0
@@ -115,7 +136,10 @@ def test_the_indexed_choice_is_the_flat_choice_on_random_libraries():
         lib.used[:, 0] = rng.integers(0, 3, n)
         lib.stats[:, 0] = rng.uniform(0, 1, n)
         lib.stats[:, 1] = rng.uniform(0, 0.1, n)
-        hist, meta = make_history(np.round(rng.uniform(size=(int(rng.integers(1, ms + 1)), 8)) * 4) / 4, capacity=ms)
+        E = np.round(rng.uniform(size=(int(rng.integers(1, ms + 1)), 8)) * 4) / 4
+        if trial % 2:
+            E = np.clip(E + rng.uniform(-1e-9, 1e-9, size=E.shape), 0.0, 1.0)  # matches only float64 tells apart
+        hist, meta = make_history(E, capacity=ms)
         sums, clock, scratch = R.new_retrieval_state(n, lib.ct.shape[2])
         out = np.zeros(2, dtype=np.int64)
         sm = R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, np.zeros(n, dtype=np.bool_), True,
@@ -136,6 +160,7 @@ def test_the_indexed_choice_is_the_flat_choice_on_random_libraries():
         S.goal_case_indexed(hist, meta, lib.ct, lib.lengths, lib.index, walk, row, lib.stats, lib.used, 1, sm, reach,
                             target, indexed)
         assert list(indexed) == list(flat), trial
+        assert list(_columnar_choice(lib, E, ms, sm, reach, target)) == list(flat), trial
         assert flat[0] <= S.goal_distance(lib.ct, lib.lengths, out[0], out[1], target)  # the best is a candidate
         chosen += (int(flat[2]), int(flat[3])) != (int(out[0]), int(out[1]))
     assert chosen > 0  # some choices were not the most similar match

@@ -1,7 +1,9 @@
-"""The columnar case memory (sins_cli/kernels/memory_columns.py, D97): the flat scan laid out position by position.
-It retrieves exactly the flat scan's (SM, n, p), ties included, on random libraries whose cases change, grow,
-shrink and appear between searches; its slots stay ordered by length; a run gives the flat memory's rows, with
-the paper's selection and with goal-directed selection."""
+"""The columnar case memory (sins_cli/kernels/memory_columns.py, D97, D99): the flat scan laid out position by
+position, its sums in float32 choosing the cases computed exactly. It retrieves exactly the flat scan's (SM, n, p),
+ties included, on random libraries whose cases change, grow, shrink and appear between searches, with values
+that float32 cannot tell apart; its float32 sums stay within their proved bound of the flat scan's, which is
+not loose; its slots stay ordered by length; a run gives the flat memory's rows, with the paper's selection and
+with goal-directed selection."""
 
 import numpy as np
 import pytest
@@ -13,6 +15,15 @@ from sins_cli.kernels import retrieval as R
 
 from helpers import make_history, make_library, push_association, random_library, random_values, settings_for
 from test_memory_index import scan_oracle
+
+
+def near_values(rng):
+    """values(shape): quarters moved by at most 1e-9, kept in [0, 1]."""
+    coarse = random_values(rng, True)
+
+    def values(shape):
+        return np.clip(coarse(shape) + rng.uniform(-1e-9, 1e-9, size=shape), 0.0, 1.0)
+    return values
 
 
 class Columnar:
@@ -31,7 +42,8 @@ class Columnar:
         lib = self.lib
         sm = C.retrieve_columns(hist, meta, lib.ct, lib.lengths, lib.meta, self.cols, lib.index[-1], self.sums,
                                 self.clock, self.row, out)
-        return sm, (int(out[0]), int(out[1]))
+        self.last = sm, (int(out[0]), int(out[1]))
+        return self.last
 
 
 def layout_holds(lib) -> bool:
@@ -60,14 +72,15 @@ def test_an_empty_library_retrieves_nothing():
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10**6), max_cases=st.integers(1, 90), max_size=st.integers(1, 17),
-       intervals=st.integers(1, 30), coarse=st.booleans(), burst=st.booleans())
-def test_the_columns_retrieve_the_flat_scans_case_ties_included(seed, max_cases, max_size, intervals, coarse, burst):
+       intervals=st.integers(1, 30), kind=st.sampled_from(["uniform", "coarse", "near"]), burst=st.booleans())
+def test_the_columns_retrieve_the_flat_scans_case_ties_included(seed, max_cases, max_size, intervals, kind, burst):
     """Random libraries, partly filled, histories from one association up, cases changed, extended, shortened
     and created between searches (with ``burst``, sometimes more changes than the list holds, which rebuilds the
     layout): (SM, n, p) is the scan's over similarity_metric and the flat memory's, bit for bit, and the layout
-    stays ordered. Coarse values (quarters) make ties common."""
+    stays ordered. Coarse values (quarters) make ties common; near ones (quarters moved by 1e-9 at most) make
+    matches that only float64 tells apart, so that the float32 sums cannot choose alone."""
     rng = np.random.default_rng(seed)
-    values = random_values(rng, coarse)
+    values = near_values(rng) if kind == "near" else random_values(rng, kind == "coarse")
     lib = random_library(rng, values, max_cases, max_size)
     hist, meta = make_history(np.zeros((0, 8)), capacity=max_size)
     columns = Columnar(lib)
@@ -104,25 +117,72 @@ def test_the_columns_retrieve_the_flat_scans_case_ties_included(seed, max_cases,
             M.note_change(lib.index, n)
 
 
-def test_goal_selection_reads_the_flat_scans_sums():
-    """``column_row`` gives every case's sums of the last search as the flat memory's buffer holds them."""
-    rng = np.random.default_rng(3)
-    lib = make_library([rng.uniform(size=(rng.integers(1, 7), 8)) for _ in range(40)], max_cases=50, max_size=6)
-    hist, meta = make_history(np.zeros((0, 8)), capacity=6)
+def _world(lib, rows):
+    """A world's searches over ``rows`` (one per interval), through the columnar memory and the flat scan;
+    yields after each (the columnar state, the flat scan's sums of that search)."""
+    max_cases = lib.cases.shape[0]
+    hist, meta = make_history(np.zeros((0, 8)), capacity=lib.cases.shape[1])
     columns = Columnar(lib)
-    for _ in range(4):  # a world's first four intervals, one search each
-        meta[0] = (meta[0] + 1) % 6
-        meta[1] = min(meta[1] + 1, 6)
-        hist[meta[0]] = rng.uniform(size=8)
-        columns(hist, meta)
-    sums, clock, scratch = R.new_retrieval_state(50, lib.ct.shape[2])
-    R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, np.zeros(50, dtype=np.bool_), True, sums, clock,
-                         scratch, np.zeros(2, dtype=np.int64))
-    row = np.zeros(lib.ct.shape[2] + 4)
-    for n in range(40):
-        length = int(lib.lengths[n])
-        C.column_row(columns.cols, columns.sums, columns.clock, n, length, row)
-        assert np.array_equal(row[:length], sums[0, n, 1:length + 1])
+    sums, clock, scratch = R.new_retrieval_state(max_cases, lib.ct.shape[2])
+    fresh = np.ones(max_cases, dtype=np.bool_)
+    for row in rows:
+        push_association(hist, meta, row)
+        flat_out = np.zeros(2, dtype=np.int64)
+        flat = R.retrieve_best_case(hist, meta, lib.ct, lib.lengths, lib.meta, fresh, True, sums, clock, scratch,
+                                    flat_out)
+        assert columns(hist, meta) == (flat, (int(flat_out[0]), int(flat_out[1])))
+        yield columns, sums[(clock[0] - 1) & 1]
+
+
+@pytest.mark.parametrize("scale", [1.0, 3.0])
+def test_the_float32_sums_stay_within_their_bound(scale):
+    """After every search, each case's float32 sum at each p is at most ``filter_bound`` of the flat scan's
+    (float64) sum: the one fact the exact choice rests on. Controls: the float32 sums do err (some is above the
+    flat scan's, so a bound of no error fails), and the bound is not loose (the worst error seen is at least a
+    thousandth of the room it allows)."""
+    rng = np.random.default_rng(5)
+    n = 150
+    lib = make_library([rng.uniform(size=(rng.integers(1, 9), 8)) * scale for _ in range(n)], max_cases=n,
+                       max_size=8)
+    worst, above = 0.0, 0
+    for columns, flat in _world(lib, rng.uniform(size=(40, 8)) * scale):
+        cols = columns.cols
+        f32 = columns.sums[(columns.clock[0] - 1) & 1]
+        for c in range(n):
+            slot = cols[1][c]
+            for p in range(int(lib.lengths[c])):
+                exact, got = flat[c, p + 1], float(f32[p + 1, slot])
+                bound = C.filter_bound(exact, p + 1.0, cols[9][1])
+                assert got <= bound, (c, p, exact, got, bound)
+                above += got > exact
+                worst = max(worst, (got - exact) / (bound - exact))
+    assert above > 0
+    assert worst > 1e-3
+
+
+@pytest.mark.parametrize("order", [0, 1])
+def test_matches_float32_cannot_tell_apart_are_chosen_exactly(order):
+    """Two cases whose values differ by 1e-9, the same in float32: their float32 sums tie, and the exact
+    refinement still returns the flat scan's case (the exact match), whichever slot comes first."""
+    base = np.full((1, 8), 0.3)
+    near = base.copy()
+    near[0, 3] += 1e-9
+    lib = make_library([near, base] if order == 0 else [base, near], max_cases=2, max_size=1)
+    (columns, flat), = _world(lib, base)
+    f32 = columns.sums[0]
+    assert f32[1, 0] == f32[1, 1] and flat[order, 1] > 0.0  # float32 cannot choose; float64 can
+    sm, where = columns.last
+    assert sm == 0.0 and where == (1 - order, 0)
+
+
+def test_values_beyond_the_float32_scale_are_searched_exactly():
+    """Values far outside [0, 1] (beyond ``SCALE_MAX``): every case is a candidate, and the choice stays the
+    flat scan's."""
+    rng = np.random.default_rng(8)
+    lib = make_library([rng.uniform(size=(rng.integers(1, 5), 8)) * 1e7 for _ in range(30)], max_cases=30,
+                       max_size=5)
+    for columns, _ in _world(lib, rng.uniform(size=(12, 8)) * 1e7):
+        assert columns.cols[9][1] > C.SCALE_MAX
 
 
 @pytest.mark.parametrize("extra", [[], ["sins.selection=goal"]])

@@ -12,4 +12,4 @@ SELECT_GOAL = 1       # sins.selection=goal
 MEMORY_FLAT = 0       # sins.memory=flat: the paper's scan of every case (D91)
 MEMORY_INDEXED = 1    # sins.memory=indexed
 MEMORY_APPROXIMATE = 2  # sins.memory=approximate: the best of the matches near E(0), not exact (D94)
-MEMORY_COLUMNAR = 3  # sins.memory=columnar: the flat scan laid out position by position (D97)
+MEMORY_COLUMNAR = 3  # sins.memory=columnar: the flat scan laid out position by position (D97, D99)

@@ -76,9 +76,10 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
 
     ``library`` is the tuple ``records.LIBRARY_ARRAYS``; ``env`` = (hist, hist_meta),
     the environment's history (section 2.4.1); ``retrieval`` = (sums, clock,
-    scratch, fresh, best, walk, pick), retrieval's state for this world (section 2.4.2;
-    ``walk`` is the indexed memory's, ``kernels.memory``, and ``pick`` goal-directed
-    selection's, ``kernels.selection``);
+    scratch, fresh, best, walk, pick, column_sums), retrieval's state for this world
+    (section 2.4.2; ``walk`` is the indexed memory's, ``kernels.memory``, ``pick``
+    goal-directed selection's, ``kernels.selection``, and ``column_sums`` the columnar
+    memory's float32 sums, ``kernels.memory_columns``);
     ``interval`` = (density_sum, motion_sum, net displacement [u], goal progress
     [u], steps, virtual collisions) over the interval just ended. Counts each
     learning step in the ``OUTCOME`` record ``out`` and returns (best_case,
@@ -86,7 +87,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
     """
     cases, ct, lengths, meta, stats, used, _, index = library
     hist, hist_meta = env
-    sums, clock, scratch, fresh, best, walk, pick = retrieval
+    sums, clock, scratch, fresh, best, walk, pick, column_sums = retrieval
     indexed = cfg.memory == MEMORY_INDEXED
     approximate = cfg.memory == MEMORY_APPROXIMATE  # D94
     columnar = cfg.memory == MEMORY_COLUMNAR  # D97
@@ -125,7 +126,8 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
     elif approximate:
         sm = retrieve_near(hist, hist_meta, ct, lengths, meta, index, cfg.memory_leaves, pick, best)
     elif columnar:
-        sm = retrieve_columns(hist, hist_meta, ct, lengths, meta, index[-3], index[-1], sums, clock, scratch[1], best)
+        sm = retrieve_columns(hist, hist_meta, ct, lengths, meta, index[-3], index[-1], column_sums, clock, scratch[1],
+                              best)
     else:
         sm = retrieve_best_case(hist, hist_meta, ct, lengths, meta, fresh, cfg.incremental, sums, clock, scratch,
                                 best)
@@ -140,8 +142,8 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
             goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, scratch[1], stats, used,
                               cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
         elif columnar:
-            goal_case_columns(index[-3], sums, clock, ct, lengths, meta, scratch[1], stats, used, cfg.create_min_uses,
-                              sm, reach, cfg.goal_target, pick)
+            goal_case_columns(hist, hist_meta, index[-3], column_sums, clock, ct, lengths, meta, scratch[1], stats,
+                              used, cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
         elif approximate:
             goal_case_near(hist, hist_meta, ct, lengths, index, best_case, scratch[1], stats, used,
                            cfg.create_min_uses, sm, reach, cfg.goal_target, pick)
@@ -251,8 +253,9 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     indexed = kind == SINS and cfg.memory == MEMORY_INDEXED
     sums, clock, scratch = new_retrieval_state(1 if indexed or cfg.memory == MEMORY_COLUMNAR else cases.shape[0],
                                                ct.shape[2])
-    if kind == SINS and cfg.memory == MEMORY_COLUMNAR:  # its sums position by position (kernels.memory_columns, D97)
-        sums = new_column_sums(cases.shape[0], ct.shape[2])
+    columnar = kind == SINS and cfg.memory == MEMORY_COLUMNAR  # its sums position by position (D97, D99)
+    column_sums = new_column_sums(cases.shape[0] if columnar else 1, ct.shape[2])
+    if columnar:
         prepare_columns(index[-3], ct, lengths, meta)
     if indexed:
         prepare_index(index, ct, lengths, meta)
@@ -260,7 +263,7 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
         prepare_near(index[-2], index[-1], ct, lengths, meta)
     walk = new_walk(index[2].shape[0] if indexed else 1, ct.shape[2])
     retrieval = (sums, clock, scratch, np.ones(cases.shape[0], dtype=np.bool_), np.zeros(2, dtype=np.int64), walk,
-                 np.zeros(4))
+                 np.zeros(4), column_sums)
     out.retrievals = 0
     out.created = 0
     out.reinforced = 0

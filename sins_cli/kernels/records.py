@@ -27,8 +27,8 @@ LIBRARY_ARRAYS = ("cases", "ct", "lengths", "meta", "stats", "used", "hist", "in
 # the order of the index tuple (``library.index``) of the indexed case memory (``kernels.memory``, D91)
 INDEX_ARRAYS = ("meta", "leaf_of", "members", "count", "maxlen", "lo", "hi", "order", "feat", "ranges", "columns", "near",
                 "changed")
-# the order of the columnar memory's tuple (``index[-3]``; ``kernels.memory_columns``, D97)
-COLUMN_ARRAYS = ("meta", "slot_of", "case_at", "slen", "count", "V", "todo")
+# the order of the columnar memory's tuple (``index[-3]``; ``kernels.memory_columns``, D97, D99)
+COLUMN_ARRAYS = ("meta", "slot_of", "case_at", "slen", "count", "V", "todo", "least", "stamp", "scale")
 # the order of the approximate memory's tuple (``index[-2]``; ``kernels.memory_tree``, D94)
 NEAR_ARRAYS = ("meta", "slot_of", "key", "pts", "leaf_of", "nodes", "parent", "box", "perm", "kscr", "scr", "stack",
                "nkey", "nd", "hkey", "hval", "kcase", "kpos")

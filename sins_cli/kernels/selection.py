@@ -24,8 +24,8 @@ from numba import njit
 from sins_cli.kernels.learning import recommended_position
 from sins_cli.kernels.perception import N_INPUTS
 from sins_cli.kernels.memory import case_sum
-from sins_cli.kernels.memory_columns import column_row
-from sins_cli.kernels.retrieval import SKIP_SLACK
+from sins_cli.kernels.memory_columns import goal_candidates
+from sins_cli.kernels.retrieval import SKIP_SLACK, recompute_row
 
 from sins_cli.kernels.codes import SELECT_GOAL, SELECT_SIMILAR  # noqa: F401
 
@@ -135,10 +135,14 @@ def goal_case_indexed(hist, hist_meta, ct, lengths, index, walk, row, stats, use
 
 
 @njit(cache=True, _nrt=False)
-def goal_case_columns(cols, sums, clock, ct, lengths, meta, row, stats, used, min_uses, sm_best, reach, target, pick):
-    """The goal-directed choice over the columnar memory (``kernels.memory_columns``, D97): every case's sums of
-    the last search, as ``goal_case_flat`` reads them from the flat scan's."""
+def goal_case_columns(hist, hist_meta, cols, sums, clock, ct, lengths, meta, row, stats, used, min_uses, sm_best, reach,
+                      target, pick):
+    """The goal-directed choice over the columnar memory (``kernels.memory_columns``, D97, D99), after
+    ``retrieve_columns`` this interval: only the cases whose float32 sums could reach ``reach`` can hold an
+    accepted match; their SMs are computed as the flat scan computes them, so the choice is the flat memory's."""
     _start_pick(pick)
-    for n in range(meta[0]):
-        column_row(cols, sums, clock, n, lengths[n], row)
+    case_at, todo = cols[2], cols[6]
+    for j in range(goal_candidates(cols, sums, clock, reach)):
+        n = case_at[todo[j]]
+        recompute_row(hist, hist_meta, ct, n, lengths[n], row)
         consider_case(ct, lengths, stats, used, min_uses, sm_best, reach, target, n, row, pick)

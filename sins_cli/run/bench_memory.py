@@ -110,6 +110,8 @@ def retrieval_us(library, memory: str, calls: int, repeats: int = 3, error: int 
             prepare_near(library.index[-2], library.index[-1], library.ct, library.lengths, library.meta)
         args = (hist, hist_meta, library.ct, library.lengths, library.meta, library.index)
         _retrieval_loop(*args, rows[:10], mode, 1, error, np.zeros((0, 2)))
+        hist[:] = 0.0  # the timed calls are one world's: its history starts with them, as its sums do
+        hist_meta[:] = (hist.shape[0] - 1, 0)
         t0 = time.perf_counter()
         _retrieval_loop(*args, rows, mode, 1, error, record if record is not None else np.zeros((0, 2)))
         us = (time.perf_counter() - t0) / calls * 1e6
