@@ -336,7 +336,7 @@ def run_bench(quick: bool = False, out: Path = Path("bench.json"), overrides: li
     result.update(_phases(extra, quick))  # where a run's time goes, by phase
     from sins_cli.run.bench_memory import memory_curve
 
-    result["memory_curve"] = memory_curve(quick, extra)  # flat, indexed, approximate, columnar (D91, D94, D97)
+    result["memory_curve"] = memory_curve(quick, extra)  # flat, indexed, approximate, columnar (D91, D94, D97, D99)
     if not quick:  # the pipeline: minutes (four runs of the paper's commands)
         result.update(_pipeline(extra))
     result.update(_scaling(extra, quick))  # the sets at 1, 2 and 4 times the worlds
