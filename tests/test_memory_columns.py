@@ -211,3 +211,75 @@ def test_the_benchmarks_retrievals_are_the_flat_scans():
         records[memory] = np.zeros((200, 2))
         retrieval_us(lib, memory, 200, repeats=1, record=records[memory])
     assert np.array_equal(records["flat"], records["columnar"]) and len(set(records["flat"][:, 0])) > 5
+
+
+def _newest_first(hist, meta, cases, n, p):
+    """(p + 1) SM of case n at p with its pairs summed newest first: the same terms in the other order."""
+    total = 0.0
+    for i in range(min(p, int(meta[1]) - 1) + 1):
+        total += float(((hist[(meta[0] - i) % hist.shape[0]] - cases[n, p - i]) ** 2).sum())
+    return total
+
+
+def test_exact_sum_is_the_flat_scans_value_at_one_position():
+    """``exact_sum`` (n, p) is bit for bit recompute_row's row[p] and similarity_sum's, for every case and position
+    of random libraries, with histories shorter and longer than the cases. Control: the same pairs summed
+    newest first differ from it in the last bits on some of the same inputs, so the equality is not the
+    values' accident."""
+    rng = np.random.default_rng(5)
+    differ = checked = 0
+    for _ in range(30):
+        lib = random_library(rng, random_values(rng, False), 12, 9)
+        hist, meta = make_history(np.zeros((0, 8)), capacity=9)
+        for _ in range(int(rng.integers(1, 12))):
+            push_association(hist, meta, rng.uniform(size=8))
+        row = np.zeros(lib.ct.shape[2] + 4)
+        for n in range(lib.n_cases):
+            R.recompute_row(hist, meta, lib.ct, n, lib.lengths[n], row)
+            for p in range(lib.lengths[n]):
+                got = R.exact_sum(hist, meta, lib.ct, n, p)
+                assert got == row[p] == R.similarity_sum(hist, meta, lib.cases, n, p)
+                differ += _newest_first(hist, meta, lib.cases, n, p) != got
+                checked += 1
+    assert checked > 200 and differ > 0
+
+
+@pytest.mark.parametrize("slots", [1, 20, 33, 1000])
+def test_the_float32_rows_start_on_cache_lines(slots):
+    """Every row of the values and of a world's sums starts on a 64-byte boundary, the slots padded to 16.
+    Control: numpy's own array of 20 slots (rows of 80 bytes) has rows that do not."""
+    V = C.new_columns(slots, 8)[5]
+    sums = C.new_column_sums(slots, 8)
+    for a in (V, sums):
+        assert a.shape[2] >= slots and a.shape[2] % 16 == 0
+        assert all(a[i, j].ctypes.data % 64 == 0 for i in range(a.shape[0]) for j in range(a.shape[1]))
+    plain = np.zeros((8, 8, 20), dtype=np.float32)
+    assert any(plain[i, j].ctypes.data % 64 for i in range(8) for j in range(8))
+
+
+def test_a_least_sum_its_case_no_longer_holds_is_taken_again():
+    """The least sum of a position can be one its case stops holding: the case changed, the shift added the new
+    pair to the sum the old values gave, and the case's sums recomputed exactly replaced it. Forty cases of two
+    associations fill the library (each position's shift then vectorised); case 7 matches E exactly at p = 1
+    unless its first association is moved far from E between the two searches. Then the second search is
+    still the scan's over similarity_metric, and the least it keeps for p = 1 is the least sum the slots hold,
+    not the stale 0. Control: the same library left unchanged matches case 7 at p = 1, with SM 0."""
+    rng = np.random.default_rng(3)
+    a, b = np.full(8, 0.2), np.full(8, 0.7)
+    cases = [rng.uniform(0.4, 1.0, size=(2, 8)) for _ in range(40)]
+    cases[7] = np.array([a, b])
+    for change in (False, True):
+        lib = make_library(cases, max_cases=40, max_size=2)
+        hist, meta = make_history(np.zeros((0, 8)), capacity=2)
+        columns = Columnar(lib)
+        push_association(hist, meta, a)
+        columns(hist, meta)
+        if change:
+            lib.cases[7, 0] = np.full(8, 1.0)
+            M.note_change(lib.index, 7)
+        push_association(hist, meta, b)
+        got = columns(hist, meta)
+        assert got == scan_oracle(hist, meta, lib)
+        assert (got == (0.0, (7, 1))) != change
+    held = columns.sums[1][2, :40]
+    assert held.min() > 0.0 and columns.cols[7][1] == held.view(np.int32).min()

@@ -159,6 +159,26 @@ def recompute_row(hist, hist_meta, ct, n, length, row_out):
             row = 0
 
 
+@njit(cache=True, _nrt=False)
+def exact_sum(hist, hist_meta, ct, n, p):
+    """(p + 1) SM of case n at p, on the transposed storage: ``recompute_row``'s value at p bit for bit (its
+    pairs, oldest first, each summing its 8 squared differences in the same order), at the cost of the p + 1
+    pairs of one position."""
+    top = min(p, hist_meta[1] - 1)
+    s = 0.0
+    if top < 0:
+        return s
+    cap = hist.shape[0]
+    row = history_row(hist, hist_meta, top)
+    c = _case_columns(ct, n)
+    for i in range(top, -1, -1):
+        s += _squared_distance(_row_values(hist, row), c, p - i)
+        row += 1
+        if row == cap:
+            row = 0
+    return s
+
+
 @njit(cache=True, _nrt=False, inline="always")
 def shift_row(hist, head, ct, n, length, src, dst):
     """The incremental step for a case unchanged since the previous interval:

@@ -1,5 +1,5 @@
 """The cost of a case library's size, flat memory against indexed, approximate and columnar (section 4's utility
-problem; D91, D94, D97, D99).
+problem; D91, D94, D97, D99, D100).
 
 ``memory_curve`` runs SINS at each library size (``sins.max_cases``) with each memory: first a fill
 sequence of worlds, from an empty library, long enough to fill it (the library then stays full:
