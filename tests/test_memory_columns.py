@@ -71,7 +71,7 @@ def test_an_empty_library_retrieves_nothing():
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 10**6), max_cases=st.integers(1, 90), max_size=st.integers(1, 17),
+@given(seed=st.integers(0, 10**6), max_cases=st.integers(1, 200), max_size=st.integers(1, 17),
        intervals=st.integers(1, 30), kind=st.sampled_from(["uniform", "coarse", "near"]), burst=st.booleans())
 def test_the_columns_retrieve_the_flat_scans_case_ties_included(seed, max_cases, max_size, intervals, kind, burst):
     """Random libraries, partly filled, histories from one association up, cases changed, extended, shortened
@@ -259,17 +259,18 @@ def test_the_float32_rows_start_on_cache_lines(slots):
 
 def test_a_least_sum_its_case_no_longer_holds_is_taken_again():
     """The least sum of a position can be one its case stops holding: the case changed, the shift added the new
-    pair to the sum the old values gave, and the case's sums recomputed exactly replaced it. Forty cases of two
-    associations fill the library (each position's shift then vectorised); case 7 matches E exactly at p = 1
-    unless its first association is moved far from E between the two searches. Then the second search is
-    still the scan's over similarity_metric, and the least it keeps for p = 1 is the least sum the slots hold,
-    not the stale 0. Control: the same library left unchanged matches case 7 at p = 1, with SM 0."""
+    pair to the sum the old values gave, and the case's sums recomputed exactly replaced it. 160 cases of two
+    associations fill the library (more than ``TAIL_SLOTS``: each position's shift vectorised); case 7 matches
+    E exactly at p = 1 unless its first association is moved far from E between the two searches. Then the
+    second search is still the scan's over similarity_metric, and the least it keeps for p = 1 is the least sum
+    the slots hold, not the stale 0. Control: the same library left unchanged matches case 7 at p = 1, with SM 0."""
     rng = np.random.default_rng(3)
     a, b = np.full(8, 0.2), np.full(8, 0.7)
-    cases = [rng.uniform(0.4, 1.0, size=(2, 8)) for _ in range(40)]
+    cases = [rng.uniform(0.4, 1.0, size=(2, 8)) for _ in range(160)]
     cases[7] = np.array([a, b])
+    assert len(cases) > C.TAIL_SLOTS
     for change in (False, True):
-        lib = make_library(cases, max_cases=40, max_size=2)
+        lib = make_library(cases, max_cases=160, max_size=2)
         hist, meta = make_history(np.zeros((0, 8)), capacity=2)
         columns = Columnar(lib)
         push_association(hist, meta, a)
@@ -281,5 +282,5 @@ def test_a_least_sum_its_case_no_longer_holds_is_taken_again():
         got = columns(hist, meta)
         assert got == scan_oracle(hist, meta, lib)
         assert (got == (0.0, (7, 1))) != change
-    held = columns.sums[1][2, :40]
+    held = columns.sums[1][2, :160]
     assert held.min() > 0.0 and columns.cols[7][1] == held.view(np.int32).min()
