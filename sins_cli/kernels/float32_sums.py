@@ -18,7 +18,7 @@ from sins_cli.kernels.perception import N_VALUES
 
 UNIT = 2.0 ** -24  # float32's unit roundoff (round to nearest)
 SCALE_MAX = 2.0 ** 20  # values beyond this in magnitude (never, for values in [0, 1]): every case is a candidate
-TAIL_SLOTS = 128  # positions held by fewer slots are shifted in one loop nest (``shift_tail``; D100)
+TAIL_SLOTS = 32  # positions held by fewer slots are shifted in one loop nest (``shift_tail``; D100)
 ROW_FLOATS = 16  # float32s in 64 bytes, a cache line
 INF_BITS = 0x7F800000  # the bits of float32 +inf, above those of every sum
 
