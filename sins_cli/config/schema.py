@@ -109,8 +109,8 @@ class SinsSettings:
     memory: str = key("flat = every case scanned (2.4.2); indexed = leaves of cases pruned by a lower bound of "
                       "SM, the same case retrieved (section 4, D91); approximate = only the matches at the "
                       "positions nearest E(0), not exact (D94); columnar = the flat scan laid out position by "
-                      "position in float32, the cases it cannot rule out computed exactly, the same case retrieved "
-                      "(D97, D99)", choices=("flat", "indexed", "approximate", "columnar"))
+                      "position in float32, the matches it cannot rule out computed exactly, the same case "
+                      "retrieved (D97, D99, D100)", choices=("flat", "indexed", "approximate", "columnar"))
     memory_leaves: int = key("memory=approximate: the leaves of the tree of case positions a search reads at most, "
                              "nearest E(0) first; fewer are faster and retrieve another case more often (D94)",
                              lo=1, hi=100000)
