@@ -197,6 +197,16 @@ def _search_scale(cols, e):
     return top
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _position_top(least, q, reach, scale):
+    """The largest float32 sum at position q that could be an exact sum of at most reach (q + 1)
+    (``filter_bound``, widened to the next float32 up), or -inf when even the position's least sum is beyond it."""
+    x = reach * SKIP_SLACK * (q + 1.0)
+    if beyond_bound(as_float(least, q), x, q + 1.0, scale):
+        return np.float32(-math.inf)
+    return np.float32(filter_bound(x, q + 1.0, scale) * (1.0 + 2.0 ** -20))  # not below the bound
+
+
 @njit(cache=True, _nrt=False)
 def mark_candidates(cols, sums_new, reach):
     """The slots not yet stamped by this search (``meta[2]``) with some position q whose float32 sum could be
@@ -211,13 +221,9 @@ def mark_candidates(cols, sums_new, reach):
         if m == 0:
             break
         col = sums_new[q + 1]
-        top = np.float32(math.inf)
-        if not every:
-            x = reach * SKIP_SLACK * (q + 1.0)
-            if beyond_bound(as_float(least, q), x, q + 1.0, scale[1]):
-                continue
-            tau = filter_bound(x, q + 1.0, scale[1])
-            top = np.float32(tau * (1.0 + 2.0 ** -20))  # not below tau: a float32 sum <= tau is <= top
+        top = np.float32(math.inf) if every else _position_top(least, q, reach, scale[1])
+        if top < 0.0:
+            continue
         for s in range(m):
             if (every or col[s] <= top) and stamp[s] != mark:
                 stamp[s] = mark
@@ -258,11 +264,12 @@ def _refine(hist, hist_meta, ct, cols, sums_new, tq, ts, best, bn, bp):
         if m == 0:
             break
         x = best * SKIP_SLACK * (q + 1.0)
-        v = as_float(least, q)
-        if v > x * (1.0 + r) + a + b * 0.5 * (x + 1.0) or beyond_bound(v, x, q + 1.0, scale):
+        if as_float(least, q) > x * (1.0 + r) + a + b * 0.5 * (x + 1.0):
+            continue
+        top = _position_top(least, q, best, scale)
+        if top < 0.0:
             continue
         col = sums_new[q + 1]
-        top = np.float32(filter_bound(x, q + 1.0, scale) * (1.0 + 2.0 ** -20))  # a float32 sum <= the bound is <= top
         if q == tq and col[ts] <= top and count_within(col, m, top) == 1:
             continue  # the one pair within reach is the one that gave best
         for s in range(m):
