@@ -6,24 +6,6 @@ import socket
 
 import pytest
 
-# The files that run first, one to each worker: the first compiles the control loop (about 90 s in a cold kernel
-# cache, during which the other worker could only wait for it), the second runs no control loop (the report stage
-# on synthetic results: about 100 s). The other files follow, those with the most tests first (pytest-xdist's own
-# order without --no-loadscope-reorder).
-FIRST_FILES = ("test_learning.py", "test_report.py")
-
-
-def pytest_collection_modifyitems(config, items):
-    """The files in the order above (each file's tests in their own order)."""
-    counts: dict = {}
-    for item in items:
-        counts[item.path.name] = counts.get(item.path.name, 0) + 1
-
-    def rank(name):
-        return (FIRST_FILES.index(name), 0, "") if name in FIRST_FILES else (len(FIRST_FILES), -counts[name], name)
-
-    items.sort(key=lambda item: rank(item.path.name))  # stable: a file's tests keep their order
-
 
 @pytest.fixture(scope="session")
 def cfg_global():
