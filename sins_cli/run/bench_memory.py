@@ -4,7 +4,9 @@ problem; D91, D94, D97, D99, D100).
 ``memory_curve`` runs SINS at each library size (``sins.max_cases``) with each memory: first a fill
 sequence of worlds, from an empty library, long enough to fill it (the library then stays full:
 ``sins.replacement=none``), then, with the library it learned, ``worlds`` more worlds whose kernel time is
-measured (``time_ms``, D21; the fastest of ``repeats`` runs from the same library). The exact memories
+measured (``time_ms``, D21; the fastest of ``repeats`` runs from the same library). Every size and memory is
+filled first, and the repeats run in rounds that time each once, in turn (``timed_rounds``, D101), so that the
+two terms of a ratio are timed seconds apart, not a fill or more apart. The exact memories
 (flat, indexed, columnar) retrieve the same cases (D91, D97), so their rows must be identical but for the
 time: ``same_rows`` says whether they were. ``retrieval_us`` times one retrieval alone on the filled library, each after a new
 association near one the library holds (a random case's random association with Gaussian noise of
@@ -119,24 +121,34 @@ def retrieval_us(library, memory: str, calls: int, repeats: int = 3, error: int 
     return best
 
 
-def _point(size: int, memory: str, fill: int, worlds: int, repeats: int, calls: int, extra: list[str]) -> dict:
+def _fill(size: int, memory: str, fill: int, extra: list[str]):
+    """The settings of one (size, memory) and the library its fill sequence learned (as arrays)."""
     from sins_cli.config import compose_config, settings_of
-    from sins_cli.model.library import library_arrays, library_of_arrays
+    from sins_cli.model.library import library_arrays
     from sins_cli.model.simulate import run_columns
 
     settings = settings_of(compose_config(["experiment=single", "system=sins", "world.shortest_path=false",
                                            f"sins.max_cases={size}", f"sins.memory={memory}", *extra]))
     _, library, _ = run_columns(settings, "bench-memory", "fill", [{"clutter": 0.15, "worlds": fill}], 0, "sins")
-    saved = library_arrays(library)
-    best = None
-    for _ in range(repeats):
-        lib = library_of_arrays(saved, copy=True)
-        cols, lib, _ = run_columns(settings, "bench-memory", "timed", [{"clutter": 0.15, "worlds": worlds}], 0, "sins",
-                                   library=lib)
-        ms = float(cols["time_ms"].mean())
-        if best is None or ms < best[0]:
-            best = (ms, cols, lib)
+    return settings, library_arrays(library)
+
+
+def _timed(settings, saved: dict, worlds: int):
+    """One repeat of the timed worlds from the filled library: (ms per world, the run's columns, its library)."""
+    from sins_cli.model.library import library_of_arrays
+    from sins_cli.model.simulate import run_columns
+
+    lib = library_of_arrays(saved, copy=True)
+    cols, lib, _ = run_columns(settings, "bench-memory", "timed", [{"clutter": 0.15, "worlds": worlds}], 0, "sins",
+                               library=lib)
+    return float(cols["time_ms"].mean()), cols, lib
+
+
+def _row(memory: str, settings, saved: dict, best, calls: int) -> dict:
+    from sins_cli.model.library import library_of_arrays
+
     ms, cols, lib = best
+    library = library_of_arrays(saved)
     record = np.zeros((calls, 2))
     error = int(settings["sins"].get("memory_leaves", 32))
     row = {"ms_per_world": ms, "cases": int(library.n_cases), "steps_per_world": float(cols["steps"].mean()),
@@ -162,6 +174,18 @@ def _point(size: int, memory: str, fill: int, worlds: int, repeats: int, calls: 
     return row
 
 
+def timed_rounds(points: list, filled: dict, worlds: int, repeats: int) -> dict:
+    """Each point's fastest of ``repeats`` rounds, a round timing every point once, in turn (D101): the terms of a
+    ratio are timed seconds apart in every round, not a fill or more apart, on a host whose speed drifts."""
+    best: dict = {}
+    for _ in range(repeats):
+        for key in points:
+            got = _timed(*filled[key], worlds)
+            if key not in best or got[0] < best[key][0]:
+                best[key] = got
+    return best
+
+
 def _same(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(np.array_equal(np.asarray(a[k]), np.asarray(b[k]), equal_nan=True)
                                         for k in a)
@@ -179,9 +203,12 @@ def memory_curve(quick: bool = False, extra: list[str] | None = None, sizes=SIZE
     settings used (15% clutter)."""
     fill, worlds, repeats, calls = (600, 100, 1, 500) if quick else (600, 500, 3, 5000)
     out: dict = {"fill_worlds": fill, "timed_worlds": worlds}
+    points = [(size, m) for size in sizes for m in memories]
+    filled = {key: _fill(*key, fill, list(extra or [])) for key in points}
+    best = timed_rounds(points, filled, worlds, repeats)
     base = None
     for size in sizes:
-        point = {m: _point(size, m, fill, worlds, repeats, calls, list(extra or [])) for m in memories}
+        point = {m: _row(m, *filled[(size, m)], best[(size, m)], calls) for m in memories}
         columns = {m: row.pop("_columns") for m, row in point.items()}
         exact = [m for m in EXACT if m in point]
         if exact:
