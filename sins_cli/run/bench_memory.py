@@ -6,7 +6,7 @@ sequence of worlds, from an empty library, long enough to fill it (the library t
 ``sins.replacement=none``), then, with the library it learned, ``worlds`` more worlds whose kernel time is
 measured (``time_ms``, D21; the fastest of ``repeats`` runs from the same library). Every size and memory is
 filled first, and the repeats run in rounds that time each once, in turn (``timed_rounds``, D101), so that the
-two terms of a ratio are timed seconds apart, not a fill or more apart. The exact memories
+two terms of a ratio are timed in the same round, about a second apart, not a fill or more apart. The exact memories
 (flat, indexed, columnar) retrieve the same cases (D91, D97), so their rows must be identical but for the
 time: ``same_rows`` says whether they were. ``retrieval_us`` times one retrieval alone on the filled library, each after a new
 association near one the library holds (a random case's random association with Gaussian noise of
@@ -176,7 +176,7 @@ def _row(memory: str, settings, saved: dict, best, calls: int) -> dict:
 
 def timed_rounds(points: list, filled: dict, worlds: int, repeats: int) -> dict:
     """Each point's fastest of ``repeats`` rounds, a round timing every point once, in turn (D101): the terms of a
-    ratio are timed seconds apart in every round, not a fill or more apart, on a host whose speed drifts."""
+    ratio are timed about a second apart in every round, not a fill or more apart, on a host whose speed drifts."""
     best: dict = {}
     for _ in range(repeats):
         for key in points:
