@@ -129,3 +129,13 @@ def test_trace_has_the_case_in_use_and_its_position():
     # a system without cases has none in use
     static, _ = _trace("static50", 8)
     assert np.all(static[:, 6:] == -1)
+
+
+@pytest.mark.parametrize("command, out", [("show", "world.png"), ("replay", "run.html")])
+def test_a_system_run_from_python_is_one_line_naming_it(tmp_path, command, out):
+    """A policy (or an installed controller) runs from Python and records no trace: one line, nothing drawn."""
+    path = tmp_path / out
+    line = assert_one_line_error(invoke("world", command, "--seed", "5", "--system", "policy", "--out", path),
+                                 "--system: policy (kind policy) runs from Python")
+    assert "static50" in line  # the systems it could draw instead
+    assert not path.exists()

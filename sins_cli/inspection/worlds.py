@@ -88,8 +88,17 @@ def check_experiment(experiment: str) -> None:
 
 
 def check_system(cfg, system: str) -> None:
+    """A system to run alone on one world and draw: one of the config's, whose loop is the kernel's (a system
+    run from Python, a policy or an installed controller, records no trace to draw)."""
+    from sins_cli.model.kinds import kind_of
+
     if system not in cfg.systems:
         raise ConfigError(f"--system: unknown system {system!r} (known: {', '.join(cfg.systems)})")
+    kind = kind_of(str(cfg.systems[system].kind))
+    if kind.code is None:
+        drawable = [n for n, spec in cfg.systems.items() if kind_of(str(spec.kind)).code is not None]
+        raise ConfigError(f"--system: {system} (kind {kind.name}) runs from Python and records no trace to draw; "
+                          f"give a system of the control loop ({', '.join(drawable)})")
 
 
 def describe(ws: int | None, world: World) -> str:
@@ -215,8 +224,12 @@ def replay_run(task, index: int, results_dir) -> RunReplay:
     from sins_cli.run.store import read_metrics
     from sins_cli.run.tasks import run_task
 
+    from sins_cli.model.kinds import kind_of
+
     if index >= task.n_worlds:
         raise ConfigError(f"--index: {index} is beyond the {task.n_worlds} worlds of sequence {task.sequence!r}")
+    if kind_of(task.settings["system"]["kind"]).code is None:  # said before its sequence is run again
+        raise ConfigError(f"--system: {task.point} runs from Python and records no trace to replay")
     result = run_task(dataclasses.replace(task, segments=_truncated(task.segments, index + 1), trace_worlds=[index]))
     if index not in result.traces:
         raise ConfigError(f"--system: {task.point} runs from Python and records no trace to replay")
