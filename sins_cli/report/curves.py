@@ -20,9 +20,9 @@ from sins_cli.analysis.estimators import (DEFAULT_SETTINGS, ESTIMATORS, LABELS, 
 from sins_cli.analysis.worlds import sequence_of, sins_grid, sins_points, switch_index
 from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import PAPER_SYSTEMS, set1_systems, sorted_points
+from sins_cli.report.styles import BUILT_IN, styles_for
 
-COLORS = {"static15": "tab:blue", "static50": "tab:orange", "staticH": "tab:green", "random": "tab:gray",
-          "sins": "tab:red"}
+COLORS = {name: BUILT_IN[name].color for name in PAPER_SYSTEMS}  # the paper's five systems' colours (styles.py)
 
 
 def band(values: pd.DataFrame):
@@ -128,7 +128,8 @@ def fig6(df: pd.DataFrame, sequence: str, figures: FigureDir, stem: str, *,
         cum = cumulative(df[df["sequence"] == sequence], est, settings=settings)
         for name in PAPER_SYSTEMS:
             if name in systems:
-                plot_band(ax, curves(cum, sequence, [systems[name]]), name, COLORS[name])
+                st = BUILT_IN[name]
+                plot_band(ax, curves(cum, sequence, [systems[name]]), name, st.color, ls=st.ls)
         _style(ax, est)
     axes.flat[0].legend(fontsize=7)
     clutter = float(df[df["sequence"] == sequence]["clutter"].iloc[0])
@@ -164,10 +165,11 @@ def _baselines(ax, df: pd.DataFrame, sequence: str, est: str, cum: pd.DataFrame 
         if name not in present:
             continue
         if cum is not None:
-            plot_band(ax, curves(cum, sequence, [name]), name, COLORS[name], ls="--", lw=1.0, shade=False)
+            plot_band(ax, curves(cum, sequence, [name]), name, BUILT_IN[name].color, ls=BUILT_IN[name].ls, lw=1.0,
+                      shade=False)
         else:
             m, _ = mean_ci(reps(sequence, [name])[est])
-            ax.axhline(m, color=COLORS[name], ls="--", lw=1.0, label=name)
+            ax.axhline(m, color=BUILT_IN[name].color, ls=BUILT_IN[name].ls, lw=1.0, label=name)
 
 
 def _final_by(reps: _Reps, sequence: str, points, est: str):
@@ -329,12 +331,12 @@ def fig_cumulative(df: pd.DataFrame, experiment: str, sequence: str, figures: Fi
                    settings: EstimatorSettings = DEFAULT_SETTINGS) -> Figure:
     """Cumulative curves of the six estimators of every point of an experiment without a paper figure."""
     pts = sorted_points(df[df["sequence"] == sequence])
-    sins_col = sins_colors([p for p in pts if p not in COLORS])
+    styles = styles_for(pts, colours=sins_colors([p for p in pts if p not in COLORS]))
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
     for ax, est in zip(axes.flat, ESTIMATORS):
         cum = cumulative(df[df["sequence"] == sequence], est, settings=settings)
         for p in pts:
-            plot_band(ax, curves(cum, sequence, [p]), p, COLORS.get(p, sins_col.get(p)))
+            plot_band(ax, curves(cum, sequence, [p]), p, styles[p].color, ls=styles[p].ls)
         _style(ax, est)
     axes.flat[0].legend(fontsize=7)
     fig.suptitle(f"{experiment}, {sequence}: cumulative estimators", fontsize=10)

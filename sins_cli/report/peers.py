@@ -21,17 +21,16 @@ from sins_cli.analysis.peers import (ORDER, PEERS, TWIN_RATE_MAX, choose_method,
                                      controls, estimators_in, ordered, replication_table, system_of, verdict_counts,
                                      with_reference)
 from sins_cli.analysis.verdicts import BETTER, WORSE
-from sins_cli.report.curves import COLORS, Figure, _style, curves, plot_band
+from sins_cli.report.curves import Figure, _style, curves, plot_band
 from sins_cli.report.document import Document, prose
 from sins_cli.report.peers_plus import plus_section, plus_tables
 from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import open_report, safe_name, write_csv
+from sins_cli.report.styles import styles_for
 from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task_tables
 
 TITLES = {"peers_set1": "set-1 worlds", "peers_unseen_c30": "unseen: 30% clutter",
           "peers_unseen_large": "unseen: large world", "peers_unseen_small": "unseen: small obstacles"}
-PEER_COLORS = {**COLORS, "lm": "tab:purple", "lm_staticH": "tab:olive", "bandit": "tab:brown",
-               "bandit_nocontext": "tab:pink"}
 SHORT_ALL = {**SHORT, BARN: "BARN score"}
 DECIMALS = {**formatting.DECIMALS, BARN: 3}
 
@@ -217,12 +216,13 @@ def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: FigureDir, stem: st
     """Learning curves: the cumulative average of each estimator over the world sequence, every system."""
     sequence = str(rows["sequence"].iloc[0])
     fig, axes = plt.subplots(2, 3, figsize=(13, 7.5), layout="constrained")
+    styles = styles_for(systems)  # every system its own colour and dashes, an installed plugin's included
     for ax, est in zip(axes.flat, ESTIMATORS):
         cum = cumulative(rows, est, settings=settings)
         cum["system"] = cum["point"].map(system_of)
         for s in systems:
             pts = sorted(cum.loc[cum["system"] == s, "point"].unique())
-            plot_band(ax, curves(cum, sequence, pts), s, PEER_COLORS.get(s), ls="-" if s in ("sins", *PEERS) else "--",
+            plot_band(ax, curves(cum, sequence, pts), s, styles[s].color, ls=styles[s].ls,
                       lw=2.0 if s == "sins" else 1.2)
         _style(ax, est)
     axes.flat[0].legend(fontsize=7)
@@ -230,7 +230,8 @@ def fig_peers(rows: pd.DataFrame, ws: str, systems, figures: FigureDir, stem: st
     figures.save(fig, stem)
     plt.close(fig)
     return Figure(stem, f"{ws}: cumulative average of each estimator over the world sequence (mean and 95% CI "
-                        "band over replications); SINS thick, its peers solid, the fixed and random systems dashed.")
+                        "band over replications); SINS thick, the learners solid, the fixed and random systems dashed, "
+                        "every system its own colour and dashes.")
 
 
 def time_section(doc: Document, sets, systems) -> None:
