@@ -1,4 +1,4 @@
-"""The configuration's schema (sins_cli/config/schema.py): the README's reference, conf/ and
+"""The configuration's schema (sins_cli/config/schema.py): the reference in docs/configuration.md, conf/ and
 OmegaConf agree with it; the address parser; the checks named by a field's metadata."""
 
 import dataclasses
@@ -13,7 +13,7 @@ from sins_cli.config.checks import check_section, float_keys
 from sins_cli.config.compose import _compose_raw
 from sins_cli.config.schema import SinsConfig, SinsSettings, SystemSpec
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+REFERENCE = Path(__file__).resolve().parents[1] / "docs" / "configuration.md"
 
 
 def _leaves(data, prefix=""):
@@ -24,13 +24,14 @@ def _leaves(data, prefix=""):
             yield f"{prefix}{k}"
 
 
-def test_readme_reference_is_the_schemas():
-    """A key added to the schema (or a doc changed) without regenerating the README fails here."""
-    assert reference.readme_block(README.read_text()) == reference.markdown()
+def test_the_documented_reference_is_the_schemas():
+    """A key added to the schema (or a doc changed) without regenerating docs/configuration.md fails here."""
+    assert reference.DOCUMENT == REFERENCE
+    assert reference.readme_block(REFERENCE.read_text()) == reference.markdown()
 
 
-def test_every_key_of_conf_has_its_line_in_the_readme():
-    block = reference.readme_block(README.read_text())
+def test_every_key_of_conf_has_its_line_in_the_reference():
+    block = reference.readme_block(REFERENCE.read_text())
     for experiment in group_options("experiment"):
         data = OmegaConf.to_container(_compose_raw([f"experiment={experiment}"]), resolve=False)
         for key in _leaves(data):

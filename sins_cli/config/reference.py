@@ -1,8 +1,8 @@
-"""The README's configuration reference, generated from the fields of ``schema.py``.
+"""The configuration reference (docs/configuration.md), generated from the fields of ``schema.py``.
 
 ``python -m sins_cli.config.reference`` prints the table; ``--write`` puts it into
-README.md between the ``config-reference`` markers. tests/test_config.py fails when the
-README's table differs from the schema's, so a key added to the schema needs its line.
+docs/configuration.md between the ``config-reference`` markers. tests/test_config.py fails when the
+document's table differs from the schema's, so a key added to the schema needs its line.
 """
 
 from __future__ import annotations
@@ -89,12 +89,15 @@ def markdown(defaults: dict | None = None) -> str:
 
 
 def readme_block(readme: str) -> str:
-    """The generated part of a README's text (between the markers)."""
+    """The generated part of a document's text (between the markers)."""
     start, end = readme.index(START) + len(START), readme.index(END)
     return readme[start:end].strip("\n") + "\n"
 
 
-def write(readme_path: Path) -> None:
+DOCUMENT = Path(__file__).resolve().parents[2] / "docs" / "configuration.md"
+
+
+def write(readme_path: Path = DOCUMENT) -> None:
     text = readme_path.read_text()
     start, end = text.index(START) + len(START), text.index(END)
     readme_path.write_text(text[:start] + "\n" + markdown() + text[end:])
@@ -102,6 +105,6 @@ def write(readme_path: Path) -> None:
 
 if __name__ == "__main__":
     if "--write" in sys.argv[1:]:
-        write(Path(__file__).resolve().parents[2] / "README.md")
+        write(DOCUMENT)
     else:
         print(markdown(), end="")
