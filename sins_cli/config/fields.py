@@ -6,7 +6,7 @@ from dataclasses import field
 
 from omegaconf import MISSING
 
-# documented ranges (README "What is validated, and how to resume")
+# documented ranges (docs/validation.md, "What is validated, and how to resume")
 CLUTTER_MAX = 0.9          # world.clutter and every sequence's clutter lie in [0, 0.9]
 MAX_WORLDS = 1_000_000     # worlds per segment
 MAX_REPLICATIONS = 10_000
