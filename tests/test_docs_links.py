@@ -109,3 +109,52 @@ def test_no_decision_is_written_outside_its_heading():
     text, heads, _ = _decisions()
     body = text[text.index("\n## D"):]
     assert not re.findall(r"^- \*\*D\d+ ", body, re.M), "a decision written as a bullet, not under a heading"
+
+
+# --- the README: read in five minutes ---------------------------------------------------------------
+
+README = ROOT / "README.md"
+
+
+def test_the_readme_is_short_and_opens_on_a_first_run_and_the_whole_paper():
+    lines = README.read_text(encoding="utf-8").splitlines()
+    assert len(lines) <= 250, f"README.md has {len(lines)} lines, more than 250: move the detail to docs/"
+    first = "\n".join(lines[:40])
+    assert "sins run experiment=single" in first, "no small first run in the README's first 40 lines"
+    assert "pip install -q -e . && .venv/bin/sins run\n" in first + "\n", "no whole-paper command in the first 40 lines"
+
+
+def test_the_readme_has_the_test_command_ci_runs():
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8").splitlines()
+    command = ci[ci.index("# The README's test command, verbatim:") + 1].strip()
+    assert f"    {command}\n" in README.read_text(encoding="utf-8")
+
+
+def test_the_readme_names_every_sub_package_of_sins_cli():
+    text = README.read_text(encoding="utf-8")
+    table = text[text.index("| layer | what it holds |"):]
+    table = table[:table.index("\n\n")]
+    packages = sorted(p.name for p in (ROOT / "sins_cli").iterdir() if p.is_dir() and p.name != "__pycache__")
+    assert "kernels" in packages and "cli" in packages
+    missing = [p for p in packages if f"| `sins_cli/{p}/` |" not in table]
+    assert not missing, f"README's layer table lacks {missing}"
+
+
+def test_the_readme_gives_every_field_of_the_navigator_contract_with_its_default():
+    import dataclasses
+
+    from sins_cli.model.plugins import Controller
+
+    text = README.read_text(encoding="utf-8")
+    section = text[text.index("## Your own navigator"):]
+    section = section[:section.index("\n## ", 1)]
+    for f in dataclasses.fields(Controller):
+        if f.default is not dataclasses.MISSING:
+            default = f"`{f.default!r}`".replace("'", '"')
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f"`{f.default_factory()!r}`"
+        else:
+            default = "(required)"
+        assert f"| `{f.name}` | {default} |" in section, f"README's contract: field {f.name}, default {default}"
+    assert "step(inputs, params, outcome, state) -> float64[4]" in section
+    assert "initial_state(settings)" in section
