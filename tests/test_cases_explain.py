@@ -124,3 +124,49 @@ def test_bad_libraries_are_one_line_and_write_nothing(tmp_path):
         assert_one_line_error(invoke("cases", "explain", path, "--out", out), words)
     assert_one_line_error(invoke("cases", "explain", empty, "--out", tmp_path / "types.txt"), "--out")
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["empty.parquet", "notes.parquet"]
+
+
+def test_a_large_library_draws_its_most_used_cases_in_bounded_time_and_size(tmp_path):
+    """1,000 cases: the words cover them all, the figure only the most used (a row per case was 46,641 px
+    tall and took 85 s), and the line says how many it left out."""
+    import time
+
+    from PIL import Image
+
+    from sins_cli.inspection.explain import TOP_DRAWN
+
+    rng = np.random.default_rng(4)
+    cases = [rng.random((int(rng.integers(1, 16)), 8)) for _ in range(1000)]
+    lib = library_of(*cases, max_size=15)
+    lib.used[:, 0] = rng.permutation(1000)  # uses 0..999, each once: the most used are known
+    path = tmp_path / "big.parquet"
+    save_library(lib, path)
+    out = tmp_path / "big.png"
+    t0 = time.perf_counter()
+    result = invoke("cases", "explain", path, "--out", out, "--format", "csv")
+    took = time.perf_counter() - t0
+    assert result.exit_code == 0, result.output
+    assert len(result.stdout.strip().splitlines()) == 1 + 1000  # every case in the rows
+    assert result.stderr.strip() == (f"wrote {out} (the {TOP_DRAWN} most used of 1,000 cases; "
+                                     f"{1000 - TOP_DRAWN} left out, see --top)")
+    small_out = tmp_path / "small.png"
+    small = tmp_path / "small.parquet"
+    save_library(library_of(*cases[:TOP_DRAWN], max_size=15), small)
+    assert invoke("cases", "explain", small, "--out", small_out).exit_code == 0
+    with Image.open(out) as big_image, Image.open(small_out) as small_image:
+        width, height = big_image.size
+        assert height <= small_image.size[1] * 1.1 and width * height < 6e6  # as tall as TOP_DRAWN cases
+    assert took < 60  # 85 s before, on an idle machine
+
+
+def test_the_most_used_cases_are_drawn_and_top_is_checked(tmp_path):
+    from sins_cli.inspection.explain import most_used
+
+    cases = explain_library(library_of(DENSE, OPEN, DENSE.copy(), OPEN.copy()))  # uses 1, 2, 3, 4
+    assert [c.case for c in most_used(cases, 2)] == [2, 3]
+    assert [c.case for c in most_used(cases, 10)] == [0, 1, 2, 3]
+    path = tmp_path / "cases.parquet"
+    save_library(library_of(DENSE, OPEN), path)
+    assert_one_line_error(invoke("cases", "explain", path, "--out", tmp_path / "x.png", "--top", "0"), "--top")
+    result = invoke("cases", "explain", path, "--out", tmp_path / "x.png", "--top", "1")
+    assert result.exit_code == 0 and "(the 1 most used of 2 cases; 1 left out, see --top)" in result.stdout

@@ -53,19 +53,39 @@ def as_text(lib: Library, cases: list[Explained]) -> str:
     return "\n".join(lines)
 
 
-def explain(path: Path, out: Path | None = None, fmt: str = "text") -> tuple[str, str | None]:
-    """A case library in words (``fmt`` text, csv or json) and, with ``out``, its figure: the text to
-    print and the "wrote" line (None without ``out``). Every input is checked before anything is written."""
+# the figure draws at most this many cases (one row each, about 60 px): the most used, so that a library of any
+# size draws in seconds into an image of bounded size (a row per case of a 1,000-case library was 46,641 px tall)
+TOP_DRAWN = 40
+
+
+def most_used(cases: list[Explained], top: int) -> list[Explained]:
+    """The ``top`` most used cases (ties: the lower case number), in case order."""
+    chosen = sorted(cases, key=lambda c: (-int(c.uses), int(c.case)))[:top]
+    return sorted(chosen, key=lambda c: int(c.case))
+
+
+def explain(path: Path, out: Path | None = None, fmt: str = "text",
+            top: int | None = None) -> tuple[str, str | None]:
+    """A case library in words (``fmt`` text, csv or json) and, with ``out``, its figure of the ``top`` most
+    used cases: the text to print and the "wrote" line (None without ``out``), which says how many cases the
+    figure left out. Every input is checked before anything is written."""
     from sins_cli.config import ConfigError
 
     if fmt not in FORMATS:
         raise ConfigError(f"--format: {fmt!r} must be one of {', '.join(FORMATS)}")
+    top = TOP_DRAWN if top is None else top
+    if top < 1:
+        raise ConfigError(f"--top: {top} must be at least 1")
     check_image_path(out, "--out")
     lib = load_library(path)
     cases = explain_library(lib, f"case library {str(path)!r}")
     body = as_text(lib, cases) if fmt == "text" else as_csv(cases) if fmt == "csv" else \
         json.dumps(rows(cases), indent=1)
-    if out is not None:
-        draw_explained(cases, out, f"{Path(path).name}: {lib.n_cases} cases in "
-                                   f"{len(clusters_of(cases))} clusters (inputs | outputs)")
-    return body, (f"wrote {out}" if out is not None else None)
+    if out is None:
+        return body, None
+    drawn = most_used(cases, top)
+    left = len(cases) - len(drawn)
+    which = f"the {len(drawn)} most used of {lib.n_cases:,} cases" if left else f"{lib.n_cases} cases"
+    draw_explained(drawn, out, f"{Path(path).name}: {which} in {len(clusters_of(cases))} clusters "
+                               f"(inputs | outputs)")
+    return body, f"wrote {out}" + (f" ({which}; {left:,} left out, see --top)" if left else "")
