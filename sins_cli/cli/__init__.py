@@ -39,7 +39,7 @@ class Format(str, Enum):
 
 EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 
-app = typer.Typer(cls=OneLineGroup, add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+app = typer.Typer(cls=OneLineGroup, add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="SINS, the Self-Improving Navigation System (Ram & Santamaria, 1993): run the paper's "
                        "experiments, inspect worlds and case libraries, and regenerate the report. Settings are "
                        "Hydra overrides (key=value) after the command; `sins config show` prints them all.")
@@ -49,6 +49,25 @@ cases_app = typer.Typer(no_args_is_help=True, help="Inspect saved SINS case libr
 app.add_typer(config_app, name="config")
 app.add_typer(world_app, name="world")
 app.add_typer(cases_app, name="cases")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            typer.echo(f"sins {version('sins')}")
+        except PackageNotFoundError:  # run from a source tree that was never installed
+            from sins_cli import __version__
+
+            typer.echo(f"sins {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", is_eager=True, callback=_version,
+                                       help="Print the version of sins and exit.")) -> None:
+    """SINS, the Self-Improving Navigation System (Ram & Santamaria, 1993)."""
 
 
 def _console():
@@ -238,8 +257,9 @@ def world_import(path: Path = typer.Argument(..., help="A ROS map_server .yaml (
 @app.command(context_settings=EXTRA)
 @guard
 def systems(ctx: typer.Context):
-    """List the systems a run can use (`system=<name>`) and their kinds: the paper's, the peers, a policy,
-    and those installed packages register (entry points `sins.systems`)."""
+    """List every system a run accepts (`system=<name>`, `experiment.systems`) and its kind: the paper's, the
+    peers, a policy, those installed packages register (entry points `sins.systems`), and the controls a few
+    experiments define for themselves (the column `experiments` names them)."""
     from sins_cli.inspection.systems import systems_table
 
     table, errors = systems_table(overrides_of(ctx))
@@ -282,12 +302,14 @@ class ExplainFormat(str, Enum):
 @guard
 def cases_explain(path: Path = typer.Argument(..., help="A case library (Parquet)."),
                   out: Path = typer.Option(None, help="Also draw the cases by cluster (PNG or SVG)."),
+                  top: int = typer.Option(None, help="The figure draws the TOP most used cases (default 40; "
+                                                     "the words cover them all)."),
                   format: ExplainFormat = typer.Option(ExplainFormat.text, "--format", help="text, csv or json.")):
     """Each case in words: the environment it captures and the parameters it recommends, alike cases
     clustered (the words' thresholds are in docs/cases.md)."""
     from sins_cli.inspection.explain import explain
 
-    body, wrote = explain(path, out, format.value)
+    body, wrote = explain(path, out, format.value, top)
     typer.echo(body)
     if wrote:
         typer.echo(wrote, err=format is not ExplainFormat.text)
