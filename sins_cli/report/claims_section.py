@@ -30,8 +30,14 @@ from sins_cli.report.results import Results, write_csv
 from sins_cli.model.files import write_text
 from sins_cli.report.findings import findings_markdown
 from sins_cli.report.robustness import read_store, robustness_column
+from sins_cli.report.statements import short
+from sins_cli.report.verdict_summary import cell, grid_rows, vs_paper
 from sins_cli.run.phases import phase
 
+# the robustness summary's columns claims.csv carries ("not computed" where the grid has none)
+GRID_COLUMNS = ("pooled_verdict", "pooled_models", "heterogeneous", "label", "readings_changing")
+# each comparison decided against the paper's printed static and random values (when the claims stage has them)
+VS_PAPER_COLUMNS = ("vs_paper_estimate", "vs_paper_lo", "vs_paper_hi", "vs_paper_verdict")
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
                       "verdict", "method"] + [f"{m}_{end}" for m in METHODS for end in ("lo", "hi")]
 
@@ -40,7 +46,22 @@ def evaluate_decided(data: dict, interval: str = AUTO) -> tuple[list, D.Decision
     """The claims with the verdicts of the interval D56's rule picks (or ``interval`` names), and the decision."""
     first = C.evaluate(data)
     decision = D.decide(first, data, interval)
-    return C.decided(first, decision.method, data), decision
+    claims = C.decided(first, decision.method, data)
+    with_paper_numbers(claims, data)
+    return claims, decision
+
+
+def with_paper_numbers(claims: list, data: dict) -> None:
+    """Each claim's ``verdict_vs_paper`` (its test with the paper's printed static and random values in place of
+    our rows), from ``sins_cli.analysis.vs_paper`` when the project has it; else the report says "not computed"."""
+    from importlib import import_module, util
+
+    if util.find_spec("sins_cli.analysis.vs_paper") is None:
+        return
+    got = import_module("sins_cli.analysis.vs_paper").verdicts_vs_paper(claims, data)
+    for c in claims:
+        if c.id in (got or {}):
+            c.verdict_vs_paper = got[c.id]
 
 
 def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir | None = None,
@@ -62,8 +83,6 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir
     grid = read_store(res.results_dir)
     write_text(tables.parent / "findings.md", findings_markdown(claims, None if grid is None else grid["summary"],
                                                                      decision))
-    doc.table(["claim", "verdict", "robustness (across root seeds and readings, reports/robustness)"],
-              [[c.id, f"**{c.verdict}**", robust[c.id]] for c in claims])
     doc.ul(verdict_lines(claims))
     doc.p(prose("paper_claims", resamples=BOOTSTRAP_RESAMPLES, confidence=f"{CONFIDENCE:.0%}"))
     rows = [[c.id, c.text, c.experiment, c.quantity, c.test, c.ours or c.note, f"**{c.verdict}**"]
@@ -86,17 +105,23 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir
     with phase("report.controls"):
         found = controls_section(doc, res, tables, decision.method, claims)
     why_section(doc, claims, found, res)
-    write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "quantity": c.quantity,
-                             "test": c.test, "ours": c.ours, "verdict": c.verdict, "note": c.note,
-                             "robustness": robust[c.id]} for c in claims]),
+    rows = grid_rows(None if grid is None else grid["summary"])
+    write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "short": short(c.id),
+                             "quantity": c.quantity, "test": c.test, "ours": c.ours, "verdict": c.verdict,
+                             "note": c.note, "robustness": robust[c.id],
+                             **{k: cell(rows.get(c.id), k) for k in GRID_COLUMNS},
+                             "verdict_vs_paper": vs_paper(c)} for c in claims]),
               tables / "claims.csv")
     write_csv(pd.DataFrame([{"claim": c.id, "comparison": comp.label, "statistic": comp.statistic,
                              "estimate": comp.estimate, "ci_lo": comp.lo, "ci_hi": comp.hi,
                              "criterion": comp.criterion, "unit": comp.unit, "verdict": comp.verdict,
                              "method": comp.method if comp.intervals else "percentile (worlds)",
                              **{f"{m}_{end}": comp.interval(m)[i] if comp.intervals else float("nan")
-                                for m in METHODS for i, end in enumerate(("lo", "hi"))}}
-                            for c in claims for comp in c.comparisons], columns=COMPARISON_COLUMNS),
+                                for m in METHODS for i, end in enumerate(("lo", "hi"))},
+                             **{k: getattr(comp, k, None) for k in VS_PAPER_COLUMNS if hasattr(comp, k)}}
+                            for c in claims for comp in c.comparisons],
+                           columns=COMPARISON_COLUMNS + [k for k in VS_PAPER_COLUMNS
+                                                         if any(hasattr(x, k) for c in claims for x in c.comparisons)]),
               tables / "claim_comparisons.csv")
     return claims
 

@@ -66,6 +66,17 @@ class Document:
         """A paragraph, or several (a template's text)."""
         self.blocks.append(text.strip())
 
+    def reserve(self) -> int:
+        """A place for blocks written later (``fill``): a section placed before what it summarises."""
+        self.blocks.append("")
+        return len(self.blocks) - 1
+
+    def fill(self, at: int, write) -> None:
+        """``write(doc)`` into the place ``reserve`` returned: its blocks there, in order."""
+        part = Document(self.title)
+        write(part)
+        self.blocks[at:at + 1] = part.blocks
+
     def ul(self, items) -> None:
         self.blocks.append("\n".join(f"- {i}" for i in items))
 

@@ -38,6 +38,8 @@ from sins_cli.report.figures import FigureDir
 from sins_cli.report.results import (Results, load_results, open_report, paper_tables, role_of, safe_name,  # noqa: F401
                                      write_csv)
 from sins_cli.report.parallel import Pending
+from sins_cli.report.robustness import read_store
+from sins_cli.report.verdict_summary import verdict_summary_section
 from sins_cli.report.sample_runs import sample_figure_jobs
 from sins_cli.report.tables import (final_estimators, final_table_section, paper_table, paper_table_section,
                                     provenance_section, write_task_tables)
@@ -68,13 +70,12 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
         jobs, weights = figure_jobs(res, figures, settings=settings)
     with Pending([_timed_figure(job) for job in jobs], weights) as drawn:
         doc.p(prose("paper_intro"))
-        doc.h(2, "Provenance")
-        with phase("report.provenance"):
-            provenance_section(doc, res)
-            write_task_tables(res, tables)
+        top = doc.reserve()  # the verdicts first, written once the claims are known
         with phase("report.claims"):  # its forest plot drawn by a figure worker, once the claims are known
-            claims_section(doc, res, tables, figures, interval,
-                           later=lambda fn, *args: drawn.submit(_timed_call, fn, *args))
+            claims = claims_section(doc, res, tables, figures, interval,
+                                    later=lambda fn, *args: drawn.submit(_timed_call, fn, *args))
+        with phase("report.attribution"):
+            causes, attributed = attribution_part(doc, res, tables, figures)
         with phase("report.tables"):
             tables_section(doc, res, tables, settings=settings)
         with phase("report.final_estimators"):
@@ -83,6 +84,9 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
             done = [_collected(r) for r in drawn.results()]
             after = {"library_growth": lambda: cases_section.cases_section(doc, cases_section.libraries(res), tables)}
             figures_section(doc, done[:len(jobs)], figures, after=after)
+    grid = read_store(res.results_dir)
+    doc.fill(top, lambda d: verdict_summary_section(d, claims, None if grid is None else grid["summary"],
+                                                    res.by_role(), causes, attributed))
     doc.h(2, "Final estimators of every experiment")
     for e in [e for e in res.experiments if role_of(e) != "set1_twin"]:  # the twin is a control, not shown
         if e in finals:
@@ -96,7 +100,26 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
     doc.p(prose("paper_method", ratio_over=ratio))
     tolerances_section(doc)
     calibration_section(doc, res)
+    doc.h(2, "Provenance")  # at the end: the verdicts first (the summary above)
+    with phase("report.provenance"):
+        provenance_section(doc, res)
+        write_task_tables(res, tables)
     return doc.write(out)
+
+
+def attribution_part(doc: Document, res: Results, tables: Path, figures: FigureDir) -> tuple[dict | None, bool]:
+    """The section "Why our numbers differ from the paper's" (``sins_cli.report.attribution``) when the project
+    has it: (claim -> the cause it names, or None; whether the section was written)."""
+    from importlib import import_module, util
+
+    if util.find_spec("sins_cli.report.attribution") is None:  # not built yet: the report without it
+        return None, False
+    attribution = import_module("sins_cli.report.attribution")
+    write = getattr(attribution, "attribution_section", None)
+    if write is None:
+        return None, False
+    causes = write(doc, res, tables, figures)
+    return (causes if isinstance(causes, dict) else None), True
 
 
 def tables_section(doc: Document, res: Results, tables: Path, *,

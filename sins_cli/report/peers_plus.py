@@ -48,9 +48,8 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
     doc.p("SINS+ is SINS with the paper's future work built: goal-directed selection among the cases that match "
           "(`sins.selection=goal`), the exact indexed case memory (`sins.memory=indexed`) and a larger library, "
           "its size chosen on calibration worlds by a protocol committed before any result of it existed "
-          "(`docs/sins-plus.md`). The same paired comparisons as SINS's, SINS+ in SINS's place; its controls "
-          f"(the hand-made shifts of SINS+'s own values and its twin on another random stream): {s['passed']} of "
-          f"{s['total']} give the known answer.")
+          "(`docs/sins-plus.md`). The same paired comparisons as SINS's, SINS+ in SINS's place. "
+          + controls_sentence(ctrl))
     counts = verdict_counts(comp)
     rows = []
     for rival in [r for r in RIVALS if r in set(counts["peer"])]:
@@ -89,6 +88,21 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
                 table.append([ws, f"`{rival}`", *cells])
     doc.table(["world set", "SINS+ minus", *[SHORT.get(e, "BARN score") for e in shown]], table,
               right=set(range(2, len(shown) + 2)))
+
+
+def controls_sentence(ctrl: pd.DataFrame) -> str:
+    """SINS+'s controls in words, every count from ``controls_sins_plus.csv``'s rows (``ctrl``): the hand-made
+    shifts apart from the twin, which should show no clear difference and is counted where it does."""
+    twin = ctrl["control"] == "twin"
+    passed = ctrl["passed"].astype(bool)
+    shifts, shifts_ok = int((~twin).sum()), int((~twin & passed).sum())
+    n_twin, twin_off = int(twin.sum()), int((twin & ~passed).sum())
+    text = f"Its direction controls (the hand-made shifts of SINS+'s own values): {shifts_ok} of {shifts} give the known answer"
+    if not n_twin:
+        return text + "."
+    return (text + f"; its twin (SINS+ again on another random stream, expected to show no clear difference) shows "
+            f"a difference in {twin_off} of {n_twin} comparisons ({shifts_ok + n_twin - twin_off} of {shifts + n_twin} "
+            "controls in all give the known answer).")
 
 
 def own_twin_reading(doc: Document, comp: pd.DataFrame, summary: dict, method: str) -> None:

@@ -26,6 +26,9 @@ from sins_cli.model.files import write_table
 from sins_cli.report.document import Document, prose
 from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import load_results, write_csv
+from sins_cli.report.statements import row_label, short
+
+NOT_COMPUTED = "not computed"  # a summary column the grid's analysis has not written (never a made-up value)
 
 STORE = "robustness"  # results_dir/robustness/
 FILES = ("verdicts", "comparisons", "summary")
@@ -143,7 +146,7 @@ def fig_grid(verdicts: pd.DataFrame, figures: FigureDir, stem: str = "verdict_gr
         for j, x in enumerate(row):
             ax.text(j, i, SHORT[x], ha="center", va="center", fontsize=8)
     ax.set_xticks(range(len(conds)), conds, rotation=70, ha="right", fontsize=8)
-    ax.set_yticks(range(len(claims)), claims, fontsize=8)
+    ax.set_yticks(range(len(claims)), [row_label(c) for c in claims], fontsize=8)  # each row: id and short statement
     ax.set_xticks(np.arange(-0.5, len(conds)), minor=True)
     ax.set_yticks(np.arange(-0.5, len(claims)), minor=True)
     ax.grid(which="minor", color="white", linewidth=1.5)
@@ -151,6 +154,14 @@ def fig_grid(verdicts: pd.DataFrame, figures: FigureDir, stem: str = "verdict_gr
     ax.set_title("Verdicts: H holds, ? inconclusive, N does not hold", fontsize=9)
     figures.save(fig, stem)
     return stem
+
+
+def summary_cell(row: dict, column: str, *, bold: bool = False, fallback: str | None = None) -> str:
+    """A summary column's value for the report; ``fallback`` (or "not computed") when the grid has none."""
+    v = row.get(column)
+    if v is None or (isinstance(v, float) and v != v) or v == "":
+        return NOT_COMPUTED if fallback is None else str(fallback)
+    return f"**{v}**" if bold else str(v)
 
 
 def _fmt(x: float) -> str:
@@ -172,10 +183,13 @@ def draw_report(results_dir, out: Path, meta: dict, formats=("png",)) -> Path:
     doc.figure(f"figures/{stem}.png", "The claims (rows) under every condition (columns): the baseline (the "
                "report's own results), each other root seed, each reading alone.", svg=figures.svg_link(stem))
     doc.h(2, "Per claim")
-    doc.table(["claim", "baseline", "holds on seeds", "holds in readings", "robustness", "readings that change it"],
-              [[r.claim, r.baseline, f"{r.seeds_holds} of {r.seeds}", f"{r.readings_holds} of {r.readings}",
-                f"**{r.robustness}**" + (f" ({r.seed_flips})" if r.seed_flips else ""), r.reading_flips or "none"]
-               for r in summary.itertuples()])
+    doc.table(["claim", "short statement", "report's seed", "pooled over the seeds", "label", "holds on seeds",
+               "holds in readings", "readings that change it"],
+              [[r["claim"], short(r["claim"]), r["baseline"], summary_cell(r, "pooled_verdict", bold=True),
+                summary_cell(r, "label"), f"{r['seeds_holds']} of {r['seeds']}",
+                f"{r['readings_holds']} of {r['readings']}",
+                summary_cell(r, "readings_changing", fallback=r.get("reading_flips") or "none")]
+               for r in summary.to_dict("records")])
     fl = A.flips(verdicts, comps)
     doc.h(2, "What moved")
     doc.p(prose("robustness_flips"))
