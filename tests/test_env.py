@@ -1,7 +1,8 @@
 """The Gymnasium environments run the control loop's own kernels: a static system's parameters
 as a constant action give that system's results bit for bit, episodes are deterministic, the
 vector environment's episodes are the single environment's, and a policy runs through a
-sequence as ``run_columns`` runs a system."""
+sequence as ``run_columns`` runs a system. Registration, seeds, reward and pictures:
+tests/test_env_gymnasium.py."""
 
 import copy
 
@@ -15,7 +16,8 @@ from sins_cli.model.library import new_library
 from sins_cli.model.seeding import label_key
 from sins_cli.model.simulate import build_kernel, param_ranges, run_columns, sequence_worlds, simulate_world, world_at
 from sins_cli.kernels.seeds import system_states
-from sins_cli.run.env import NavigationEnv, NavigationVectorEnv, WorldSource, env_rates, run_policy_columns
+from sins_cli.run.env import NavigationEnv, NavigationVectorEnv, env_rates, run_policy_columns
+from sins_cli.run.env_worlds import WorldSource
 
 SEGMENTS = [{"clutter": 0.15, "worlds": 3}, {"clutter": 0.5, "worlds": 3}]
 FIELDS = ("steps", "collisions", "distance", "solved")
@@ -93,11 +95,11 @@ def test_world_source_draws_the_worlds_of_world_at(static_h):
 def test_check_env_passes(static_h):
     from gymnasium.utils.env_checker import check_env
 
-    check_env(NavigationEnv(with_steps(static_h, 60)), skip_render_check=True)
+    check_env(NavigationEnv(with_steps(static_h, 60), render_mode="rgb_array"))
 
 
-def episode(env, seed, policy):
-    obs, info = env.reset(seed=seed)
+def episode(env, world, policy):
+    obs, info = env.reset(options={"world": world})
     rows = [(obs.tolist(), 0.0, False, False, info)]
     done = False
     while not done:
@@ -113,19 +115,20 @@ def input_policy(lo, hi):
     return lambda obs: lo + (hi - lo) * np.array([obs[0], obs[1], obs[2], 2.0 * obs[3]])
 
 
-def test_the_same_seed_gives_the_same_episode(static_h):
+def test_the_same_world_gives_the_same_episode(static_h):
     settings = with_steps(static_h, 120)
     lo, hi = param_ranges(settings)
-    env = NavigationEnv(settings, goal_bonus=5.0)
+    signal = {"good_interval": 1.0, "goal": 5.0}  # SINS's good-interval signal, and 5 for the goal
+    env = NavigationEnv(settings, reward=signal)
     first = episode(env, 7, input_policy(lo, hi))
     other = episode(env, 8, input_policy(lo, hi))
-    again = NavigationEnv(settings, goal_bonus=5.0)
+    again = NavigationEnv(settings, reward=signal)
     assert episode(again, 7, input_policy(lo, hi)) == first
     assert first[-1][2]  # the goal reached (with its bonus): a step after it takes no step, no reward
     assert again.step(again.lo)[1:3] == (0.0, True) and again.state[2][0, 0] == first[-1][4]["steps"]
     assert 6.0 in [r[1] for r in first]
     assert other != first
-    assert env.reset()[1]["world_index"] == 9  # a reset without a seed plays the next world
+    assert env.reset()[1]["world_index"] == 9  # a reset without options goes on with the sweep
     info = first[-1][4]
     assert info["clamps"] > 0 and info["world_index"] == 7
     assert all(r[1] in (0.0, 1.0, 5.0, 6.0) for r in first)
@@ -152,7 +155,7 @@ def test_the_vector_env_plays_the_single_envs_episodes(static_h):
     n = 3
     venv = NavigationVectorEnv(n, settings)
     assert venv.metadata["autoreset_mode"].value == "NextStep"
-    obs, infos = venv.reset(seed=10)
+    obs, infos = venv.reset(options={"world": 10})
     assert obs in venv.observation_space
     episodes = {i: [[(obs[i].tolist(), 0.0, False, False)]] for i in range(n)}
     worlds = {i: [int(infos["world_index"][i])] for i in range(n)}
@@ -176,7 +179,7 @@ def test_the_vector_env_plays_the_single_envs_episodes(static_h):
             compared += len(played) == len(rows)
     assert compared >= n  # whole episodes, ended and autoreset
     assert venv.reset()[1]["world_index"].tolist() == [w[-1] + n for w in worlds.values()]
-    assert NavigationVectorEnv(n, settings).reset()[1]["world_index"].tolist() == [0, 1, 2]
+    assert venv.reset(options={"world": [4, 0, 9]})[1]["world_index"].tolist() == [4, 0, 9]
 
 
 def test_a_static_policy_gives_the_rows_of_the_static_system(static_h):
@@ -213,7 +216,7 @@ def test_a_world_file_env_follows_the_override_sequence(static_h, tmp_path):
     save_world(other, tmp_path / "x.json")
     suite = NavigationEnv(static_h, worlds=str(tmp_path))  # a directory of world files, in name order
     for k, start in ((0, world.start), (1, other.start), (2, world.start)):
-        suite.reset(seed=k)
+        suite.reset(options={"world": k})
         assert np.array_equal(suite.scene[0]["start"], start)
 
 

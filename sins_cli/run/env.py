@@ -6,6 +6,10 @@ kernels as every system (``sins_cli.kernels.stepping``, the same per-step code a
 ``control.navigate``; a constant action equal to a static system's parameters gives that
 system's results, bit for bit).
 
+Importing this module registers ``sins/Navigation-v0`` with Gymnasium (``NavigationEnv``,
+and ``NavigationVectorEnv`` as its vector entry point for ``gymnasium.make_vec``); the
+keyword arguments of ``gymnasium.make`` are ``NavigationEnv``'s (docs/decisions.md, D108).
+
 - Observation: Box float64[8]: the four inputs of section 2.4.1 (Obstacle-Density,
   Absolute-Motion, Relative-Motion, Motion-Towards-Goal, each in [0, 1]) as ``perceive``
   computes them over the interval just ended, then the four parameters in use (each within
@@ -15,21 +19,29 @@ system's results, bit for bit).
 - Action: Box float64[4], the parameters (Obstacle-Gain, Goal-Gain, Noise-Gain,
   Noise-Persistence) within ``params.*``; values outside (infinities too) are clamped, each
   clamped value counted in ``info["clamped"]`` (this step) and ``info["clamps"]`` (the
-  episode); NaN is refused (ValueError).
-- Reward: SINS's good-outcome signal of the interval (``learning.is_good_outcome``: no
-  virtual collision and a net speed of at least ``sins.good_motion`` x max step), 1.0 or
-  0.0, plus ``goal_bonus`` (default 0) on the step that reaches the goal.
+  episode); NaN, or an array of another shape, is refused (ValueError).
+- Reward (``reward``, D109): by default the task, ``"task"``: +1 on the step that reaches the
+  goal, -0.001 per step taken and -0.01 per virtual collision. ``"good_interval"`` pays SINS's
+  good-outcome signal instead (``learning.is_good_outcome``: no virtual collision and a net
+  speed of at least ``sins.good_motion`` x max step; 1.0 or 0.0 per interval). A dict of
+  weights {"goal", "step", "collision", "good_interval"} (those not named are 0) mixes them:
+  reward = goal x reached - step x steps - collision x collisions + good_interval x good.
 - ``terminated``: the goal reached; ``truncated``: ``max_steps`` steps taken without it.
   ``info``: steps, collisions, distance, solved, world_index, clamped, clamps.
-- Episodes: episode k plays world index k: ``reset(seed=s)`` plays world s, a ``reset()``
-  without a seed the world after the last one (world 0 first). A world index names the
+- Episodes (D110): each plays one world index. ``reset(options={"world": k})`` plays world k
+  and starts a sweep: later resets without a world option play k + 1, k + 2, ...
+  Otherwise the world index is drawn from the environment's ``np_random`` (Gymnasium's
+  meaning of ``seed``: ``reset(seed=s)`` seeds it, so the same seed gives the same episodes,
+  and an environment never seeded draws from fresh entropy). A world index names the
   random world of (``seed``, ``stream``, ``sequence``, ``replication``) at ``clutter``, the
   world ``simulate.world_at`` gives (``stream="single"`` gives the worlds of
   ``sins run experiment=single``), or, given ``worlds`` (a world file, a suite or World
   objects; by default the settings' ``world.file`` or ``world.suite``, if any), world k modulo
-  their number, in name order. The robot's random stream in a world is the
-  pipeline's for that world index and ``system_label`` (``seeds.system_states``), so a
-  seed gives the same episode every time. Gymnasium's ``np_random`` plays no part.
+  their number, in name order. The robot's random stream in a world is the pipeline's for
+  that world index and ``system_label`` (``seeds.system_states``): one index, one episode.
+- ``render_mode`` (D111): ``"rgb_array"``, ``render()`` returns uint8[H, W, 3] of the world,
+  the goal, the path (the positions at the end of each interval) and the robot
+  (``env_render.draw_frame``); ``"human"`` shows the same frames in a matplotlib window.
 
 ``NavigationVectorEnv`` runs many such robots in one kernel call per step, with
 Gymnasium's next-step autoreset; ``run_policy_columns`` runs a policy through a sequence
@@ -38,107 +50,27 @@ as ``simulate.run_columns`` runs a system.
 
 from __future__ import annotations
 
+import numbers
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sins_cli.kernels import stepping as K
 from sins_cli.kernels.records import SCENE
-from sins_cli.kernels.seeds import system_states
-from sins_cli.kernels.worldgen import FULL, NO_START_GOAL, generate_worlds
-from sins_cli.model.packed import finite_ratio, pack_worlds
-from sins_cli.model.seeding import label_key
-from sins_cli.model.simulate import build_kernel, param_ranges
-from sins_cli.model.suites import load_suite, suite_worlds
-from sins_cli.model.world import World, covered_fraction, load_world, obstacle_bound
+from sins_cli.model.packed import finite_ratio
+from sins_cli.model.simulate import param_ranges
+from sins_cli.model.world import World
+from sins_cli.run.env_render import HumanWindow, draw_frame
+from sins_cli.run.env_reward import interval_rewards, reward_weights
+from sins_cli.run.env_worlds import WORLD_DRAWS, WorldSource, env_settings, step_kernel, sub_seeds, world_option
 
 VEC, NOISE, COUNTS, TOTALS, SUMS, HIST, HIST_META, RNG = range(len(K.STATE))
-
-
-def env_settings(settings: dict | None = None, overrides: list[str] | None = None) -> dict:
-    """The settings dict an environment runs (``settings``, else composed from ``overrides``)."""
-    if settings is not None:
-        return settings
-    from sins_cli.config import compose_config, settings_of
-
-    return settings_of(compose_config(list(overrides or [])))
-
-
-def step_kernel(settings: dict) -> np.ndarray:
-    """The ``SETTINGS`` record of the stepping kernel: ``build_kernel``'s, with the control
-    interval ``sins.control_interval`` whatever the system."""
-    kernel = build_kernel(settings)
-    kernel[0].control_interval = int(settings["sins"]["control_interval"])
-    return kernel
-
-
-class WorldSource:
-    """The worlds of an environment's episodes by world index (see the module's docstring);
-    ``take(indices)`` packs them with each one's random stream for ``system_label``."""
-
-    def __init__(self, settings: dict, stream: str = "env", sequence: str = "main", replication: int = 0,
-                 clutter: float | None = None, worlds=None, system_label: str | None = None):
-        self.settings = settings
-        self.keys = (label_key(stream), label_key(sequence), int(replication))
-        self.system_key = label_key(system_label or settings["system"]["name"])
-        self.clutter = float(settings["world"]["clutter"] if clutter is None else clutter)
-        if worlds is None:  # the settings' own world file or suite, if they name one
-            worlds = settings["world"].get("file") or settings["world"].get("suite")
-        if isinstance(worlds, (str, Path)):
-            spec = str(worlds)
-            worlds = [load_world(spec)] if Path(spec).is_file() and spec.lower().endswith(".json") else \
-                suite_worlds(load_suite(spec))
-        elif isinstance(worlds, World):
-            worlds = [worlds]
-        self.worlds = None if worlds is None else list(worlds)
-        if self.worlds == []:
-            raise ValueError("an environment needs at least one world")
-        w = settings["world"]
-        if self.worlds is None:
-            self.capacity = obstacle_bound(float(w["width"]), float(w["height"]), self.clutter,
-                                           w["clutter_definition"], float(w["radius_min"])) + 1
-        else:
-            self.packed = pack_worlds(self.worlds, np.arange(len(self.worlds)), np.zeros(len(self.worlds)))
-            self.capacity = max(1, int(self.packed.n_obstacles.max()))
-
-    def take(self, indices: np.ndarray):
-        """(offsets int64[m + 1], obs_x, obs_y, obs_r, SCENE[m], random stream states int64[m]) of
-        world indices ``indices``: world j's obstacles at offsets[j]:offsets[j + 1]."""
-        indices = np.ascontiguousarray(indices, dtype=np.int64)
-        m = indices.shape[0]
-        seeds = np.zeros(m, dtype=np.int64)
-        pcg = np.zeros((m, 4), dtype=np.uint64)
-        K.indexed_seeds(int(self.settings["seed"]), *self.keys, indices, seeds, pcg)
-        rng = np.empty(m, dtype=np.int64)
-        system_states(seeds, np.int64(self.system_key), rng)
-        if self.worlds is not None:
-            p = self.packed
-            k = indices % len(self.worlds)
-            counts = p.n_obstacles[k]
-            offsets = np.zeros(m + 1, dtype=np.int64)
-            np.cumsum(counts, out=offsets[1:])
-            at = np.concatenate([np.arange(p.offsets[j], p.offsets[j + 1]) for j in k]).astype(np.int64) \
-                if offsets[-1] else np.zeros(0, dtype=np.int64)
-            return offsets, p.obs_x[at], p.obs_y[at], p.obs_r[at], p.scenes[k], rng
-        w = self.settings["world"]
-        width, height = float(w["width"]), float(w["height"])
-        target = covered_fraction(self.clutter, w["clutter_definition"]) * width * height
-        starts, goals = np.zeros((m, 2)), np.zeros((m, 2))
-        areas, status = np.zeros(m), np.zeros(m, dtype=np.int64)
-        offsets, ox, oy, orr = generate_worlds(pcg, width, height, float(w["start_goal_distance"]), float(w["border"]),
-                                               target, float(w["start_goal_clearance"]), float(w["radius_min"]),
-                                               float(w["radius_max"]), int(w["max_attempts"]),
-                                               bool(w["allow_overlap"]), self.capacity, starts, goals, areas, status)
-        if np.any(status == NO_START_GOAL) or np.any(status == FULL):
-            raise ValueError(f"world.start_goal_distance {w['start_goal_distance']} does not fit the world")
-        scenes = np.zeros(m, dtype=SCENE)
-        scenes["width"], scenes["height"], scenes["start"], scenes["goal"] = width, height, starts, goals
-        return offsets, ox, oy, orr, scenes, rng
+ENV_ID = "sins/Navigation-v0"
 
 
 def clamp(action, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -151,10 +83,15 @@ def clamp(action, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 class _Spaces:
-    """What both environments share: settings, kernel record, bounds, spaces, world source."""
+    """What both environments share: settings, kernel record, bounds, spaces, world source,
+    reward weights and render mode."""
 
     def _setup(self, settings, overrides, stream, sequence, replication, clutter, worlds, system_label,
-               goal_bonus) -> None:
+               reward, render_mode) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode is one of {self.metadata['render_modes']} or None, not {render_mode!r}")
+        self.render_mode = render_mode
+        self.weights = reward_weights(reward)
         self.settings = env_settings(settings, overrides)
         self.kernel = step_kernel(self.settings)
         lo, hi = param_ranges(self.settings)
@@ -162,35 +99,42 @@ class _Spaces:
         self.bounds = np.array([lo, hi])
         self.initial = np.clip(self.kernel[0].initial_params, lo, hi)
         self.max_steps = int(self.kernel[0].max_steps)
-        self.goal_bonus = float(goal_bonus)
         self.source = WorldSource(self.settings, stream, sequence, replication, clutter, worlds, system_label)
         self.obs_space = spaces.Box(np.concatenate([np.zeros(4), lo]), np.concatenate([np.ones(4), hi]),
                                     dtype=np.float64)
         self.act_space = spaces.Box(lo.copy(), hi.copy(), dtype=np.float64)
+
+    def _frame(self, ox, oy, orr, scene, path) -> np.ndarray:
+        return draw_frame(float(scene["width"]), float(scene["height"]), ox, oy, orr, scene["goal"],
+                          float(self.settings["robot"]["goal_radius"]), np.array(path))
 
 
 class NavigationEnv(_Spaces, gym.Env):
     """One robot, one world per episode, one control interval per step (module docstring).
 
     ``settings``: a settings dict (``settings_of(compose_config([...]))``), else composed from
-    ``overrides``; ``stream``, ``sequence``, ``replication``, ``clutter`` (default
-    ``world.clutter``) name the random worlds; ``worlds`` replaces them by a world file, a
-    suite (a directory, glob or list) or World objects; ``system_label`` names the robot's
-    random stream (default the settings' system); ``goal_bonus`` is added to the reward of
-    the step that reaches the goal."""
+    ``overrides`` (the ``sins run`` overrides, e.g. ``["system=staticH"]``); ``stream``,
+    ``sequence``, ``replication``, ``clutter`` (default ``world.clutter``) name the random
+    worlds; ``worlds`` replaces them by a world file, a suite (a directory, glob or list) or
+    World objects; ``system_label`` names the robot's random stream (default the settings'
+    system); ``reward`` is a preset's name or a dict of weights; ``render_mode`` None,
+    "rgb_array" or "human"."""
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
 
     def __init__(self, settings: dict | None = None, *, overrides: list[str] | None = None, stream: str = "env",
                  sequence: str = "main", replication: int = 0, clutter: float | None = None, worlds=None,
-                 system_label: str | None = None, goal_bonus: float = 0.0):
-        self._setup(settings, overrides, stream, sequence, replication, clutter, worlds, system_label, goal_bonus)
+                 system_label: str | None = None, reward="task", render_mode: str | None = None):
+        self._setup(settings, overrides, stream, sequence, replication, clutter, worlds, system_label, reward,
+                    render_mode)
         self.observation_space = self.obs_space
         self.action_space = self.act_space
         self.state = K.new_state(1)
-        self.next_index = 0
+        self.sweep = None  # the next world of a sweep a world option started, else None: drawn
         self.world_index = -1
         self.clamps = 0
+        self.path = []
+        self.window = HumanWindow(self.metadata["render_fps"]) if render_mode == "human" else None
 
     def _observation(self) -> np.ndarray:
         return np.concatenate([self.state[HIST][0, 0, :4], self.params])
@@ -202,10 +146,19 @@ class NavigationEnv(_Spaces, gym.Env):
                 "clamps": self.clamps}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Start the episode of world ``seed`` (or the next world index); returns (observation, info)."""
+        """Start an episode: of world ``options["world"]``, else the sweep's next world, else a
+        world index drawn from ``np_random`` (seeded by ``seed``); returns (observation, info)."""
+        chosen = world_option(options)
         super().reset(seed=seed)
-        self.world_index = self.next_index if seed is None else int(seed)
-        self.next_index = self.world_index + 1
+        if chosen is not None:
+            self.world_index = int(chosen[0])
+        elif seed is None and self.sweep is not None:
+            self.world_index = self.sweep
+        else:
+            self.sweep = None
+            self.world_index = int(self.np_random.integers(WORLD_DRAWS))
+        if self.sweep is not None or chosen is not None:
+            self.sweep = self.world_index + 1
         offsets, ox, oy, orr, scenes, rng = self.source.take(np.array([self.world_index]))
         self.obstacles = (ox, oy, orr)
         self.scene = scenes
@@ -213,6 +166,9 @@ class NavigationEnv(_Spaces, gym.Env):
         self.params = self.initial.copy()
         self.clamps = 0
         K.reset_robot(self.obstacles, self.scene, self.kernel, self.params, self.bounds, self.state, 0)
+        self.path = [self.state[VEC][0, 0].copy()]
+        if self.window is not None:
+            self.render()
         return self._observation(), self._info()
 
     def step(self, action):
@@ -227,30 +183,57 @@ class NavigationEnv(_Spaces, gym.Env):
         moved = K.run_interval(self.obstacles, self.scene, self.kernel, self.params, self.bounds, self.state, 0)
         counts = self.state[COUNTS][0]
         solved = bool(counts[2])
-        # a step after the episode's end takes no step: reward 0, no second bonus
-        reward = float(self.state[SUMS][0, 6]) + (self.goal_bonus if solved and moved else 0.0)
+        # a step after the episode's end takes no step: reward 0, the goal paid once
+        reward = float(interval_rewards(self.weights, self.state[SUMS][:1], np.array([solved]))[0]) if moved else 0.0
         truncated = not solved and int(counts[0]) >= self.max_steps
+        if moved:
+            self.path.append(self.state[VEC][0, 0].copy())
+        if self.window is not None:
+            self.render()
         return self._observation(), reward, solved, truncated, self._info(clamped)
+
+    def render(self):
+        """The episode's picture (``render_mode="rgb_array"``: uint8[H, W, 3]); "human" shows it."""
+        if self.render_mode is None:
+            gym.logger.warn("render() needs a render_mode: NavigationEnv(render_mode='rgb_array') or 'human'")
+            return None
+        if self.world_index < 0:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        frame = self._frame(*self.obstacles, self.scene[0], self.path)
+        if self.window is None:
+            return frame
+        self.window.show(frame)
+        return None
+
+    def close(self):
+        if self.window is not None:
+            self.window.close()
 
 
 class NavigationVectorEnv(_Spaces, VectorEnv):
     """``num_envs`` robots stepped by one kernel call (``stepping.run_intervals``) per step;
-    the other arguments as ``NavigationEnv``'s.
+    the other arguments as ``NavigationEnv``'s (``render_mode`` None or "rgb_array": ``render()``
+    gives a tuple of num_envs frames).
 
-    Sub-environment i plays world indices s + i, s + i + num_envs, s + i + 2 num_envs, ...
-    after ``reset(seed=s)`` (a list of seeds gives each its first world; a ``reset()`` without
-    a seed goes on with each one's next world, 0 .. num_envs - 1 first), each episode the same
-    as ``NavigationEnv``'s ``reset(seed=index)``. Autoreset is
-    Gymnasium's default, next-step (``metadata["autoreset_mode"]``): the step after an
-    episode ends resets that sub-environment, ignores its action and returns its new first
-    observation with reward 0 and neither terminated nor truncated."""
+    Each sub-environment i chooses its worlds as a ``NavigationEnv`` does, with a generator of
+    its own: ``reset(seed=s)`` seeds sub-environment i with s + i (a list of num_envs seeds
+    gives each its own), so that it plays what ``NavigationEnv`` plays after ``reset(seed=s + i)``
+    and then ``reset()``s (Gymnasium's ``SyncVectorEnv`` of it, episode for episode).
+    ``reset(options={"world": k})`` starts a sweep: sub-environment i plays world indices
+    k + i, k + i + num_envs, k + i + 2 num_envs, ... (a list of num_envs indices gives each its
+    first), each episode that of ``NavigationEnv``'s ``reset(options={"world": index})``; a
+    ``reset()`` goes on with each one's next world. Autoreset is Gymnasium's default, next-step
+    (``metadata["autoreset_mode"]``): the step after an episode ends resets that sub-environment,
+    ignores its action and returns its new first observation with reward 0 and neither
+    terminated nor truncated."""
 
-    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int, settings: dict | None = None, *, overrides: list[str] | None = None,
                  stream: str = "env", sequence: str = "main", replication: int = 0, clutter: float | None = None,
-                 worlds=None, system_label: str | None = None, goal_bonus: float = 0.0):
-        self._setup(settings, overrides, stream, sequence, replication, clutter, worlds, system_label, goal_bonus)
+                 worlds=None, system_label: str | None = None, reward="task", render_mode: str | None = None):
+        self._setup(settings, overrides, stream, sequence, replication, clutter, worlds, system_label, reward,
+                    render_mode)
         n = self.num_envs = int(num_envs)
         self.single_observation_space = self.obs_space
         self.single_action_space = self.act_space
@@ -263,9 +246,19 @@ class NavigationVectorEnv(_Spaces, VectorEnv):
         self.spans[:, 0] = self.spans[:, 1] = np.arange(n) * cap
         self.scenes = np.zeros(n, dtype=SCENE)
         self.params = np.tile(self.initial, (n, 1))
-        self.world_index = np.arange(n, dtype=np.int64) - n
+        self.world_index = np.full(n, -1, dtype=np.int64)
+        self.sweeping = False
+        self.generators = [None] * n
         self.clamps = np.zeros(n, dtype=np.int64)
         self.autoreset = np.zeros(n, dtype=bool)
+        self.paths = [[] for _ in range(n)]
+
+    def _draw(self, where: np.ndarray) -> None:
+        """New world indices for the sub-environments ``where``, each from its own generator."""
+        for i in np.flatnonzero(where).tolist():
+            if self.generators[i] is None:
+                self.generators[i], _ = seeding.np_random()
+            self.world_index[i] = int(self.generators[i].integers(WORLD_DRAWS))
 
     def _load(self, chosen: np.ndarray) -> None:
         """Start the episodes of the sub-environments ``chosen`` on their ``world_index``."""
@@ -282,6 +275,9 @@ class NavigationVectorEnv(_Spaces, VectorEnv):
         self.clamps[where] = 0
         K.reset_robots(self.spans, self.obs[0], self.obs[1], self.obs[2], self.scenes, self.kernel, self.params,
                        self.bounds, self.state, chosen)
+        if self.render_mode is not None:
+            for i in where.tolist():
+                self.paths[i] = [self.state[VEC][i, 0].copy()]
 
     def _observations(self) -> np.ndarray:
         return np.concatenate([self.state[HIST][:, 0, :4], self.params], axis=1)
@@ -297,25 +293,43 @@ class NavigationVectorEnv(_Spaces, VectorEnv):
     def reset(self, *, seed=None, options: dict | None = None):
         """Start every sub-environment's episode (see the class docstring)."""
         n = self.num_envs
-        if isinstance(seed, (list, tuple, np.ndarray)):
-            first = np.asarray(seed, dtype=np.int64)
-            super().reset(seed=int(first[0]))
+        seeds = sub_seeds(seed, n)
+        chosen = world_option(options, n)
+        super().reset(seed=seeds[0] if isinstance(seed, numbers.Integral) else None)
+        for i, s in enumerate(seeds):
+            if s is not None:
+                self.generators[i], _ = seeding.np_random(s)
+        if chosen is not None:
+            self.world_index, self.sweeping = chosen, True
+        elif seed is None and self.sweeping:
+            self.world_index = self.world_index + n
         else:
-            first = self.world_index + n if seed is None else np.arange(n, dtype=np.int64) + int(seed)
-            super().reset(seed=seed)
-        self.world_index = first.copy()
+            self.sweeping = False
+            self._draw(np.ones(n, dtype=bool))
         self.autoreset[:] = False
         self._load(np.ones(n, dtype=bool))
         return self._observations(), self._infos(np.zeros(n, dtype=np.int64))
 
     def step(self, actions):
         """One control interval of every sub-environment not being autoreset, in one kernel call."""
+        n = self.num_envs
+        try:
+            actions = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions are numbers, an array of shape ({n}, 4), not {type(actions).__name__}") \
+                from None
+        if actions.shape != (n, 4):
+            raise ValueError(f"actions of shape {actions.shape}: expected shape ({n}, 4), one row of the four "
+                             f"parameters per sub-environment")
         params, clamped = clamp(actions, self.lo, self.hi)
         resetting = self.autoreset.copy()
         active = ~resetting
         clamped = np.where(active, clamped, 0)
         if resetting.any():
-            self.world_index[resetting] += self.num_envs
+            if self.sweeping:
+                self.world_index[resetting] += n
+            else:
+                self._draw(resetting)
             self._load(resetting)
         self.params[active] = params[active]
         self.clamps += clamped
@@ -324,9 +338,22 @@ class NavigationVectorEnv(_Spaces, VectorEnv):
         counts = self.state[COUNTS]
         solved = active & (counts[:, 2] != 0)
         truncated = active & ~solved & (counts[:, 0] >= self.max_steps)
-        rewards = np.where(active, self.state[SUMS][:, 6], 0.0) + np.where(solved, self.goal_bonus, 0.0)
+        rewards = np.where(active, interval_rewards(self.weights, self.state[SUMS], solved), 0.0)
         self.autoreset = solved | truncated
+        if self.render_mode is not None:
+            for i in np.flatnonzero(active).tolist():
+                self.paths[i].append(self.state[VEC][i, 0].copy())
         return self._observations(), rewards, solved, truncated, self._infos(clamped)
+
+    def render(self):
+        """A tuple of each sub-environment's picture (``render_mode="rgb_array"``), else None."""
+        if self.render_mode is None:
+            return None
+        if self.world_index[0] < 0:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        cap = self.source.capacity
+        return tuple(self._frame(*self.obs[:, i * cap: self.spans[i, 1]], self.scenes[i], self.paths[i])
+                     for i in range(self.num_envs))
 
 
 def run_policy_columns(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
@@ -402,3 +429,13 @@ def env_rates(quick: bool = False) -> dict:
         venv.step(actions)
     vector = intervals / (time.perf_counter() - t0)
     return {"env_steps_per_s": single, "vector_env_steps_per_s": vector}
+
+
+def register_envs() -> None:
+    """Register ``ENV_ID`` with Gymnasium (done on import; again is a no-op)."""
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="sins_cli.run.env:NavigationEnv",
+                     vector_entry_point="sins_cli.run.env:NavigationVectorEnv")
+
+
+register_envs()
