@@ -111,3 +111,50 @@ def test_the_twin_runs_on_set_1s_worlds_on_its_own_stream_and_changes_no_stored_
     twins = plan_tasks(twin_cfg, ["experiment=set1_twin"])
     assert {x.stream for x in twins} == {"set1"} and {x.point for x in twins} == {"sins_twin-mc10-ms10-ci4"}
     assert twins[0].settings["sins"] == t["c15__sins-mc10-ms10-ci4__r000"].settings["sins"]
+
+
+def test_the_skew_keeping_null_is_centred_and_keeps_the_shape():
+    from sins_cli.analysis.intervals import skew_nulls
+
+    rng = np.random.default_rng(8)
+    a, b = rng.lognormal(0, 1, 10) + 3, rng.normal(2, 0.1, 10)
+    x, y, null = skew_nulls(a, b, "difference", "k", nulls=50)
+    assert null == 0.0 and x.shape == (10, 50)
+    # every value of a null is one of the centred pairs: the population's mean difference is exactly 0
+    centred = a - (a - b).mean()
+    assert np.isin(x, centred).all() and np.isin(y, b).all()
+    x, _, null = skew_nulls(a, b, "ratio", "k", nulls=5)
+    assert null == 1.0 and np.isin(x, a / (a.mean() / b.mean())).all()
+
+
+def test_skew_keeping_rates_t_near_nominal_on_normal_pairs_and_liberal_on_skewed_ones():
+    """Known answers: resampled from 40 normal pairs, t is near 5%; from 10 lognormal (sigma 1.5) values,
+    whose mean is dominated by a few, every interval misses far more often than 5%."""
+    from sins_cli.analysis.intervals import skew_null_rates
+
+    rng = np.random.default_rng(1)
+    normal = skew_null_rates([(f"n{i}", "difference", rng.normal(10, 1, 40), rng.normal(10, 1, 40))
+                              for i in range(8)], nulls=400)
+    assert abs(normal["pooled"]["t"] - 0.05) < 0.02 and normal["comparisons"] == 8
+    skewed = skew_null_rates([(f"l{i}", "difference", rng.lognormal(0, 1.5, 10), np.zeros(10))
+                              for i in range(8)], nulls=400)
+    assert all(skewed["pooled"][m] > 0.10 for m in METHODS)
+    assert set(skewed["per"]) == {f"l{i}" for i in range(8)}
+
+
+def _rates(t, bca, pct, worst):
+    per = {"x": dict(zip(METHODS, worst)), "y": {m: 0.0 for m in METHODS}}
+    return {"per": per, "pooled": {"percentile": pct, "bca": bca, "t": t}}
+
+
+@pytest.mark.parametrize("rates, want", [
+    (_rates(0.06, 0.05, 0.05, (0.1, 0.1, 0.2)), "t"),      # t within the bound: t, whatever the others
+    (_rates(0.09, 0.07, 0.07, (0.1, 0.1, 0.2)), "bca"),    # t above, BCa within with a lower worst
+    (_rates(0.09, 0.07, 0.07, (0.1, 0.3, 0.2)), "percentile"),  # BCa's worst above t's: the percentile's
+    (_rates(0.09, 0.07, 0.07, (0.3, 0.3, 0.2)), "t"),      # neither's worst is as low as t's
+    (_rates(0.09, 0.08, 0.08, (0.1, 0.1, 0.2)), "t"),      # none within the bound
+])
+def test_the_rule_of_d119(rates, want):
+    from sins_cli.analysis.intervals import choose_skew
+
+    assert choose_skew(rates)[0] == want

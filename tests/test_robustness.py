@@ -168,5 +168,8 @@ def test_the_labels_of_a_claim():
         rows += [{"condition": cond, "kind": kind, "claim": c, "verdict": v} for c, v in zip(["C1", "C2", "C3"], verdicts)]
     s = summary(pd.DataFrame(rows)).set_index("claim")
     assert list(s["robustness"]) == ["robust", "seed-sensitive", "reading-sensitive"]
-    assert s.loc["C3", "column"] == "reading-sensitive (r1)" and s.loc["C2", "column"] == "seed-sensitive (seed-1)"
+    # the column the paper report shows is the directional label (D117-D118), with the readings that change it
+    assert s.loc["C1", "column"] == "holds on every seed and reading"
+    assert s.loc["C2", "column"] == "holds on 1 of 2 seeds, 2 of 2 readings"
+    assert s.loc["C3", "column"] == "holds on 2 of 2 seeds, 1 of 2 readings (readings that change it: r1)"
     assert (s.loc["C1", "seeds_holds"], s.loc["C1", "seeds"], s.loc["C1", "readings_holds"]) == (2, 2, 2)

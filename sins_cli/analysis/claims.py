@@ -19,14 +19,16 @@ else a paired bootstrap over the worlds of the single replication.
 The CI is then compared with a margin (``sins_cli.analysis.tolerances``, each with its
 reason) by ``sins_cli.analysis.verdicts.verdict``: 'above m' holds when the whole CI is
 above m, does not hold when the whole CI is at or below m, and is inconclusive when the CI
-straddles m; 'below m' mirrors it. A claim of several comparisons holds when all of them
-hold and does not hold as soon as one does not hold (``any_of`` mirrors it). A claim whose
-experiment (or one of whose systems) is missing is ``not run``.
+straddles m; 'below m' mirrors it. A claim of several comparisons is decided by the family-wise
+rule of D118 (``sins_cli.analysis.familywise``): it holds when all of them hold (an intersection-union
+test), and does not hold when one fails after Holm's adjustment over the claim's comparisons; its
+combining rule (``all_of``, C5's and C11's any-of groups, C12's five of six) reads those verdicts. A claim
+whose experiment (or one of whose systems) is missing is ``not run``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from sins_cli.analysis.claims_set1 import (C12_AT_LEAST, C12_ESTIMATORS, c5_verdict, c11_verdict,
                                            c12_estimator_verdicts, c12_verdict, claim_c1, claim_c2, claim_c3,
@@ -34,6 +36,7 @@ from sins_cli.analysis.claims_set1 import (C12_AT_LEAST, C12_ESTIMATORS, c5_verd
 from sins_cli.analysis.claims_set2 import best_max_size, c6_reference, claim_c6, claim_c7
 from sins_cli.analysis.claims_set3_set4 import claim_c8, claim_c9
 from sins_cli.analysis.comparisons import decided_by, describe
+from sins_cli.analysis.familywise import familywise
 from sins_cli.analysis.tolerances import (COLLISION_SLACK, FAR_BETTER_SOLVED_PP, FAR_BETTER_STEPS_RATIO,
                                           LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_FIRST, LEARN_GAIN, LEARN_TOLERANCE,
                                           NO_LATER_GAIN, SOLVED_MARGIN_PP, STEPS_COMPARABLE, SWITCH_SOLVED_PCT)
@@ -154,8 +157,9 @@ def _evaluate(entry, data: dict, method: str = "percentile") -> Claim:
 def _finish(entry, claim: Claim, parts: list, method: str, data: dict) -> Claim:
     cid, combine = entry[0], entry[6]
     parts = [decided_by(c, method) for c in parts]
+    claim.verdict, fw, ph, pf, adj = familywise(cid, parts, combine)  # D118
+    parts = [replace(c, p_hold=a, p_fail=b, p_fail_holm=h, familywise=v) for c, v, a, b, h in zip(parts, fw, ph, pf, adj)]
     claim.comparisons = parts
-    claim.verdict = combine([c.verdict for c in parts])
     claim.ours = "; ".join(describe(c) for c in parts)
     units = sorted({c.unit for c in parts})
     claim.note = OVER.get(method, "bootstrap over") + " " + ", ".join(units)

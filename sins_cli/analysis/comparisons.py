@@ -38,6 +38,12 @@ class Comparison:
     method: str = "percentile"
     # the per-replication values compared (a, b; b None for a mean): the simulated nulls are built from them
     values: tuple = ()
+    # D118: the one-sided p-values from Student's t (NaN over one replication's worlds), the failing one
+    # Holm-adjusted over the claim, and the comparison's family-wise verdict (what the claim's rule reads)
+    p_hold: float = float("nan")
+    p_fail: float = float("nan")
+    p_fail_holm: float = float("nan")
+    familywise: str = ""
 
     def interval(self, method: str) -> tuple[float, float]:
         """(lo, hi) of one method (the decided interval when that method was not computed)."""

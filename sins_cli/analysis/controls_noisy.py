@@ -36,6 +36,19 @@ from sins_cli.analysis.verdicts import all_of, any_of, margin_of, verdict
 DRAWS = 200
 # k standard errors beyond the margin, on the claim's side -> the expected verdict
 LEVELS = ((3.0, HOLDS), (0.0, NOT_HOLDS), (-3.0, FAILS))
+
+
+def levels(n: int, comparisons: int) -> tuple:
+    """LEVELS, the failing one moved beyond the Holm-adjusted t quantile of the claim's comparisons (D118: a
+    claim of K comparisons fails only when one's failing p-value is below 0.025 / K at the least), plus 1 SE."""
+    from scipy.special import stdtrit
+
+    from sins_cli.analysis.familywise import LEVEL
+
+    if n < 2:
+        return LEVELS
+    k = float(stdtrit(n - 1, 1.0 - LEVEL / max(comparisons, 1))) + 1.0
+    return tuple((-max(3.0, round(k, 1)) if x < 0 else x, e) for x, e in LEVELS)
 RATED = (4.0, 3.0, 0.0)  # the levels whose detection rates are measured, per comparison (reported)
 POOLED = "pooled"        # the claim id of the rates pooled over every comparison's draws
 GATED = (4.0, 0.0)       # the pooled rates that must meet their bounds (D64); 3 SE's is reported
@@ -246,7 +259,7 @@ def _claim_controls(cid: str, specs: list, data: dict, method: str, claim=None) 
                                 {k: shift_for(ma, mb, comp.statistic, margin, side, k, se) for k in RATED}, method)
         plan.append((spec, comp.statistic, margin, side, ma, mb, se, rates))
     out, by = [], {}
-    for k, expected in LEVELS:
+    for k, expected in levels(len(plan[0][4]), len(claim.comparisons)):
         moved = dict(data)
         for role in {p[0].role for p in plan}:
             moved[role] = shifted(data[role], [(p[0], p[1], shift_for(*p[4:6], p[1], p[2], p[3], k, p[6]))

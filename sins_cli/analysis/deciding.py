@@ -1,10 +1,11 @@
-"""Which interval decides the claims (D56): the false-difference rates of every method, and the rule.
+"""Which interval decides the claims (D119): the false-difference rates of every method, and the rule.
 
 ``decide(claims, data, setting)`` takes the claims evaluated once (every comparison carries all three
 methods' intervals and its per-replication values), measures each method's false-difference rate on
-the simulated nulls of their two-system comparisons (``intervals.null_rates``) and on SINS against
+the skew-keeping nulls of every comparison over replications (``intervals.skew_null_rates``, D119), on
+D56's swap nulls of the two-system comparisons (``intervals.null_rates``, reported) and on SINS against
 its twin (``sins_twin`` in experiment ``set1_twin``: SINS again on set 1's worlds with its own random
-stream), and applies D56's rule (``intervals.choose``) unless ``setting`` names a method.
+stream, reported), and applies D119's rule (``intervals.choose_skew``) unless ``setting`` names a method.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ import pandas as pd
 
 from sins_cli.analysis.claims_set1 import C12_ESTIMATORS
 from sins_cli.analysis.comparisons import compare
-from sins_cli.analysis.intervals import AUTO, LABELS, METHODS, RATE_BOUND, choose, excludes, null_rates
+from sins_cli.analysis.intervals import (AUTO, LABELS, METHODS, RATE_BOUND, choose_skew, excludes, null_rates,
+                                         skew_null_rates)
 from sins_cli.analysis.worlds import SINS_POINT, NotRun, sequence_of, world_matrix
 
 TWIN_ROLE = "set1_twin"
@@ -38,6 +40,28 @@ class Decision:
     rates: dict = field(default_factory=dict)  # the simulated nulls: comparisons, nulls, method -> rate
     twin: pd.DataFrame | None = None           # one row per twin comparison, every method's interval
     setting: str = AUTO
+    skew: dict = field(default_factory=dict)   # D119's skew-keeping nulls: per (label -> method -> rate), pooled
+
+    def null_columns(self, label: str) -> dict:
+        """claim_comparisons.csv's columns of one comparison: its skew-keeping null rate per method and
+        whether the deciding method's exceeds the bound (NaN / False when it was not measured)."""
+        got = (self.skew.get("per") or {}).get(label)
+        out = {f"null_rate_{m}": (got[m] if got else float("nan")) for m in METHODS}
+        out["null_rate_exceeds_bound"] = bool(got is not None and got[self.method] > RATE_BOUND)
+        return out
+
+    def worst(self, method: str | None = None) -> tuple[str, float]:
+        """(label, rate) of the comparison with the highest skew-keeping null rate of ``method`` (the deciding one)."""
+        per = self.skew.get("per") or {}
+        m = method or self.method
+        if not per:
+            return "", float("nan")
+        label = max(per, key=lambda k: (per[k][m], k))
+        return label, per[label][m]
+
+    def exceeding(self, method: str | None = None) -> int:
+        m = method or self.method
+        return sum(1 for r in (self.skew.get("per") or {}).values() if r[m] > RATE_BOUND)
 
     def rows(self) -> pd.DataFrame:
         """interval_rates.csv: per method, its rate on the nulls and on the twin, and whether it decides."""
@@ -49,7 +73,11 @@ class Decision:
                         "bound": RATE_BOUND, "twin_comparisons": 0 if self.twin is None else len(self.twin),
                         "twin_differences": (int(self.twin[f"{m}_difference"].sum())
                                              if self.twin is not None and len(self.twin) else 0),
-                        "twin_rate": twin, "decides": m == self.method})
+                        "twin_rate": twin, "decides": m == self.method,
+                        "skew_comparisons": self.skew.get("comparisons", 0), "skew_nulls": self.skew.get("nulls", 0),
+                        "skew_null_rate": (self.skew.get("pooled") or {}).get(m, float("nan")),
+                        "skew_worst_rate": self.worst(m)[1], "skew_worst_comparison": self.worst(m)[0],
+                        "skew_over_bound": self.exceeding(m)})
         return pd.DataFrame(out)
 
     def twin_rate(self, method: str) -> float:
@@ -69,6 +97,20 @@ def two_system_pairs(claims: list) -> list:
                 continue
             seen.add(comp.label)
             out.append((comp.label, comp.statistic, comp.values[0], comp.values[1]))
+    return out
+
+
+def replication_pairs(claims: list) -> list:
+    """(label, statistic, a, b or None) of every comparison over replications, once per label: the
+    two-system comparisons and the one-system means (D119's skew-keeping nulls are measured on all)."""
+    seen, out = set(), []
+    for c in claims:
+        for comp in c.comparisons:
+            if not comp.values or comp.label in seen:
+                continue
+            seen.add(comp.label)
+            b = comp.values[1]
+            out.append((comp.label, "mean" if b is None else comp.statistic, comp.values[0], b))
     return out
 
 
@@ -118,14 +160,17 @@ def twin_table(data: dict) -> pd.DataFrame | None:
     return pd.DataFrame(rows) if rows else None
 
 
-def decide(claims: list, data: dict, setting: str = AUTO) -> Decision:
-    """D56: measure every method's rate on the claims' simulated nulls (and the twin), then pick."""
+def decide(claims: list, data: dict, setting: str = AUTO, nulls: int | None = None) -> Decision:
+    """D119: measure every method's rate on the claims' skew-keeping nulls (and, reported, D56's swap nulls
+    and the twin), then pick."""
     if setting not in SETTINGS:
         raise ValueError(f"claims.interval: one of {', '.join(SETTINGS)}, got {setting!r}")
-    rates = null_rates(two_system_pairs(claims))
+    kw = {} if nulls is None else {"nulls": nulls}
+    rates = null_rates(two_system_pairs(claims), **kw)
+    skew = skew_null_rates(replication_pairs(claims), **kw)
     twin = twin_table(data)
     if setting == AUTO:
-        method, why = choose(rates)
+        method, why = choose_skew(skew)
     else:
-        method, why = setting, f"claims.interval={setting} names it (the rule of D56 is not applied)"
-    return Decision(method, why, rates, twin, setting)
+        method, why = setting, f"claims.interval={setting} names it (the rule of D119 is not applied)"
+    return Decision(method, why, rates, twin, setting, skew)

@@ -259,4 +259,73 @@ def choose(rates: dict, bound: float = RATE_BOUND) -> tuple[str, str]:
     return best, f"no method's rate is within the bound {bound:g}; {LABELS[best]} has the lowest ({rates[best]:.3f})"
 
 
+def skew_nulls(ma: np.ndarray, mb: np.ndarray | None, name: str, key: str, nulls: int = NULLS,
+               seed: int = NULL_SEED) -> tuple:
+    """D119's skew-keeping null: (a, b, null value) with a, b n_rep x nulls. The real per-replication values
+    moved so that the true statistic is the null value, their shape kept (a difference: a - mean(a - b); a
+    ratio of means R: a / R; a mean: the values, the null value their mean), then n pairs drawn with
+    replacement per null (seeded by the key)."""
+    ma = np.asarray(ma, float)
+    n = len(ma)
+    if name == "mean" or mb is None:
+        a, b, null = ma, ma, float(ma.mean())
+    else:
+        mb = np.asarray(mb, float)
+        if name == "ratio":
+            r = ma.mean() / mb.mean()
+            a, b, null = ma / r, mb, 1.0
+        else:
+            a, b, null = ma - (ma - mb).mean(), mb, 0.0
+    rng = np.random.default_rng([int(seed), zlib.crc32(("skew " + key).encode("utf-8"))])
+    idx = rng.integers(0, n, size=(n, int(nulls)))
+    return a[idx], (None if name == "mean" or mb is None else b[idx]), null
+
+
+def skew_null_rates(pairs: list, nulls: int = NULLS, resamples: int = BOOTSTRAP_RESAMPLES) -> dict:
+    """Per comparison (key -> method -> rate) and pooled (method -> rate) false-difference rates on the
+    skew-keeping nulls of ``pairs`` [(key, statistic, ma, mb or None)]: the share of nulls whose interval
+    excludes the null value. Comparisons with fewer than 3 replications (a resample of 2 is often constant)
+    or a NaN are left out."""
+    per, hits, total = {}, {m: 0 for m in METHODS}, 0
+    for key, name, ma, mb in pairs:
+        ma = np.asarray(ma, float)
+        name = "mean" if mb is None else name
+        if len(ma) < 3 or np.isnan(ma).any() or (mb is not None and np.isnan(np.asarray(mb, float)).any()):
+            continue
+        if name == "ratio" and not (np.asarray(mb, float) > 0).all():
+            continue
+        a, b, null = skew_nulls(ma, mb, name, key, nulls)
+        got = intervals_many(a, b, name, _indices(len(ma), key, int(resamples), BOOTSTRAP_SEED))
+        per[key] = {}
+        for m in METHODS:
+            lo, hi = got[m]
+            with np.errstate(invalid="ignore"):
+                false = (lo > null) | (hi < null)  # a NaN interval (a constant resample) excludes nothing
+            per[key][m] = float(false.mean())
+            hits[m] += int(false.sum())
+        total += a.shape[1]
+    pooled = {m: (hits[m] / total if total else float("nan")) for m in METHODS}
+    return {"per": per, "pooled": pooled, "nulls": total, "comparisons": len(per)}
+
+
+def choose_skew(rates: dict, bound: float = RATE_BOUND) -> tuple[str, str]:
+    """D119's rule on the skew-keeping nulls: (the deciding method, why in words)."""
+    per, pooled = rates.get("per") or {}, rates.get("pooled") or {}
+    if not per:
+        return "t", "no comparison over three or more replications to measure a rate on: Student's t decides"
+    worst = {m: max(r[m] for r in per.values()) for m in METHODS}
+    if pooled["t"] <= bound:
+        return "t", (f"Student's t's pooled rate on the skew-keeping nulls, {pooled['t']:.3f}, is within the bound "
+                     f"{bound:g}")
+    for m in ("bca", "percentile"):
+        if pooled[m] <= bound and worst[m] <= worst["t"]:
+            return m, (f"Student's t's pooled rate on the skew-keeping nulls, {pooled['t']:.3f}, is above the bound "
+                       f"{bound:g}; {LABELS[m]}'s {pooled[m]:.3f} is within it, its worst comparison "
+                       f"{worst[m]:.3f} no higher than t's {worst['t']:.3f}")
+    if all(pooled[m] > bound for m in METHODS):
+        return "t", f"no method's pooled rate on the skew-keeping nulls is within the bound {bound:g}: Student's t decides"
+    return "t", (f"Student's t's pooled rate {pooled['t']:.3f} is above the bound {bound:g}, but no bootstrap "
+                 "method within it has a worst comparison no higher than t's: Student's t decides")
+
+
 LABELS = {"percentile": "the percentile bootstrap", "bca": "the BCa bootstrap", "t": "Student's t"}

@@ -1,13 +1,15 @@
 """The robustness grid's verdicts: claims x conditions, and what each claim's verdict depends on.
 
 Input: one row per (condition, claim) with the verdict (``verdict_rows``) and one per comparison
-(``comparison_rows``), from the claims tested under every condition. ``summary`` gives per claim the
-baseline's verdict, how many seeds and readings it holds on, and its robustness label:
+(``comparison_rows``, with the estimate and standard error over that condition's replications that
+``sins_cli.analysis.pooling`` pools over the root seeds, D117), from the claims tested under every condition.
+``summary`` gives per claim the baseline's verdict, how many seeds and readings it holds on, the pooled
+verdict (when given the pooled rows) and a label with a direction (``label``):
 
-- **robust**: the same verdict on every seed and every reading;
-- **seed-sensitive**: another verdict on at least one other root seed (then a reading's different verdict
-  may be chance too: the readings run on the report's seed only);
-- **reading-sensitive**: the same on every seed, another verdict under at least one reading (named).
+- "holds on every seed and reading", "fails on every seed and reading", "inconclusive on every seed and
+  reading" when every condition agrees;
+- otherwise "holds on k of n seeds, j of m readings", the readings whose verdict differs from the
+  baseline's in ``readings_changing``.
 
 ``flips`` lists, for every condition whose verdict of a claim differs from the baseline's, the
 comparisons whose verdict moved, with both estimates and intervals.
@@ -17,26 +19,62 @@ from __future__ import annotations
 
 import pandas as pd
 
-from sins_cli.analysis.verdicts import HOLDS, NOT_RUN
+from sins_cli.analysis.familywise import t_statistic
+from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN
 
 ROBUST, SEED, READING, NO_GRID = "robust", "seed-sensitive", "reading-sensitive", "no robustness results"
 VERDICT_COLUMNS = ["condition", "kind", "claim", "verdict"]
-COMPARISON_COLUMNS = ["condition", "kind", "claim", "comparison", "estimate", "lo", "hi", "verdict"]
+COMPARISON_COLUMNS = ["condition", "kind", "claim", "comparison", "estimate", "lo", "hi", "verdict", "statistic",
+                      "criterion", "n", "estimate_t", "se", "familywise"]
+EVERY = {HOLDS: "holds on every seed and reading", FAILS: "fails on every seed and reading",
+         INCONCLUSIVE: "inconclusive on every seed and reading"}
 
 
 def verdict_rows(condition: str, kind: str, claims: list) -> list[dict]:
     return [{"condition": condition, "kind": kind, "claim": c.id, "verdict": c.verdict} for c in claims]
 
 
+def _spread(comp) -> tuple:
+    """(statistic, n, estimate, SE) over replications of a comparison (D117: a one-system value is a mean);
+    NaN over one replication's worlds."""
+    vals = getattr(comp, "values", ())
+    if not vals or len(vals[0]) < 2:
+        return comp.statistic, 1, float("nan"), float("nan")
+    name = "mean" if vals[1] is None else comp.statistic
+    est, se, _ = t_statistic(vals[0], vals[1], name)
+    return name, len(vals[0]), est, se
+
+
 def comparison_rows(condition: str, kind: str, claims: list) -> list[dict]:
-    return [{"condition": condition, "kind": kind, "claim": c.id, "comparison": comp.label,
-             "estimate": float(comp.estimate), "lo": float(comp.lo), "hi": float(comp.hi), "verdict": comp.verdict}
-            for c in claims for comp in c.comparisons]
+    rows = []
+    for c in claims:
+        for comp in c.comparisons:
+            name, n, est, se = _spread(comp)
+            rows.append({"condition": condition, "kind": kind, "claim": c.id, "comparison": comp.label,
+                         "estimate": float(comp.estimate), "lo": float(comp.lo), "hi": float(comp.hi),
+                         "verdict": comp.verdict, "statistic": name, "criterion": comp.criterion, "n": int(n),
+                         "estimate_t": est, "se": se, "familywise": getattr(comp, "familywise", "")})
+    return rows
 
 
-def summary(verdicts: pd.DataFrame) -> pd.DataFrame:
+def label_of(seeds: pd.Series, readings: pd.Series) -> str:
+    """The directional label of a claim from its verdicts on the seeds and the readings (not run left out)."""
+    s = [v for v in seeds if v != NOT_RUN]
+    r = [v for v in readings if v != NOT_RUN]
+    every = s + r
+    if every and len(set(every)) == 1 and every[0] in EVERY:
+        return EVERY[every[0]]
+    text = f"holds on {sum(v == HOLDS for v in s)} of {len(s)} seeds"
+    return text + (f", {sum(v == HOLDS for v in r)} of {len(r)} readings" if r else "")
+
+
+def summary(verdicts: pd.DataFrame, pooled: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per claim: baseline verdict, holds on k of n seeds (baseline included), in j of m readings,
-    how many conditions give another verdict, the label and the readings that flip it."""
+    how many conditions give another verdict, the directional label, the readings that change it, and with
+    ``pooled`` (``pooling.pooled``'s rows) the pooled verdict, its models and its heterogeneous comparisons."""
+    from sins_cli.analysis.pooling import pooled_claims
+
+    pc = None if pooled is None else pooled_claims(pooled, verdicts).set_index("claim")
     rows = []
     claims = list(dict.fromkeys(verdicts["claim"]))
     for cid in claims:
@@ -53,11 +91,22 @@ def summary(verdicts: pd.DataFrame) -> pd.DataFrame:
             label = READING
         else:
             label = ROBUST
-        rows.append({"claim": cid, "baseline": base,
-                     "seeds_holds": int((seeds["verdict"] == HOLDS).sum()), "seeds": len(seeds),
-                     "readings_holds": int((readings["verdict"] == HOLDS).sum()), "readings": len(readings),
-                     "seed_flips": ", ".join(seed_flips), "reading_flips": ", ".join(reading_flips),
-                     "robustness": label, "column": column_text(label, seed_flips, reading_flips)})
+        direction = label_of(seeds["verdict"], readings["verdict"])
+        changing = ", ".join(reading_flips)
+        row = {"claim": cid, "baseline": base,
+               "seeds_holds": int((seeds["verdict"] == HOLDS).sum()), "seeds": len(seeds),
+               "readings_holds": int((readings["verdict"] == HOLDS).sum()), "readings": len(readings),
+               "seed_flips": ", ".join(seed_flips), "reading_flips": changing,
+               "robustness": label, "label": direction, "readings_changing": changing,
+               "seeds_holding": f"{int((seeds['verdict'] == HOLDS).sum())} of {len(seeds)}",
+               "readings_holding": f"{int((readings['verdict'] == HOLDS).sum())} of {len(readings)}",
+               "column": direction + (f" (readings that change it: {changing})" if changing else "")}
+        if pc is not None:
+            got = pc.loc[cid] if cid in pc.index else None
+            row.update(pooled_verdict=NOT_RUN if got is None else got["pooled_verdict"],
+                       pooled_models="" if got is None else got["pooled_models"],
+                       heterogeneous=0 if got is None else int(got["heterogeneous"]))
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
