@@ -1,7 +1,9 @@
 """One line per mistake: how the ``sins`` command reports errors.
 
 A mistake a user can make prints ``error: <key or option>: <what is wrong>`` on one line
-and exits 2, having written nothing; Ctrl-C prints one line and exits 130.
+and exits 2, having written nothing; the user's code (a policy, a controller) that crashes during a
+run, or a worker process that dies, is one line naming it and exit 1, the finished tasks kept; Ctrl-C
+prints one line and exits 130.
 """
 
 from __future__ import annotations
@@ -99,9 +101,9 @@ def echo_error(message: str) -> None:
     typer.echo(f"error: {one_line(message)}", err=True)
 
 
-def fail(message: str) -> None:
+def fail(message: str, code: int = 2) -> None:
     echo_error(message)
-    raise typer.Exit(2)
+    raise typer.Exit(code)
 
 
 def quiet_broken_pipe() -> int:
@@ -191,7 +193,8 @@ def guard(fn):
             raise typer.Exit(exit_code_of(exc))
         except Exception as exc:
             if isinstance(exc, user_errors()):
-                fail(str(exc))
+                # 2: bad input, refused; 1: the user's code (a policy, a controller, a worker running it) crashed
+                fail(str(exc), int(getattr(exc, "exit_code", 2)))
             if not isinstance(exc, OSError):
                 raise
             if exc.errno == errno.EPIPE:  # the reader of our output went away
@@ -213,6 +216,41 @@ def overrides_of(ctx: typer.Context) -> list[str]:
         if "=" not in a:
             raise ConfigError(f"{label(a)}: not a key=value override")
     return args
+
+
+def plugin_warnings(log) -> None:
+    """One warning line per installed package left out (it cannot be loaded, or its registration breaks
+    the contract): the run goes on without it (``model.plugins.load_plugins``)."""
+    from sins_cli.model.plugins import load_errors
+
+    for line in load_errors():
+        log(f"warning: {line}")
+
+
+@contextlib.contextmanager
+def stdout_for_machines(machine: bool):
+    """Within the block, everything written to this process's standard output (file descriptor 1: a
+    plugin's or a policy's ``print``, a numba ``print``, the worker processes it starts) goes to stderr;
+    yields the real stdout (a text file), where only the command's own output is written (``--format
+    csv|json``: what a script parses). Without ``machine`` it yields ``sys.stdout`` and changes nothing."""
+    if not machine:
+        yield sys.stdout
+        return
+    original = sys.stdout
+    try:
+        original.flush()
+        real = os.dup(original.fileno())
+    except (OSError, ValueError, AttributeError):  # no file descriptor (a test's captured stream)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield original
+        return
+    out = os.fdopen(real, "w", encoding=getattr(sys.stdout, "encoding", None) or "utf-8", closefd=True)
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # for good: a late flush of user code lands on stderr too
+    try:
+        yield out
+    finally:
+        with contextlib.suppress(OSError, ValueError):
+            out.flush()
 
 
 @contextlib.contextmanager

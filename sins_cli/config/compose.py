@@ -414,3 +414,26 @@ def config_hash(data) -> str:
     """A short stable hash of plain config data."""
     text = json.dumps(data, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def builtin_system_names() -> set[str]:
+    """The systems the config files define: the ``conf/system`` options and the ``systems`` of the root config
+    and of every experiment file (names an installed package's system must not take, ``model.plugins``)."""
+    root = conf_dir()
+    names = {p.stem for p in (root / "system").glob("*.yaml")}
+    for path in [root / "config.yaml", *sorted((root / "experiment").glob("*.yaml"))]:
+        try:
+            names |= {str(k) for k in (OmegaConf.load(path).get("systems") or {})}
+        except Exception:  # noqa: BLE001 - an unreadable file: the composition says what is wrong
+            continue
+    return names
+
+
+def _reserve_names() -> None:
+    from sins_cli.model import plugins
+
+    if builtin_system_names not in plugins.RESERVED_NAMES:
+        plugins.RESERVED_NAMES.append(builtin_system_names)
+
+
+_reserve_names()

@@ -9,7 +9,9 @@ whose returned parameters had to be clamped into ``params.*``.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import sys
 import time
 
 import numpy as np
@@ -18,7 +20,7 @@ from sins_cli.kernels import stepping as K
 from sins_cli.kernels.records import OUTCOME
 from sins_cli.kernels.seeds import system_states
 from sins_cli.model.kinds import kind_of
-from sins_cli.model.plugins import PluginError
+from sins_cli.model.plugins import PluginError, UserCodeCrash, guest_error, is_interrupt
 from sins_cli.model.seeding import label_key
 from sins_cli.model.simulate import build_kernel, param_ranges, sequence_worlds
 from sins_cli.run.env import COUNTS, HIST, RNG, SUMS, TOTALS, _columns
@@ -45,9 +47,14 @@ def load_target(target: str, what: str = "policy.target"):
     if not sep:
         mod, _, attr = str(target).rpartition(".")
     try:
-        fn = getattr(importlib.import_module(mod), attr)
-    except (ImportError, AttributeError, ValueError) as exc:
-        raise PluginError(f"{what}: cannot import {target!r} ({type(exc).__name__}: {exc})") from None
+        with contextlib.redirect_stdout(sys.stderr):  # a module's words at import are not the command's output
+            fn = getattr(importlib.import_module(mod), attr)
+    except BaseException as exc:  # the user's module: anything its import does (raise, sys.exit, a SyntaxError)
+        if is_interrupt(exc):
+            raise
+        if isinstance(exc, (ImportError, AttributeError, ValueError)):
+            raise PluginError(f"{what}: cannot import {target!r} ({type(exc).__name__}: {exc})") from None
+        raise PluginError(f"{what}: importing {target!r} {guest_error(exc)}") from None
     if not callable(fn):
         raise PluginError(f"{what}: {target!r} is not callable")
     return fn
@@ -65,9 +72,38 @@ def decider(settings: dict):
         return (lambda inputs, params, outcome: policy(np.concatenate([inputs, params]))), name
     ctl = kind.controller
     section = {**ctl.settings, **(settings.get("plugins", {}).get(name) or {})}
-    state = (np.asarray(ctl.initial_state(section), dtype=np.float64) if ctl.initial_state is not None
-             else np.zeros(int(ctl.state_size)))
+    state = initial_state(ctl, section, name)
     return (lambda inputs, params, outcome: ctl.step(inputs, params, outcome, state)), name
+
+
+def initial_state(ctl, section: dict, name: str) -> np.ndarray:
+    """The controller's state at the start of a sequence: ``initial_state(settings)`` (zeros without one),
+    float64[state_size]. A function that raises, or returns other than ``state_size`` finite numbers, is
+    one line naming the system (the contract, ``model.plugins``)."""
+    size = ctl.state_size
+    if isinstance(size, bool) or not isinstance(size, int) or size < 0:
+        raise PluginError(f"system {name}: its state_size must be a whole number of 0 or more, got {size!r}")
+    if ctl.initial_state is None:
+        return np.zeros(size)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            got = ctl.initial_state(section)
+    except BaseException as exc:  # the user's function: anything at all
+        if is_interrupt(exc):
+            raise
+        raise PluginError(f"system {name}: its initial_state(settings) {guest_error(exc)}") from None
+    try:
+        state = np.array(got, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        shown = repr(got)
+        raise PluginError(f"system {name}: its initial_state returned {type(got).__name__} "
+                          f"{shown[:60] + ('...' if len(shown) > 60 else '')}, not {size} numbers") from None
+    if state.ndim != 1 or state.shape[0] != size:
+        raise PluginError(f"system {name}: its initial_state returned shape {state.shape}, but its state_size "
+                          f"is {size} (the two must agree)")
+    if not np.all(np.isfinite(state)):
+        raise PluginError(f"system {name}: its initial_state returned a non-finite number ({state.tolist()[:8]})")
+    return state
 
 
 def _probe(settings: dict) -> None:
@@ -77,9 +113,10 @@ def _probe(settings: dict) -> None:
     lo, hi = param_ranges(settings)
     try:
         got = decide(np.zeros(4), (lo + hi) / 2, np.zeros(4))
-    except Exception as exc:  # the user's function: a wrong signature is a numba TypingError, or a TypeError
-        detail = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), "")
-        detail = f"{type(exc).__name__}{': ' + detail[:160] if detail else ''}"
+    except BaseException as exc:  # the user's function: a wrong signature is a numba TypingError, or a TypeError
+        if is_interrupt(exc):
+            raise
+        detail = guest_error(exc).removeprefix("raised ")
         if isinstance(exc, TypeError) or "TypingError" in type(exc).__name__:
             call = ("policy(observation[8])" if kind_of(settings["system"]["kind"]).controller is None
                     else "step(inputs, params, outcome, state)")
@@ -133,6 +170,8 @@ def run_decided(settings: dict, decide, name: str, kernel: np.ndarray, experimen
     control interval on the stepping kernel (``kernel``: its record, whose initial parameters each world
     starts from), over the sequence's worlds and random streams; returns ``run_columns``' columns and
     ``clamped``."""
+    # the check before anything is written refuses the system (exit 2); later, its failure is a crash (exit 1)
+    failure = PluginError if first_only else UserCodeCrash
     lo, hi = param_ranges(settings)
     bounds = np.array([lo, hi])
     initial = np.clip(kernel[0].initial_params, lo, hi)
@@ -169,18 +208,21 @@ def run_decided(settings: dict, decide, name: str, kernel: np.ndarray, experimen
                 got = decide(state[HIST][0, 0, :4].copy(), params.copy(), outcome.copy())
             except PluginError:
                 raise
-            except Exception as exc:  # the user's function: any error, one line naming it
-                detail = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                raise PluginError(f"system {name}, {where}: its function raised {type(exc).__name__}"
-                                  f"{': ' + detail if detail else ''}") from None
-            got = _checked(got, name, where)
+            except BaseException as exc:  # the user's function: anything (an error, sys.exit), one line naming it
+                if is_interrupt(exc):
+                    raise
+                raise failure(f"system {name}, {where}: its function {guest_error(exc)}") from None
+            try:
+                got = _checked(got, name, where)
+            except PluginError as exc:
+                raise failure(str(exc)) from None
             intervals += 1
             if np.any((got < lo) | (got > hi)):
                 clamped[i] += 1
             params = np.clip(got, lo, hi)
             K.run_interval(obstacles, scene, kernel, params, bounds, state, 0)
         if intervals and clamped[i] == intervals:
-            raise PluginError(f"system {name}, {where}: every parameter vector it returned ({intervals}) was "
+            raise failure(f"system {name}, {where}: every parameter vector it returned ({intervals}) was "
                               f"outside params.* (e.g. {got.tolist()})")
         time_ns[i] = time.perf_counter_ns() - t0
         outcomes["solved"][i], outcomes["steps"][i], outcomes["collisions"][i] = counts[2] != 0, counts[0], counts[1]
