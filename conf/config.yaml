@@ -63,6 +63,9 @@ systems:
   # the library grow past the paper's 20 cases; its max_cases chosen on calibration worlds by its protocol
   # (pipelines/tune_sins_plus.py, docs/sins-plus.md; D90-D92)
   sins_plus: {kind: sins, sins: {selection: goal, memory: indexed, max_cases: 100}}
+  # SINS that forgets between worlds: its library emptied at every world's start, adaptation within a world
+  # kept, at set 2's point (20 cases of 15); against SINS it isolates learning across worlds (D136)
+  sins_forget: {kind: sins, sins: {library_across_worlds: false, max_cases: 20, max_size: 15}}
 
 # SINS, section 2.4 (docs/decisions.md explains every choice)
 sins:
@@ -100,6 +103,15 @@ sins:
   # once the library is full: none = never create again; least_used = a poor match replaces the least
   # used case (D31)
   replacement: none
+  # create_case's test: previous = the best SM against mean + std of the case's previous matches (D12);
+  # updated = of its matches with this one in them, as Table 1's order reads (retrieval updates them first; D135)
+  create_against: previous
+  # true: one case library lives across a sequence's worlds (D14); false: every world starts from the first
+  # library (empty, or initial_cases) and adapts within the world only (the learner that forgets, system sins_forget)
+  library_across_worlds: true
+  # false: the environment history is emptied at each world's start (D7, D14); true: it goes on from the
+  # previous world's last associations
+  history_across_worlds: false
   # start from a saved library (Parquet), or null for an empty one
   initial_cases: null
   # the system whose parameters SINS starts each world with
@@ -160,6 +172,12 @@ bandit:
   grid: [0.25, 0.75]
   # Beta(prior, prior) for every arm in every context
   prior: 1.0
+
+# the random system (section 3, D20)
+random:
+  # new parameters every this many control intervals (1: every interval, as D20 reads the paper); 0: once per
+  # world, at its start
+  redraw_every: 1
 
 # a policy as a system (system=policy): a callable from the observation (the four perceived inputs, then
 # the four parameters) to the action (the next four parameters), every control interval (README, "Your own

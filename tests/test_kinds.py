@@ -50,7 +50,7 @@ def test_a_new_kind_and_its_section_change_no_other_hash():
 
 def test_each_kind_hashes_only_the_sections_it_names():
     t = _set1_first()
-    for name, expected in {"static": set(), "random": {"sins"}, "sins": {"sins"}, "lm": {"lm"},
+    for name, expected in {"static": set(), "random": {"sins", "random"}, "sins": {"sins"}, "lm": {"lm"},
                            "bandit": {"sins", "bandit"}, "policy": {"sins", "policy"}}.items():
         data = {s: {"control_interval": 4, "good_motion": 0.7, "target": None, "start": "staticH"}
                 for s in K.KIND_SECTIONS}

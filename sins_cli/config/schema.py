@@ -94,6 +94,14 @@ class SinsSettings:
                                hi=MAX_STEPS)
     replacement: str = key("once the library is full: none = never create again; least_used = a poor match "
                            "replaces the least used case (D31)", choices=("none", "least_used"))
+    create_against: str = key("create_case's test compares the best SM with mean + std of the case's previous "
+                              "matches (previous, D12) or of its matches with this one in them (updated: Table 1's "
+                              "order, retrieval updates them first; D135)", choices=("previous", "updated"))
+    library_across_worlds: bool = key("true: one case library lives across a sequence's worlds (D14); false: "
+                                      "each world starts from the first library (empty, or sins.initial_cases), "
+                                      "adaptation within a world kept (the learner that forgets)")
+    history_across_worlds: bool = key("false: the environment history is emptied at each world's start (D7, D14); "
+                                      "true: it goes on from the previous world's last associations")
     initial_cases: Optional[str] = key("start from a saved case library (Parquet), or null for an empty one",
                                        kind="path")
     initial_system: str = key("the static system whose parameters SINS starts each world with", kind="name")
@@ -114,6 +122,14 @@ class SinsSettings:
     memory_leaves: int = key("memory=approximate: the leaves of the tree of case positions a search reads at most, "
                              "nearest E(0) first; fewer are faster and retrieve another case more often (D94)",
                              lo=1, hi=100000)
+
+
+@dataclass
+class RandomSettings:
+    """The random system (section 3, D20)."""
+
+    redraw_every: int = key("the random system draws new parameters every this many control intervals (1: every "
+                            "interval, D20); 0: once per world, at its start", lo=0, hi=MAX_STEPS)
 
 
 @dataclass
@@ -337,6 +353,7 @@ class SinsConfig:
     lm: MomentumSettings = part(MomentumSettings, "Learning Momentum, a peer of SINS (D45)")
     bandit: BanditSettings = part(BanditSettings, "a contextual bandit, a peer of SINS (D46)")
     policy: PolicySettings = part(PolicySettings, "a policy as a system (system=policy)")
+    random: RandomSettings = part(RandomSettings, "the random system (D20)")
     plugins: Dict[str, Any] = key("the settings of the systems installed packages register, by system name "
                                   "(plugins.<name>.<key>; README, \"Your own navigator\")", what="a mapping")
     estimators: EstimatorsConfig = part(EstimatorsConfig, "how the tables average the estimators")

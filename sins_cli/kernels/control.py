@@ -5,7 +5,8 @@
 control interval:
 
 - ``STATIC``: nothing; the schema parameters stay fixed (static15, static50, staticH);
-- ``RANDOM``: new parameters drawn uniformly from their allowed ranges;
+- ``RANDOM``: new parameters drawn uniformly from their allowed ranges (every ``random_redraw`` intervals;
+  0: once per world);
 - ``SINS``: ``sins_interval``, Table 1's end-of-interval block: perceive, learn
   (reinforce or explore, maybe extend), retrieve the best case, maybe create one,
   adapt the schema parameters (section 2.4);
@@ -153,7 +154,7 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
         sm = pick[1]
         best_case = np.int64(pick[2])
         best_p = np.int64(pick[3])
-    poor_match = record_match(stats, used, best_case, sm, cfg.create_min_uses)
+    poor_match = record_match(stats, used, best_case, sm, cfg.create_min_uses, cfg.create_after_update)
 
     # LEARN: decide if a new case should be created (section 2.4.4)
     if cfg.learning and poor_match:
@@ -247,6 +248,12 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
     avoid_and_sense(pos[0], pos[1], obs_x, obs_y, obs_r, margin, sphere, sensor_range, collision_distance, avoid)
     hist_meta = np.zeros(2, dtype=np.int64)
     hist_meta[0] = hist.shape[0] - 1
+    # the history goes on from the previous world where the library's meta carries it (meta[1:3] = head,
+    # length; ``model.simulate`` gives it room); otherwise each world starts an empty one (D7, D14)
+    keep_history = kind == SINS and cfg.history_across_worlds and meta.shape[0] >= 3
+    if keep_history and meta[2] > 0:
+        hist_meta[0] = meta[1]
+        hist_meta[1] = meta[2]
     env = (hist, hist_meta)
     # retrieval's state (see retrieval.retrieve_best_case), fresh for each world; the indexed memory keeps no
     # per-case sums, only its leaves' (kernels.memory, D91)
@@ -272,6 +279,9 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
 
     # int64, not the literal -1: a literal would compile sins_interval (and its callees) twice
     previous_case = np.int64(-1)
+    # the random system's control intervals since its last draw (it draws every random_redraw of them; 0: never
+    # again after the world's first draw, D20)
+    since_draw = 0
     previous_p = np.int64(-1)
     steps = 0
     distance = 0.0
@@ -332,7 +342,10 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
 
         # end of control interval
         if kind == RANDOM:
-            draw_random_params(lo, hi, rng_state, params)
+            since_draw += 1
+            if cfg.random_redraw > 0 and since_draw >= cfg.random_redraw:
+                draw_random_params(lo, hi, rng_state, params)
+                since_draw = 0
         elif kind == SINS:
             net = math.hypot(pos[0] - x0, pos[1] - y0)
             sensed_interval = (density_sum, motion_sum, net, goal_dist0 - goal_dist, interval_steps,
@@ -354,6 +367,9 @@ def navigate(obstacles, scene, settings, library, peer, rng_state, trace, outcom
         y0 = pos[1]
         goal_dist0 = goal_dist
 
+    if keep_history:
+        meta[1] = hist_meta[0]
+        meta[2] = hist_meta[1]
     out.solved = solved
     out.steps = steps
     out.distance = distance

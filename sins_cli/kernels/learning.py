@@ -212,17 +212,23 @@ def record_prediction(hist, hist_meta, cases, lengths, stats, used, n, p):
 
 
 @njit(cache=True, _nrt=False)
-def record_match(stats, used, n, sm, min_uses):
+def record_match(stats, used, n, sm, min_uses, after_update=False):
     """Judge and record the best match (section 2.4.2): returns Table 1's "best case is
     not a good match" (``is_poor_match`` against the case's past; true with no case,
-    n = -1), then adds SM to the case's running mean and variance and counts the use."""
+    n = -1), then adds SM to the case's running mean and variance and counts the use.
+    With ``after_update`` the test reads the statistics with this match already in them
+    (Table 1's order: retrieve_best_case updates them before create is decided); a case
+    used fewer than ``min_uses`` times before is kept either way."""
     if n < 0:
         return True
+    past = used[n, 0]
     poor = is_poor_match(stats, used, n, sm, min_uses)
     m, v = update_match_stats(stats[n, 0], stats[n, 1], used[n, 0], sm)
     stats[n, 0] = m
     stats[n, 1] = v
     used[n, 0] += 1
+    if after_update:
+        return past >= max(1, min_uses) and sm > m + math.sqrt(v)
     return poor
 
 

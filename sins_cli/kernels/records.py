@@ -74,6 +74,9 @@ SETTINGS = record_dtype([
     ("explore_case_range", "?"),    # explore within the case's own range of an output (D29)
     ("create_min_uses", "i8"),      # past uses a case needs before it can be a poor match (D30)
     ("replacement", "?"),           # a full library replaces its least used case (D31)
+    ("create_after_update", "?"),   # create_case's test against the statistics with this match in them
+    ("history_across_worlds", "?"),  # the environment history goes on from the previous world (D7, D14)
+    ("random_redraw", "i8"),        # RANDOM: new parameters every k control intervals; 0: once per world (D20)
     # the paper's future work (section 4)
     ("selection", "i8"),            # selection.SELECT_SIMILAR or SELECT_GOAL (D90)
     ("goal_target", "f8", (4,)),    # the desired four inputs of SELECT_GOAL, normalised (D90)

@@ -16,6 +16,9 @@ user's package registers, see ``sins_cli.model.plugins``) is one ``Kind``:
 - ``case_library``: its rows report the library's size (``max_cases``, ``max_size``).
 - ``paper``: one of the paper's three (section 3); their ``systems`` entries are in every hash, as
   they always were (SINS starts from a static system; the bandit's arms are static systems).
+- ``perceives``: its rows read the robot's perception (``robot.sensor_range``, ``robot.density_norm``);
+  a kind that does not (static, random, Learning Momentum) hashes them at fixed values, so a reading of
+  the perception reruns none of its tasks.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from sins_cli.kernels import records as R
 from sins_cli.model.names import PARAM_NAMES
 
 # the settings sections that belong to kinds (each kind's hash keeps only those it names)
-KIND_SECTIONS = ("sins", "lm", "bandit", "policy", "plugins")
+KIND_SECTIONS = ("sins", "lm", "bandit", "policy", "plugins", "random")
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,9 @@ class Kind:
     controller: object = None
     # not a kind a system can have: the timing run's tasks (``run.timing``), which run every system
     internal: bool = False
+    # its rows read what the robot perceives (``robot.sensor_range``, ``robot.density_norm``: SINS's inputs, the
+    # bandit's contexts, a policy's observation); a kind that never does hashes them at fixed values
+    perceives: bool = True
 
     def hashed_settings(self, data: dict, settings: dict) -> None:
         """Drop from ``data`` (a task's hashed settings) every kind section this kind does not use."""
@@ -103,14 +109,15 @@ def _bandit_state(settings: dict):
 
 _BUILT_IN = (
     Kind("static", R.STATIC, "fixed schema parameters (static15, static50, staticH)", spec_keys=PARAM_NAMES,
-         fill=_fill_static, interval=lambda s: 0, paper=True),
+         fill=_fill_static, interval=lambda s: 0, paper=True, perceives=False),
     Kind("random", R.RANDOM, "new parameters drawn uniformly each control interval",
-         hashed={"sins": ("control_interval",)}, fill=_fill_static, interval=_sins_interval, paper=True),
+         hashed={"sins": ("control_interval",), "random": None}, fill=_fill_static, interval=_sins_interval,
+         paper=True, perceives=False),
     Kind("sins", R.SINS, "SINS: case-based reasoning and reinforcement learning (section 2.4)",
          hashed={"sins": None}, spec_keys=("sins",), fill=_fill_sins, interval=_sins_interval, case_library=True,
          paper=True),
     Kind("lm", R.LM, "a peer: Learning Momentum (D45)", hashed={"lm": None}, spec_keys=("lm",), fill=_fill_lm,
-         interval=lambda s: int(s["lm"]["interval"])),
+         interval=lambda s: int(s["lm"]["interval"]), perceives=False),
     Kind("bandit", R.BANDIT, "a peer: a contextual bandit (D46)",
          hashed={"sins": ("control_interval", "good_motion"), "bandit": None}, spec_keys=("bandit",),
          fill=_fill_bandit, interval=_sins_interval, state=_bandit_state),

@@ -25,6 +25,15 @@ MEMORY_CHOICES = {"flat": _L.MEMORY_FLAT, "indexed": _L.MEMORY_INDEXED,         
 # change no row and stay out of every config hash (D92)
 FUTURE_WORK_KEYS = ("selection", "goal_target", "memory", "memory_leaves")
 PAPER_READINGS = {"selection": "similar", "memory": "flat"}
+# readings of what the paper leaves open added after its results were stored, at the reading every stored hash
+# ran: a setting at this value stays out of every hash (sins.* and random.*), and a system entry that pins one
+# of the sins.* ones is only in its own hash (D135-D137)
+LATER_READINGS = {"sins": {"create_against": "previous", "library_across_worlds": True,
+                           "history_across_worlds": False},
+                  "random": {"redraw_every": 1}}
+# the robot's perception as every stored hash holds it: a kind that never reads it hashes these values
+# (``kinds.Kind.perceives``), so a reading of the perception reruns no static, random or LM task
+UNREAD_PERCEPTION = {"sensor_range": 5.0, "density_norm": 5.0}
 # sins.goal_target when a settings dict has none: open space, full steps, straight at the goal (INPUT_NAMES' order)
 GOAL_TARGET = (0.0, 1.0, 1.0, 1.0)
 # sins.memory_leaves when a settings dict has none (read by memory=approximate only, D94)

@@ -20,7 +20,7 @@ from sins_cli.kernels.batch import navigate_worlds
 from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.seeds import system_states
 from sins_cli.model.kinds import kind_of
-from sins_cli.model.library import Library, new_library
+from sins_cli.model.library import Library, library_arrays, library_of_arrays, new_library
 from sins_cli.model.names import (ALIGN_CHOICES, GOAL_TARGET, LM_SITUATIONS, MEMORY_CHOICES, MEMORY_LEAVES, PAPER_READINGS,
                                   PARAM_NAMES, RETRIEVAL_MODES, RHO_CHOICES, SELECTION_CHOICES, WEIGHT_CHOICES,
                                   AttrDict)
@@ -106,6 +106,10 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     cfg.explore_case_range = sins.get("explore_range", "full") == "case"
     cfg.create_min_uses = int(sins.get("create_min_uses", 1))
     cfg.replacement = sins.get("replacement", "none") == "least_used"
+    # readings of what the paper leaves open, each at the paper's reading when a settings dict has none
+    cfg.create_after_update = sins.get("create_against", "previous") == "updated"
+    cfg.history_across_worlds = bool(sins.get("history_across_worlds", False))
+    cfg.random_redraw = int((settings.get("random") or {}).get("redraw_every", 1))
     # the paper's future work (section 4, D90-D91); a settings dict from before them is the paper's SINS
     cfg.selection = SELECTION_CHOICES[sins.get("selection", PAPER_READINGS["selection"])]
     # one value per perceived input, in INPUT_NAMES' order (D90)
@@ -237,6 +241,24 @@ def sequence_worlds(settings: dict, experiment: str, sequence_label: str, segmen
     return random_worlds(settings, experiment, sequence_label, segments, replication), None
 
 
+def _history_room(meta: np.ndarray) -> np.ndarray:
+    """A library's ``meta`` with room for the environment history's (head, length) after its case count."""
+    if meta.shape[0] >= 3:
+        return meta
+    return np.concatenate([meta, np.zeros(3 - meta.shape[0], dtype=np.int64)])
+
+
+def _forgotten(start: dict, library: Library, keep_history: bool) -> Library:
+    """A world's library under sins.library_across_worlds=false: a copy of the sequence's first one; with
+    ``keep_history`` the environment history (its buffer and its head and length) goes on from ``library``."""
+    fresh = library_of_arrays(start, copy=True)
+    if keep_history:
+        fresh.meta = _history_room(fresh.meta)
+        fresh.meta[1:3] = library.meta[1:3]
+        fresh.hist[...] = library.hist
+    return fresh
+
+
 def run_columns(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
                 system_label: str, library: Library | None = None, trace_worlds=(),
                 world_override: World | None = None, suite: list[dict] | None = None):
@@ -246,6 +268,15 @@ def run_columns(settings: dict, experiment: str, sequence_label: str, segments: 
     sins = settings["sins"]
     if library is None:
         library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
+    # sins.library_across_worlds=false: every world starts from the sequence's first library (empty, or
+    # sins.initial_cases), adaptation within a world kept; sins.history_across_worlds: the library's meta
+    # carries the environment history's (head, length) from world to world (kernels.control.navigate)
+    case_library = kind_of(settings["system"]["kind"]).case_library
+    forget = case_library and not bool(sins.get("library_across_worlds", True))
+    keep_history = case_library and bool(sins.get("history_across_worlds", False))
+    if keep_history:
+        library.meta = _history_room(library.meta)
+    start = {k: v.copy() for k, v in library_arrays(library).items()} if forget else None
     # the bandit's posteriors live across the sequence's worlds, as SINS's library does
     state = kind_of(settings["system"]["kind"]).state
     peer = state(settings) if state is not None else None
@@ -266,7 +297,15 @@ def run_columns(settings: dict, experiment: str, sequence_label: str, segments: 
     with timer.phase("kernel_batch"):  # the kernel calls; the worlds' own time (time_ms) is phase kernel
         for stop in sorted(i for i in set(int(i) for i in trace_worlds) if 0 <= i < n) + [n]:
             common = (packed.which, packed.offsets, packed.obs_x, packed.obs_y, packed.obs_r, packed.scenes)
-            if first < stop:
+            if forget:  # one world per call, each from the first library
+                for i in range(first, stop):
+                    library = _forgotten(start, library, keep_history)
+                    navigate_worlds(i, i + 1, *common, kernel, library.arrays(), peer, states, _NO_TRACE, outcomes,
+                                    n_cases, mean_length, time_ns)
+                if stop < n:
+                    library = _forgotten(start, library, keep_history)
+                arrays = library.arrays()
+            elif first < stop:
                 navigate_worlds(first, stop, *common, kernel, arrays, peer, states, _NO_TRACE, outcomes, n_cases,
                                 mean_length, time_ns)
             if stop < n:  # a traced world runs alone, with its buffer

@@ -23,7 +23,7 @@ import numpy as np
 
 from sins_cli.config import compose_config, config_hash, settings_of
 from sins_cli.model.kinds import kind_of, kinds
-from sins_cli.model.names import FUTURE_WORK_KEYS, PAPER_READINGS
+from sins_cli.model.names import FUTURE_WORK_KEYS, LATER_READINGS, PAPER_READINGS, UNREAD_PERCEPTION
 from sins_cli.run.phases import collecting, phase, timed
 
 if TYPE_CHECKING:  # pandas is imported where it is used: a run with nothing to do needs none
@@ -105,10 +105,17 @@ def _hashed_settings(settings: dict) -> dict:
     # world.shortest_max_obstacles only refuses a world before the run, it never changes a row (D42)
     data["world"] = {k: v for k, v in data["world"].items() if k != "shortest_max_obstacles"}
     kind = kind_of(settings["system"]["kind"])
+    if not kind.perceives and isinstance(data.get("robot"), dict):  # its rows never read the perception
+        data["robot"] = {**data["robot"], **{k: v for k, v in UNREAD_PERCEPTION.items() if k in data["robot"]}}
     # a kind's hash holds only the kind sections it uses (and a new kind's section changes no other hash)
     kind.hashed_settings(data, settings)
     if isinstance(data.get("sins"), dict):
         data["sins"] = _paper_future_work(data["sins"])
+    for section, readings in LATER_READINGS.items():  # a later reading at the stored one is in no hash
+        if isinstance(data.get(section), dict):
+            data[section] = {k: v for k, v in data[section].items() if readings.get(k, object()) != v}
+            if not data[section]:
+                data.pop(section)
     # the paper's systems are in every hash (SINS starts from a static one, the bandit's arms are static
     # ones); any other system only in its own, as is a system that pins the paper's future work (D92)
     own = settings["system"]["name"]
@@ -132,8 +139,9 @@ def _paper_future_work(sins: dict) -> dict:
 
 
 def _pins_future_work(spec: dict) -> bool:
-    """A system entry whose own sins.* settings set one of the future-work keys (D92)."""
-    return any(k in (spec.get("sins") or {}) for k in FUTURE_WORK_KEYS)
+    """A system entry whose own sins.* settings set one of the future-work keys (D92) or of the later readings
+    (``names.LATER_READINGS``, such as the learner that forgets between worlds)."""
+    return any(k in (spec.get("sins") or {}) for k in (*FUTURE_WORK_KEYS, *LATER_READINGS["sins"]))
 
 
 def _paper_kind(name) -> bool:
