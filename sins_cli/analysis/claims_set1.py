@@ -12,6 +12,7 @@ from __future__ import annotations
 import pandas as pd
 
 from sins_cli.analysis.comparisons import Comparison, compare
+from sins_cli.analysis.estimators import cpu_times, fastest_repeat  # noqa: F401  (fastest_repeat: public here too)
 from sins_cli.analysis.tolerances import (COLLISION_SLACK, FAR_BETTER_SOLVED_PP, FAR_BETTER_STEPS_RATIO,
                                           SOLVED_MARGIN_PP, STEPS_COMPARABLE)
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, all_of, any_of
@@ -112,13 +113,6 @@ def c10_rows(data: dict) -> tuple[str, pd.DataFrame, str, str]:
     return "set1", df, sins, WALL_COLUMN
 
 
-def fastest_repeat(df: pd.DataFrame, column: str = TIMING_COLUMN) -> pd.DataFrame:
-    """One row per (point, sequence, replication, world): the world's fastest repeat of ``column``."""
-    keys = ["point", "sequence", "replication", "world_index"]
-    return df.groupby(keys, sort=True, observed=True).agg(**{column: (column, "min"), "clutter": ("clutter", "first")}
-                                                          ).reset_index()
-
-
 def claim_c10(data: dict) -> list[Comparison]:
     """C10 (Tables 2-3, section 3.3): SINS takes more time per world than each static system.
 
@@ -193,11 +187,16 @@ def claim_c12(data: dict) -> list[Comparison]:
     df, sins = set1(data)
     out = []
     for name, column in C12_ESTIMATORS:
+        rows, point = df, sins
+        if column == "time_ms" and len(data.get(TIMING_ROLE, ())) and sins_points(data[TIMING_ROLE]):
+            # the time per world: the timing run's CPU time, each world's fastest repeat (D65), as C10 reads it
+            rows, name = cpu_times(data[TIMING_ROLE]), "time (CPU, timing run)"
+            point = sins_points(rows)[0]
         for clutter in (0.15, 0.5):
-            seq = sequence_of(df, clutter)
-            mine = world_matrix(df, seq, sins, column)
+            seq = sequence_of(rows, clutter)
+            mine = world_matrix(rows, seq, point, column)
             for other in BASELINES:
-                out.append(as_good(seq, name, column, other, mine, world_matrix(df, seq, other, column)))
+                out.append(as_good(seq, name, column, other, mine, world_matrix(rows, seq, other, column)))
     return out
 
 

@@ -8,7 +8,9 @@
   default: the paper's tables give distance / ratio = 40.6-40.8 in every column,
   D32) or over the solved worlds only (``ratio_over="solved"``);
 - average virtual collisions per world;
-- average time per world [ms] (wall time of simulating the world).
+- average time per world [ms]: the CPU time of the world's control loop, read inside the compiled code, from
+  the timing run (``cpu_times``, D65: every system of set 1 in one process, each world's fastest repeat);
+  a run's own ``time_ms`` (the wall time of simulating the world) where there is no timing run.
 
 Worlds with a reference path (a suite's ``reference_length``, BARN's stored A* path) add a
 seventh, the BARN score (``barn_scores``): success x OT / clip(AT, k x OT, 8 x OT), with OT
@@ -141,6 +143,32 @@ def per_replication(df: pd.DataFrame, keys=("experiment", "sequence", "point"), 
     for key, group in values.groupby([df[k] for k in by], sort=True):
         out.append({**dict(zip(by, key)), **estimators_of(group, settings=settings)})
     return pd.DataFrame(out)
+
+
+# the timing run's CPU time per world (``run.timing``, D65): one row per (point, sequence, replication, world, repeat)
+CPU_COLUMN = "cpu_ms"
+TIME_KEYS = ["point", "sequence", "replication", "world_index"]
+
+
+def fastest_repeat(timing: pd.DataFrame, column: str = CPU_COLUMN) -> pd.DataFrame:
+    """One row per (point, sequence, replication, world) of the timing run: the world's fastest repeat of
+    ``column`` (an interruption only ever adds time, D26) and its clutter."""
+    return timing.groupby(TIME_KEYS, sort=True, observed=True).agg(
+        **{column: (column, "min"), "clutter": ("clutter", "first")}).reset_index()
+
+
+def cpu_times(timing: pd.DataFrame) -> pd.DataFrame:
+    """The timing run's rows as world rows whose ``time_ms`` is the world's CPU time (its fastest repeat), the
+    rows every time estimator reads (Tables 2-3's time column, C12's time, C10)."""
+    fast = fastest_repeat(timing)
+    return fast.rename(columns={CPU_COLUMN: "time_ms"})
+
+
+def cpu_time_per_replication(timing: pd.DataFrame, sequence: str) -> pd.DataFrame:
+    """Per (point, replication) of one sequence of the timing run: ``avg_time_ms``, the mean CPU time per world."""
+    rows = cpu_times(timing)
+    rows = rows[rows["sequence"] == sequence]
+    return rows.groupby(["point", "replication"], sort=True)["time_ms"].mean().rename("avg_time_ms").reset_index()
 
 
 def t_quantile(df_: int) -> float:

@@ -131,7 +131,7 @@ def tables_section(doc: Document, res: Results, tables: Path, *,
     doc.h(2, "Experiment set 1: Tables 2 and 3")
     for clutter, no in ((0.15, 2), (0.5, 3)):
         try:
-            t = paper_table(roles["set1"], clutter, no, settings=settings)
+            t = paper_table(roles["set1"], clutter, no, settings=settings, timing=roles.get("timing"))
         except NotRun as exc:
             doc.p(f"Table {no}: {exc}.")
             continue

@@ -13,11 +13,13 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.estimators import (DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, mean_ci,
-                                          per_replication)
+
+from sins_cli.analysis.estimators import (DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings,
+                                          cpu_time_per_replication, mean_ci, per_replication)
 from sins_cli.analysis.worlds import sequence_of
 from sins_cli.report.document import Document, prose
 from sins_cli.report.results import (PAPER_SYSTEMS, Results, paper_tables, point_key, safe_name, set1_systems,
@@ -107,24 +109,36 @@ def write_task_tables(res: Results, tables: Path) -> None:
 # --- Tables 2 and 3 ----------------------------------------------------------------------------------
 
 def paper_table(df: pd.DataFrame, clutter: float, table_no: int, *,
-                settings: EstimatorSettings = DEFAULT_SETTINGS) -> pd.DataFrame:
+                settings: EstimatorSettings = DEFAULT_SETTINGS, timing: pd.DataFrame | None = None) -> pd.DataFrame:
     """Table 2 (15%) or Table 3 (50%): each estimator x system, our mean and 95% CI over replications
-    (``mean_ci`` of ``per_replication``) beside the paper's value."""
+    (``mean_ci`` of ``per_replication``) beside the paper's value. The time per world is the CPU time of the
+    timing run (``timing``'s rows, ``estimators.cpu_times``: its replications, each world's fastest repeat)
+    when given, else set 1's wall time; the column ``time_source`` says which."""
     paper = paper_tables()
     paper = paper[paper["table"] == table_no].set_index("estimator")
     seq = sequence_of(df, clutter)
     systems = set1_systems(df)
     reps = per_replication(df[df["sequence"] == seq], keys=("point",), settings=settings)
+    cpu = None
+    if timing is not None and len(timing) and np.isclose(timing["clutter"], clutter).any():
+        cpu = cpu_time_per_replication(timing, sequence_of(timing, clutter))
     rows = []
     for est in ESTIMATORS:
         for name in PAPER_SYSTEMS:
             point = systems.get(name)
-            g = reps[reps["point"] == point] if point is not None else reps.iloc[0:0]
+            table = cpu if est == "avg_time_ms" and cpu is not None else reps
+            g = table[table["point"] == point] if point is not None else table.iloc[0:0]
             m, h = mean_ci(g[est]) if len(g) else (float("nan"), float("nan"))
             rows.append({"table": table_no, "clutter": clutter, "sequence": seq, "estimator": est, "system": name,
                          "point": point or "", "replications": int(len(g)), "mean": m, "ci95": h,
-                         "paper": float(paper.loc[est, name]) if est in paper.index else float("nan")})
+                         "paper": float(paper.loc[est, name]) if est in paper.index else float("nan"),
+                         "time_source": ("" if est != "avg_time_ms" else
+                                         TIMING_SOURCE if cpu is not None else WALL_SOURCE)})
     return pd.DataFrame(rows)
+
+
+TIMING_SOURCE = "cpu (timing run)"  # the time column's source in table2.csv / table3.csv
+WALL_SOURCE = "wall (set 1)"
 
 
 def paper_table_section(doc: Document, table: pd.DataFrame, table_no: int, clutter: float) -> None:
@@ -139,11 +153,21 @@ def paper_table_section(doc: Document, table: pd.DataFrame, table_no: int, clutt
             r = table[(table["estimator"] == est) & (table["system"] == s)].iloc[0]
             row += [fmt_ci(r["mean"], r["ci95"], est), "n/a" if math.isnan(r["paper"]) else f"{r['paper']:g}"]
         rows.append(row)
-    n = int(table["replications"].max())
+    others = table[table["estimator"] != "avg_time_ms"]
+    n = int(others["replications"].max())
     sins_point = table[table["system"] == "sins"]["point"].iloc[0] or "missing"
+    time = table[table["estimator"] == "avg_time_ms"]
+    if "time_source" in table.columns and (time["time_source"] == TIMING_SOURCE).any():
+        times = (f"Times are the CPU time per world of the world's control loop, read inside the compiled code, "
+                 f"from the timing run ({int(time['replications'].max())} replications, every system in one "
+                 "process, each world's fastest repeat, D65): only their ratios mean anything, and they are not "
+                 "comparable with the paper's.")
+    else:
+        times = ("Times are set 1's wall time per world (no timing run in these results), moved by whatever else "
+                 "the machine did, and not comparable with the paper's.")
     doc.h(3, f"Table {table_no}: final performance at {clutter:.0%} clutter")
     doc.table(header, rows, right=set(range(1, len(header))))
-    doc.p(prose("paper_table_note", replications=n, sins_point=sins_point))
+    doc.p(prose("paper_table_note", replications=n, sins_point=sins_point, times=times))
 
 
 # --- final tables of every experiment ---------------------------------------------------------------
