@@ -60,3 +60,17 @@ def test_systems_lists_every_name_some_run_accepts():
         assert where == expected, name
     assert listed["sins_frozen"] == "set2"
     assert _listed("experiment=set2")["sins_frozen"] == "set2"  # an experiment chosen changes no row
+
+
+def test_report_takes_experiment_as_an_override_like_run(tmp_path):
+    results, reports = tmp_path / "results", tmp_path / "reports"
+    where = [f"results_dir={results}", f"reports_dir={reports}"]
+    r = invoke("run", "experiment=single", "worlds=1", "executor=serial", "max_steps=50", *where)
+    assert r.exit_code == 0, r.output
+    r = invoke("report", "experiment=single", *where)
+    assert r.exit_code == 0, r.output
+    assert Path(r.stdout.strip()).parent == reports / "single" and (reports / "single").is_dir()
+    assert invoke("report", "--experiment", "single", *where).stdout == r.stdout  # the option still works
+    assert_one_line_error(invoke("report", "--experiment", "paper", "experiment=single", *where),
+                          "--experiment: 'paper' and experiment=single name different experiments")
+    assert_one_line_error(invoke("report", "experiment=peers", *where), "no results of peers")

@@ -139,3 +139,29 @@ def test_a_system_run_from_python_is_one_line_naming_it(tmp_path, command, out):
                                  "--system: policy (kind policy) runs from Python")
     assert "static50" in line  # the systems it could draw instead
     assert not path.exists()
+
+
+def test_a_runs_recorded_settings_compose_back_to_the_run():
+    """The overrides a replay takes from a manifest give back the recorded settings: numbers, words, booleans,
+    null and lists (the run's own composition is the oracle); the user's own keys and results_dir stay theirs."""
+    from sins_cli.config import compose_config, settings_of
+    from sins_cli.inspection.worlds import NOT_TAKEN, _flat, recorded_overrides
+
+    run = ["experiment=single", "worlds=7", "max_steps=321", "sins.rho_velocity=literal", "world.allow_overlap=false",
+           "robot.collision_distance=0.25", "sins.max_cases=9", "replications=3", "results_dir=/elsewhere",
+           "experiment.sequences.main=[{clutter:0.2,worlds:3},{clutter:0.4,worlds:2}]"]
+    recorded = settings_of(compose_config(run))
+    base = ["experiment=single", "max_steps=100"]  # the user's own change of max_steps
+    now = settings_of(compose_config(base))
+    taken = []
+    for lists in (False, True):
+        taken += recorded_overrides(recorded, settings_of(compose_config(base + taken)), base + taken, lists)
+    assert "worlds=7" in taken and "sins.rho_velocity='literal'" in taken and "world.allow_overlap=false" in taken
+    assert not any(t.startswith(("max_steps=", "results_dir=")) for t in taken)
+    again = _flat(settings_of(compose_config(base + taken)))
+    want = _flat(recorded)
+    for key, value in want.items():
+        if key == "max_steps" or any(key == n or key.startswith(n + ".") for n in NOT_TAKEN):
+            continue
+        assert again[key] == value, key
+    assert again["max_steps"] == 100 and _flat(now)["results_dir"] == again["results_dir"]

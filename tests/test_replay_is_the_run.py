@@ -80,3 +80,25 @@ def test_a_single_runs_system_is_the_system_option(tmp_path):
     lines = show_world(overrides[1:], "single", None, 0, 3, system="static50")  # no system= override: --system's
     assert lines[1].startswith("static50 (single main replication 0, world 3") and lines[1].endswith(
         "identical to the recorded row")
+
+
+def test_a_replay_takes_the_runs_settings_from_its_manifest(recorded, tmp_path):
+    """Only results_dir given: worlds=20 and replications=1 come from the manifest, and the row is the run's."""
+    overrides, results = recorded
+    where = [f"results_dir={results}"]
+    res = invoke("world", "show", "--experiment", "set1", "--sequence", "c50", "--system", "sins", "--index", "19",
+                 *where)
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    assert lines[1] == "the run's settings from its manifest: replications=1 worlds=20"
+    assert lines[2].startswith("sins-mc10-ms10-ci4 (set1 c50 replication 0, world 19")
+    assert lines[2].endswith("identical to the recorded row")
+    out = tmp_path / "run.gif"
+    res = invoke("world", "replay", "--experiment", "set1", "--sequence", "c15", "--system", "static50",
+                 "--index", "12", "--out", out, "--frames", "3", *where)
+    assert res.exit_code == 0 and res.stdout.splitlines()[1].endswith("replications=1 worlds=20"), res.output
+    assert "identical to the recorded row" in res.stdout and out.is_file()
+    # a setting the user changes is theirs: a run it would not be, in one line naming it
+    line = assert_one_line_error(invoke("world", "show", "--experiment", "set1", "--system", "sins", "--index", "3",
+                                        "max_steps=300", *where))
+    assert "max_steps: recorded" in line and "here 300" in line

@@ -18,6 +18,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 del _var
 
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path
@@ -26,7 +27,8 @@ from enum import Enum
 
 import typer
 
-from sins_cli.cli.errors import OneLineGroup, guard, overrides_of, planning_status, stop_on_signals
+from sins_cli.cli.errors import (OneLineGroup, guard, overrides_of, planning_status, plugin_warnings,
+                                 stdout_for_machines, stop_on_signals)
 
 
 class Format(str, Enum):
@@ -158,16 +160,19 @@ def run(ctx: typer.Context,
     t0 = time.perf_counter()
     overrides = overrides_of(ctx)
     quiet_run = quiet or any(o.replace(" ", "").lower() in ("quiet=true", "quiet=1", "quiet=yes") for o in overrides)
-    with planning_status(quiet_run) as planned:
+    # with --format csv|json, stdout is the estimators alone: user code's printing goes to stderr
+    with stdout_for_machines(fmt is not Format.table) as stdout, planning_status(quiet_run) as planned:
         def log(line: str) -> None:
             planned()
             _log(line)
 
         from pipelines import run as pipeline
 
+        plugin_warnings(log)
         outcomes = pipeline.multirun(overrides, quiet, log) if multirun else [pipeline.run(overrides, quiet, log=log)]
     if fmt is not Format.table:
-        print_machine(outcomes, fmt.value)
+        with contextlib.redirect_stdout(stdout):
+            print_machine(outcomes, fmt.value)
         if all(o.table is None for o in outcomes):
             _log(f"warning: --format {fmt.value}: this run wrote a report, it has no table to print")
     for outcome in outcomes if fmt is Format.table else ():
@@ -202,12 +207,13 @@ def world_show(ctx: typer.Context,
                out: Path = typer.Option(None, help="Write the drawing here (PNG or SVG)."),
                save: Path = typer.Option(None, help="Save the world as a JSON world file.")):
     """Regenerate any world of any run from its seed (or load a world file), describe it, draw it. With
-    --system and the experiment's results under results_dir (give the run's overrides), the world is
-    replayed as the run played it and its row checked against the recorded one."""
+    --system and the experiment's results under results_dir, the world is replayed as the run played it
+    (its settings read from the run's manifest; overrides only for what should change) and its row checked
+    against the recorded one. `--experiment X` and `experiment=X` are the same."""
     from sins_cli.inspection.worlds import show_world
 
-    for line in show_world(overrides_of(ctx), experiment, sequence, replication, index, seed, file, system, out,
-                           save):
+    overrides, experiment = experiment_choice(overrides_of(ctx), experiment, "set1")
+    for line in show_world(overrides, experiment, sequence, replication, index, seed, file, system, out, save):
         typer.echo(line)
 
 
@@ -226,12 +232,12 @@ def world_replay(ctx: typer.Context,
                  frames: int = typer.Option(120, help="Frames, spread evenly over the steps (at least 2).")):
     """Animate one system's run on any world of any run: its path (coloured by SINS's case in use), the
     obstacles it senses, its four schema parameters and, for SINS, the case's match position. With the
-    experiment's results under results_dir (give the run's overrides) it is the run: the task's settings,
+    experiment's results under results_dir it is the run: the task's settings (read from the run's manifest),
     seeds and case library, its row checked against the recorded one; a --seed or --file runs alone."""
     from sins_cli.inspection.animate import replay_world
 
-    for line in replay_world(overrides_of(ctx), out, experiment, sequence, replication, index, seed, file,
-                             system, frames):
+    overrides, experiment = experiment_choice(overrides_of(ctx), experiment, "set1")
+    for line in replay_world(overrides, out, experiment, sequence, replication, index, seed, file, system, frames):
         typer.echo(line)
 
 
@@ -318,12 +324,27 @@ def cases_explain(path: Path = typer.Argument(..., help="A case library (Parquet
 @app.command(context_settings=EXTRA)
 @guard
 def report(ctx: typer.Context,
-           experiment: str = typer.Option("paper", help="paper (sets 1-4), peers (SINS against its peers) or one "
-                                                     "experiment's name.")):
-    """Regenerate a report from the Parquet results alone (reports/<experiment>/)."""
+           experiment: str = typer.Option(None, help="paper (sets 1-4), peers (SINS against its peers) or one "
+                                                  "experiment's name; the same as experiment=<name>.")):
+    """Regenerate a report from the Parquet results alone (reports/<experiment>/): `sins report` (the
+    paper's), `sins report experiment=peers`, with the run's other overrides (results_dir=...)."""
     from pipelines import run as pipeline
 
-    typer.echo(pipeline.report(overrides_of(ctx), experiment))
+    overrides, experiment = experiment_choice(overrides_of(ctx), experiment)
+    typer.echo(pipeline.report(overrides, experiment))
+
+
+def experiment_choice(overrides: list[str], option: str | None, default: str = "paper") -> tuple[list[str], str]:
+    """The experiment a command names, by ``experiment=<name>`` (as ``sins run`` takes it) or by its
+    ``--experiment`` option: (the other overrides, the name). The two naming different experiments is a mistake."""
+    from sins_cli.config import ConfigError
+
+    chosen = [o.split("=", 1)[1] for o in overrides if o.startswith("experiment=")]
+    rest = [o for o in overrides if not o.startswith("experiment=")]
+    named = chosen[-1] if chosen else None
+    if named is not None and option is not None and named != option:
+        raise ConfigError(f"--experiment: {option!r} and experiment={named} name different experiments; give one")
+    return rest, named or option or default
 
 
 @app.command(context_settings=EXTRA)

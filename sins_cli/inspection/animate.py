@@ -228,14 +228,15 @@ def replay_world(overrides: list[str], out: Path, experiment: str | None = None,
     check_animation_path(out, "--out")
     if frames < 2:
         raise ConfigError(f"--frames: {frames} must be at least 2")
-    task = recorded_task(overrides, experiment, sequence, system, replication) if file is None and seed is None \
-        else None
+    taken: list[str] = []
+    task = recorded_task(overrides, experiment, sequence, system, replication, taken) \
+        if file is None and seed is None else None
     created = {}
     if task is not None:
         cfg = compose_config(overrides + [f"experiment={experiment}"])
         run = replay_run(task, index, cfg.results_dir)
         ws, world, row, trace = int(run.row["world_seed"]), run.world, run.row, run.trace
-        said, created = run_lines(run), dict(run.created)
+        said, created = [*taken, *run_lines(run)], dict(run.created)
         kind = task.settings["system"]["kind"]
     else:
         cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)

@@ -111,22 +111,41 @@ ALONE = "its own noise stream and an empty case library, not those of a run"
 UNCOMPARED = ("time_ms",)  # a row's wall time is the one column a replay cannot repeat
 
 
-def recorded_task(overrides: list[str], experiment: str, sequence: str | None, system: str, replication: int):
+def recorded_task(overrides: list[str], experiment: str, sequence: str | None, system: str, replication: int,
+                  said: list | None = None):
     """The task of a recorded run that plays ``system`` (a system's or a grid point's name) on ``sequence`` in
-    ``replication``, planned again from ``overrides``; None when ``results_dir`` holds no results of
-    ``experiment``. A task the run did not record, or recorded under other settings, is a ConfigError."""
+    ``replication``, planned again with the run's own settings: those its manifest records, but for the ones
+    ``overrides`` name (``recorded_overrides``; the settings taken from the manifest are said in one line
+    appended to ``said``). None when ``results_dir`` holds no results of ``experiment``. A task the run did
+    not record, or recorded under other settings (the user's overrides changed it), is a ConfigError."""
     from sins_cli.run.store import load_manifest
     from sins_cli.run.tasks import plan_tasks
 
     full = overrides + [f"experiment={experiment}"]
     cfg = compose_config(full)
+    mine = list(overrides)
     if "selected" in cfg.experiment.systems and system in cfg.systems and \
             not any(o.split("=", 1)[0].lstrip("+~") == "system" for o in overrides):
-        full = [*overrides, f"system={system}", f"experiment={experiment}"]  # a single run's system= choice
+        mine = [*overrides, f"system={system}"]  # a single run's system= choice
+        full = [*mine, f"experiment={experiment}"]
         cfg = compose_config(full)
     manifest = load_manifest(cfg.results_dir, experiment, clean=False)
     if not manifest["tasks"]:
         return None
+    recorded = (manifest.get("provenance") or {}).get("config") or {}
+    taken: list[str] = []
+    for lists in (False, True):  # the plain settings first: most lists follow them (worlds -> the sequences)
+        more = recorded_overrides(recorded, settings_of(cfg), mine + taken, lists)
+        if not more:
+            continue
+        try:
+            cfg_run = compose_config([*mine, *taken, *more, f"experiment={experiment}"])
+        except ConfigError:  # the recorded settings no longer compose (a package gone, say): the user's alone
+            break
+        taken += more
+        full, cfg = [*mine, *taken, f"experiment={experiment}"], cfg_run
+    if taken and said is not None:
+        said.append(f"the run's settings from its manifest: {' '.join(taken)}")
     tasks = plan_tasks(cfg, full)
     label = sequence or (tasks[0].sequence if tasks else None)
     if label not in {t.sequence for t in tasks}:
@@ -144,12 +163,62 @@ def recorded_task(overrides: list[str], experiment: str, sequence: str | None, s
     entry = manifest["tasks"].get(task.task_id)
     if entry is None:
         raise ConfigError(f"--system: {experiment}'s results under {str(cfg.results_dir)!r} hold no task "
-                          f"{task.task_id} (run it, or give the run's overrides)")
+                          f"{task.task_id} (run it)")
     if entry.get("config_hash") != task.config_hash:
-        changed = settings_changes(manifest.get("provenance", {}).get("config", {}), settings_of(cfg))
+        changed = settings_changes(recorded, settings_of(cfg))
         raise ConfigError(f"--experiment: task {task.task_id} was recorded under other settings"
-                          + (f" ({changed})" if changed else "") + "; give the run's overrides")
+                          + (f" ({changed})" if changed else "") + "; leave out the overrides that change them")
     return task
+
+
+# settings a replay never takes from the run's manifest: where the results are (the user's), and what cannot
+# change a row or name a task (how it ran, what it reported)
+NOT_TAKEN = ("results_dir", "reports_dir", "overwrite", "quiet", "force", "wait_for_lock", "executor", "estimators",
+             "claims", "report", "robustness", "beyond", "experiment.name", "experiment.report", "experiment.stages")
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    """A nested settings dict as {dotted key: value}; lists are values."""
+    out = {}
+    for k, v in (d or {}).items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) and v else {f"{prefix}{k}": v})
+    return out
+
+
+def override_value(v) -> str:
+    """A plain value (from a manifest's JSON) in Hydra's override grammar."""
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return "'" + v.replace("\\", "\\\\").replace("'", "\\'") + "'"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(override_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ",".join(f"{k}:{override_value(x)}" for k, x in v.items()) + "}"
+    return repr(str(v))
+
+
+def recorded_overrides(recorded: dict, now: dict, overrides: list[str], lists: bool = True) -> list[str]:
+    """The overrides that set, where ``now`` (the settings composed from the user's ``overrides``) differs from
+    ``recorded`` (a run's manifest), the recorded value: every setting but those the user named (with what is
+    under or over them) and ``NOT_TAKEN`` (and, unless ``lists``, those whose value is a list). A setting only one
+    side has is left to the task's check."""
+    explicit = {o.split("=", 1)[0].lstrip("+~") for o in overrides if "=" in o} - {"experiment"}  # its choice
+    a, b = _flat(recorded), _flat(now)
+    out = []
+    for key in sorted(a.keys() & b.keys()):
+        if a[key] == b[key] or any(key == n or key.startswith(n + ".") for n in NOT_TAKEN):
+            continue
+        if not lists and isinstance(a[key], (list, tuple)):
+            continue
+        if any(key == e or key.startswith(e + ".") or e.startswith(key + ".") for e in explicit):
+            continue
+        out.append(f"{key}={override_value(a[key])}")
+    return out
 
 
 def settings_changes(recorded: dict, now: dict, limit: int = 3) -> str:
@@ -290,12 +359,13 @@ def show_world(overrides: list[str], experiment: str | None = None, sequence: st
     check_experiment(experiment)
     check_image_path(out, "--out")
     task = None
+    taken: list[str] = []
     if system is not None and file is None and seed is None:
-        task = recorded_task(overrides, experiment, sequence, system, replication)
+        task = recorded_task(overrides, experiment, sequence, system, replication, taken)
     if task is not None:
         r = replay_run(task, index, compose_config(overrides + [f"experiment={experiment}"]).results_dir)
         ws, world, path = int(r.row["world_seed"]), r.world, r.trace
-        lines = [describe(ws, world), *run_lines(r)]
+        lines = [describe(ws, world), *taken, *run_lines(r)]
     else:
         cfg, ws, world = chosen_world(overrides, experiment, sequence, replication, index, seed, file)
         lines = [describe(ws, world)]
