@@ -30,6 +30,20 @@ readings:
   ratio_over_solved: [estimators.ratio_over=solved]
   # D28: a virtual collision counted up to the sphere of influence's edge (margin 0.1 + sphere 4.0)
   collision_at_sphere_edge: [robot.collision_distance=4.1]
+  # D7: the range within which SINS senses obstacles (Obstacle-Density), around the chosen 5 u; only SINS
+  # reads it, so no static or random task reruns
+  sensor_range_4: [robot.sensor_range=4.0]
+  sensor_range_6: [robot.sensor_range=6.0]
+  # D7: the number of obstacles sensed at once that counts as density 1, around the chosen 5
+  density_norm_4: [robot.density_norm=4.0]
+  density_norm_6: [robot.density_norm=6.0]
+  # D137: the environment history goes on from the previous world instead of starting empty at each
+  history_across_worlds: [sins.history_across_worlds=true]
+  # D138: the random system draws once per world, or every 5 control intervals, instead of every interval
+  random_redraw_per_world: [random.redraw_every=0]
+  random_redraw_every_5: [random.redraw_every=5]
+  # D135: create_case's test against the case's statistics with this match in them (Table 1's order)
+  create_against_updated: [sins.create_against=updated]
 # the conditions to run: null runs every seed and reading; e.g. [seed-1, explore_range_case]
 conditions: null
 # the peers experiments (experiment=peers: SINS+, SINS, LM, the bandits) under every other root seed too

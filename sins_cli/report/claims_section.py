@@ -52,16 +52,17 @@ def evaluate_decided(data: dict, interval: str = AUTO) -> tuple[list, D.Decision
 
 
 def with_paper_numbers(claims: list, data: dict) -> None:
-    """Each claim's ``verdict_vs_paper`` (its test with the paper's printed static and random values in place of
-    our rows), from ``sins_cli.analysis.vs_paper`` when the project has it; else the report says "not computed"."""
-    from importlib import import_module, util
+    """Each claim's ``verdict_vs_paper`` and each comparison's ``vs_paper_*`` columns: the test with the paper's
+    printed static and random values in place of our rows (``sins_cli.analysis.vs_paper``, D124)."""
+    from sins_cli.analysis.vs_paper import comparison_columns, verdicts_vs_paper
 
-    if util.find_spec("sins_cli.analysis.vs_paper") is None:
-        return
-    got = import_module("sins_cli.analysis.vs_paper").verdicts_vs_paper(claims, data)
+    got = verdicts_vs_paper(claims, data)
+    columns = comparison_columns(claims, data)
     for c in claims:
-        if c.id in (got or {}):
+        if c.id in got:
             c.verdict_vs_paper = got[c.id]
+        c.vs_paper_columns = {comp.label: columns[(c.id, comp.label)] for comp in c.comparisons
+                              if (c.id, comp.label) in columns}
 
 
 def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir | None = None,
@@ -118,10 +119,10 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir
                              "method": comp.method if comp.intervals else "percentile (worlds)",
                              **{f"{m}_{end}": comp.interval(m)[i] if comp.intervals else float("nan")
                                 for m in METHODS for i, end in enumerate(("lo", "hi"))},
-                             **{k: getattr(comp, k, None) for k in VS_PAPER_COLUMNS if hasattr(comp, k)}}
+                             **{k: (getattr(c, "vs_paper_columns", {}).get(comp.label) or {}).get(k)
+                                for k in VS_PAPER_COLUMNS}}
                             for c in claims for comp in c.comparisons],
-                           columns=COMPARISON_COLUMNS + [k for k in VS_PAPER_COLUMNS
-                                                         if any(hasattr(x, k) for c in claims for x in c.comparisons)]),
+                           columns=COMPARISON_COLUMNS + list(VS_PAPER_COLUMNS)),
               tables / "claim_comparisons.csv")
     return claims
 
