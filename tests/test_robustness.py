@@ -77,7 +77,15 @@ def test_the_grid_writes_its_report_grid_figure_and_the_paper_reports_column(gri
     column = robustness_column(root / "results", claims)
     # the grid ran a subset of the configured readings: every label says it is a partial grid's
     for (cid, text), label in zip(column.items(), summary["column"]):
-        assert text.startswith(label) and "a partial grid: 1 of 1 seeds, 2 of " in text, (cid, text)
+        assert text.startswith(label) and "a partial grid: 1 of 1 seeds, 1 of " in text, (cid, text)
+    # barn changes no task of the baseline: a check, shown but not counted among the readings
+    verdicts = pq.read_table(root / "results" / "robustness" / "verdicts.parquet").to_pandas()
+    assert set(verdicts[verdicts["condition"] == "barn"]["kind"]) == {"check"}
+    assert set(verdicts[verdicts["condition"] == "gm"]["kind"]) == {"reading"} and (summary["readings"] == 1).all()
+    assert "(barn) changed no task of the baseline" in (root / "reports" / "robustness" / "report.md").read_text()
+    pooled = pq.read_table(root / "results" / "robustness" / "pooled.parquet").to_pandas()
+    assert {"claim", "comparison", "model", "verdict"} <= set(pooled.columns)
+    assert (root / "reports" / "robustness" / "tables" / "pooled.csv").is_file()
     from sins_cli.report.robustness import _partial
 
     row = summary.iloc[0]

@@ -45,7 +45,7 @@ def evaluate_conditions(cfg, conditions, derived) -> tuple[pd.DataFrame, pd.Data
     read per-world columns, not the estimator settings: a reading of ``estimators.*`` changes no verdict."""
     verdicts, comps = [], []
     method = None
-    for cond in [c for c in conditions if c.kind in ("baseline", "seed", "reading")]:  # not the peers' (D93)
+    for cond in [c for c in conditions if c.kind in ("baseline", "seed", "reading", "check")]:  # not the peers' (D93)
         experiments = [e for _s, e, _t in derived[cond.name]]
         data = load_results(cfg.results_dir, experiments).by_role()
         claims = C.evaluate(data)
@@ -115,11 +115,22 @@ def _partial(row, configured: dict | None) -> str:
 
 def build_robustness(cfg, overrides, conditions, derived) -> Path:
     """Test the claims under every condition, store the grid as Parquet, then draw the report from it."""
+    from sins_cli.analysis.pooling import pooled as pool_seeds
+    from sins_cli.run.robustness import CHECK, mark_checks
+
+    conditions = mark_checks(conditions, derived)
     verdicts, comps, method = evaluate_conditions(cfg, conditions, derived)
-    summary = A.summary(verdicts)
+    pooled = pool_seeds(comps)
+    summary = A.summary(verdicts, pooled)
     rob = cfg.robustness
-    configured = {"seeds": 1 + len({int(x) for x in rob.seeds} - {int(cfg.seed)}), "readings": len(rob.readings)}
+    checks = sum(c.kind == CHECK for c in conditions)
+    configured = {"seeds": 1 + len({int(x) for x in rob.seeds} - {int(cfg.seed)}),
+                  "readings": len(rob.readings) - checks}
     write_store(cfg.results_dir, verdicts, comps, summary, method, configured)
+    write_table(pa.Table.from_pandas(pooled, preserve_index=False), store_path(cfg.results_dir, "pooled"))
+    from sins_cli.report.attribution import write_attribution
+
+    write_attribution(cfg, conditions, derived)  # every cell of Tables 2-3 under every condition (D143, D144)
     from sins_cli.report import robustness_peers as P
 
     peers = P.evaluate_peers(cfg, conditions, derived)
@@ -178,7 +189,12 @@ def draw_report(results_dir, out: Path, meta: dict, formats=("png",)) -> Path:
     doc = Document("SINS re-implementation: how robust are the verdicts")
     seeds = [c for c, (k, _o) in meta.items() if k in ("baseline", "seed")]
     readings = [c for c, (k, _o) in meta.items() if k == "reading"]
+    checks = [c for c, (k, _o) in meta.items() if k == "check"]
     doc.p(prose("robustness_intro", seeds=len(seeds), readings=len(readings), method=LABELS.get(method, method)))
+    if checks:
+        doc.p(f"{len(checks)} condition{'s' if len(checks) > 1 else ''} ({', '.join(checks)}) changed no task of "
+              "the baseline (every config hash the same): a check that the claims do not read it, not a reading, "
+              "and not counted among the readings.")
     stem = fig_grid(verdicts, figures)
     doc.figure(f"figures/{stem}.png", "The claims (rows) under every condition (columns): the baseline (the "
                "report's own results), each other root seed, each reading alone.", svg=figures.svg_link(stem))
@@ -211,4 +227,6 @@ def draw_report(results_dir, out: Path, meta: dict, formats=("png",)) -> Path:
     write_csv(summary, tables / "summary.csv")
     write_csv(fl, tables / "flips.csv")
     write_csv(comps, tables / "comparisons.csv")
+    if store_path(results_dir, "pooled").is_file():  # per comparison, pooled over the root seeds (D117)
+        write_csv(pq.read_table(store_path(results_dir, "pooled")).to_pandas(), tables / "pooled.csv")
     return doc.write(out)

@@ -86,6 +86,20 @@ def conditions_of(cfg) -> list[Condition]:
     return out
 
 
+CHECK = "check"  # a reading whose every task is one of the baseline's: it changes no row, so it is no reading
+
+
+def mark_checks(conditions: list[Condition], derived: dict) -> list[Condition]:
+    """The conditions, a reading whose tasks all have a config hash of the baseline's (it changes no row, as
+    ``estimators.ratio_over`` does not) as kind ``check``: shown, never counted among the readings."""
+    base = {t.config_hash for _s, _e, tasks in derived.get(BASELINE, ()) for t in tasks}
+    out = []
+    for c in conditions:
+        hashes = {t.config_hash for _s, _e, tasks in derived.get(c.name, ()) for t in tasks}
+        out.append(Condition(c.name, CHECK, list(c.overrides)) if c.kind == "reading" and hashes <= base else c)
+    return out
+
+
 def _leaves(data, prefix=()) -> dict:
     if isinstance(data, dict):
         out = {}
