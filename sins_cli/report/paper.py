@@ -75,7 +75,7 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
             claims = claims_section(doc, res, tables, figures, interval,
                                     later=lambda fn, *args: drawn.submit(_timed_call, fn, *args))
         with phase("report.attribution"):
-            causes, attributed = attribution_part(doc, res, tables, figures)
+            causes, attributed = attribution_part(doc, res, tables, figures, claims, settings)
         with phase("report.tables"):
             tables_section(doc, res, tables, settings=settings)
         with phase("report.final_estimators"):
@@ -107,7 +107,8 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
     return doc.write(out)
 
 
-def attribution_part(doc: Document, res: Results, tables: Path, figures: FigureDir) -> tuple[dict | None, bool]:
+def attribution_part(doc: Document, res: Results, tables: Path, figures: FigureDir, claims: list | None = None,
+                     settings: EstimatorSettings = DEFAULT_SETTINGS) -> tuple[dict | None, bool]:
     """The section "Why our numbers differ from the paper's" (``sins_cli.report.attribution``) when the project
     has it: (claim -> the cause it names, or None; whether the section was written)."""
     from importlib import import_module, util
@@ -118,7 +119,7 @@ def attribution_part(doc: Document, res: Results, tables: Path, figures: FigureD
     write = getattr(attribution, "attribution_section", None)
     if write is None:
         return None, False
-    causes = write(doc, res, tables, figures)
+    causes = write(doc, res, tables, figures, claims, settings=settings)
     return (causes if isinstance(causes, dict) else None), True
 
 
