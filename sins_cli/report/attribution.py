@@ -89,12 +89,12 @@ def settings_of(base: EstimatorSettings, overrides) -> EstimatorSettings:
 def condition_values(cfg, conditions, derived) -> tuple[pd.DataFrame, dict, dict]:
     """(every condition's cells per replication, condition -> kind, condition -> overrides), the conditions
     whose claims the grid tests (not the peers')."""
-    from sins_cli.report.results import load_results
+    from sins_cli.report.results import load_results, role_of
 
     base = EstimatorSettings.of(cfg.estimators)
     frames, kinds, overrides = [], {}, {}
     for cond in [c for c in conditions if c.kind in (A.BASELINE, A.SEED_KIND) + A.READING_KINDS]:
-        experiments = [e for _s, e, _t in derived[cond.name]]
+        experiments = [e for _s, e, _t in derived[cond.name] if role_of(e) in ("set1", "timing")]  # all it reads
         data = load_results(cfg.results_dir, experiments).by_role()
         if "set1" not in data:
             continue
@@ -215,8 +215,8 @@ def summary_sentences(cells: pd.DataFrame) -> list[str]:
     text = [f"{len(out)} of the {len(att)} cells of Tables 2-3 lie outside [{A.BAND[0]}, {A.BAND[1]}] of the "
             f"paper's value" + (f"; the {n_time} time cells are another machine's (n/a)." if n_time else ".")]
     if len(out):
-        kinds = out["cause"].value_counts()
-        parts = [f"{cause} {n}" for cause, n in kinds.items()]
+        kinds = sorted(out["cause"].value_counts().items(), key=lambda kv: (-kv[1], kv[0]))
+        parts = [f"{cause} {n}" for cause, n in kinds]
         text.append("Their causes by D144's rule: " + ", ".join(parts) + ".")
     for _i, r in out[(out["cause_kind"] == "calibration") & ~out["system"].isin(A.STATICS)].iterrows():
         text.append(f"{r['system']}'s {LABELS[r['estimator']]} at {r['clutter']:.0%} is {r['ratio']:.2f}x the "
