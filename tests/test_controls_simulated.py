@@ -63,3 +63,35 @@ def test_the_bootstrap_methods_run_and_no_noise_is_not_run():
     assert {r["passed"] for r in rows} == {"not run"} and "no noise" in rows[0]["note"]
     t = S.table([SimpleNamespace(id="C1", comparisons=[_comp("x")])], "t", draws=400)
     assert list(t.columns) == S.COLUMNS and len(t) == 4 and "C1 passed every level" in S.summary(t)
+
+
+def _level_rows(cid, rates, note=""):
+    """Rows of one claim: rates = {level: (holds, fails)}, or None for a claim that was not run."""
+    out = []
+    for lv in S.LEVELS:
+        h, f = rates[lv] if rates else (np.nan, np.nan)
+        out.append({"claim": cid, "level": lv, "draws": 100 if rates else 0, "comparisons": 2, "holds": h,
+                    "fails": f, "inconclusive": 1 - h - f, "criterion": S.PASS[lv],
+                    "passed": S.passed(lv, h, f) if rates else "not run", "note": note})
+    return out
+
+
+def test_the_report_counts_the_passing_claims_from_the_table():
+    import pandas as pd
+
+    from sins_cli.report.simulated_section import sentence
+
+    good = {S.MARGIN: (0.01, 0.02), S.PLUS: (0.9, 0.0), S.MINUS: (0.0, 0.95), S.ZERO: (0.0, 1.0)}
+    weak = {**good, S.PLUS: (0.3, 0.0)}
+    loose = {**good, S.MARGIN: (0.06, 0.04)}
+    t = pd.DataFrame(_level_rows("C1", good) + _level_rows("C2", weak) + _level_rows("C3", loose)
+                     + _level_rows("C4", None, "x has no noise over replications"), columns=S.COLUMNS)
+    text = sentence(t)
+    assert text.startswith("**1 of the 3 claims simulated pass all 3 levels** (C1).")
+    assert "C2 does not: at +4 SE it says 'holds' in only 30.0% (at least 50%): its test is too weak" in text
+    assert "C3 does not: at the margin it says a verdict in 10.0% (bound 7.5%)" in text
+    assert "Not simulated: C4 (x has no noise over replications)." in text
+    assert text.endswith("The highest false-verdict rate at the margin is 10.0% (C3).")
+    t2 = pd.DataFrame(_level_rows("C1", good), columns=S.COLUMNS)
+    assert sentence(t2).startswith("**1 of the 1 claims simulated pass all 3 levels** (C1).")
+    assert "does not" not in sentence(t2)

@@ -501,3 +501,22 @@ def test_student_t_quantiles_are_exact():
     assert t_quantile(22) == pytest.approx(2.074, abs=5e-4)
     assert t_quantile(24) == pytest.approx(2.064, abs=5e-4)
     assert t_quantile(1000) == pytest.approx(1.962, abs=5e-4)
+
+
+def test_the_simulated_controls_table_has_every_claim_that_ran_and_every_level(report):
+    """D120: claim_controls_simulated.csv carries each claim with comparisons, at each of the four levels, and
+    the report's count of passing claims is the table's."""
+    from sins_cli.analysis import controls_simulated as S
+
+    sim = pd.read_csv(report / "tables" / "claim_controls_simulated.csv", keep_default_na=False)
+    claims = pd.read_csv(report / "tables" / "claim_comparisons.csv")
+    ran = sorted(set(claims["claim"]), key=lambda c: int(c[1:]))
+    assert list(dict.fromkeys(sim["claim"])) == ran and {"C6", "C8", "C9", "C12"} <= set(ran)
+    assert all(list(sim[sim["claim"] == c]["level"]) == list(S.LEVELS) for c in ran)
+    assert list(sim.columns) == S.COLUMNS
+    judged = sim[sim["level"] != S.ZERO]
+    passing = [c for c in ran if set(judged[judged["claim"] == c]["passed"]) == {"yes"}]
+    simulated = [c for c in ran if set(judged[judged["claim"] == c]["passed"]) <= {"yes", "no"}]
+    md = (report / "report.md").read_text()
+    assert "### Simulated controls of the claim tests" in md
+    assert f"**{len(passing)} of the {len(simulated)} claims simulated pass all 3 levels**" in md

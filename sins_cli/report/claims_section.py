@@ -5,7 +5,8 @@ The verdicts are computed by ``sins_cli.analysis.claims``; the controls by
 ``sins_cli.analysis.controls``; the evidence by ``sins_cli.analysis.evidence``.
 The forest plot of the comparisons is ``sins_cli.report.forest``.
 This module only lays them out and writes ``claims.csv``, ``claim_comparisons.csv`` and
-``null_controls.csv``.
+``null_controls.csv``; the simulated controls (D120, ``claim_controls_simulated.csv``) are
+``sins_cli.report.simulated_section``'s.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from sins_cli.report.results import Results, write_csv
 from sins_cli.model.files import write_text
 from sins_cli.report.findings import findings_markdown
 from sins_cli.report.robustness import read_store, robustness_column
+from sins_cli.report.simulated_section import simulated_section
 from sins_cli.report.statements import short
 from sins_cli.report.verdict_summary import cell, grid_rows, vs_paper
 from sins_cli.run.phases import phase
@@ -105,6 +107,8 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir
     intervals_section(doc, decision, tables)
     with phase("report.controls"):
         found = controls_section(doc, res, tables, decision.method, claims)
+    with phase("report.controls_simulated"):
+        simulated_section(doc, claims, decision.method, tables)
     why_section(doc, claims, found, res)
     rows = grid_rows(None if grid is None else grid["summary"])
     write_csv(pd.DataFrame([{"claim": c.id, "experiment": c.experiment, "statement": c.text, "short": short(c.id),
