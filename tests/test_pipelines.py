@@ -1,6 +1,6 @@
 """Pipeline stages: the paper's grids, resuming, executors, recomputation, readers.
 
-- each stage plans the paper's grid: set1 2 sequences x 5 systems x R, set2 2 x (4 + 16) x R,
+- each stage plans the paper's grid: set1 2 sequences x 5 systems x R, set2 2 x (4 + 16 + 2) x R,
   set3 1 x (4 + 4) x R, set4 1 x (4 + 4) x R;
 - a stage interrupted after some tasks and resumed equals an uninterrupted one;
 - serial, local and a 2-worker Dask LocalCluster give identical metric columns;
@@ -41,7 +41,8 @@ def small(tmp_path, *extra, name="results"):
 
 @pytest.mark.parametrize("experiment,sequences,points", [
     ("set1", 2, 5),          # static15, static50, staticH, random, SINS (10, 10, 4)
-    ("set2", 2, 4 + 16 + 1),  # 4 fixed systems + SINS max-cases {10..40} x max-size {5..20} + the frozen learner
+    ("set2", 2, 4 + 16 + 2),  # 4 fixed systems + SINS max-cases {10..40} x max-size {5..20} + the frozen learner
+    # + the learner that forgets between worlds
     ("set3", 1, 4 + 4),      # 4 fixed systems + SINS control-interval {2, 4, 6, 8}
     ("set4", 1, 4 + 4),      # 4 fixed systems + SINS max-cases {10..40}
 ])
@@ -55,9 +56,11 @@ def test_task_count_matches_the_paper_grid(experiment, sequences, points, replic
     assert {t.replication for t in tasks} == set(range(replications))
     sins = [t for t in tasks if t.settings["system"]["kind"] == "sins" and t.settings["system"]["name"] == "sins"]
     frozen = [t for t in tasks if t.settings["system"]["name"] == "sins_frozen"]
-    assert len(sins) + len(frozen) == sequences * (points - 4) * replications
-    assert len(frozen) == (sequences * replications if experiment == "set2" else 0)
+    forget = [t for t in tasks if t.settings["system"]["name"] == "sins_forget"]
+    assert len(sins) + len(frozen) + len(forget) == sequences * (points - 4) * replications
+    assert len(frozen) == len(forget) == (sequences * replications if experiment == "set2" else 0)
     assert all(not t.settings["sins"]["learning"] for t in frozen)
+    assert all(not t.settings["sins"]["library_across_worlds"] and t.settings["sins"]["learning"] for t in forget)
     grid = {(t.settings["sins"]["max_cases"], t.settings["sins"]["max_size"], t.settings["sins"]["control_interval"])
             for t in sins}
     expected = {"set1": {(10, 10, 4)},

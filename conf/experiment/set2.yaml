@@ -5,8 +5,9 @@ experiment:
   sequences:
     c15: [{clutter: 0.15, worlds: "${worlds}"}]
     c50: [{clutter: 0.5, worlds: "${worlds}"}]
-  # sins_frozen: SINS that never learns (one point), the null control of the learning test (C6)
-  systems: [static15, static50, staticH, random, sins, sins_frozen]
+  # sins_frozen: SINS that never learns (one point); sins_forget: SINS whose library starts empty at every
+  # world (one point, D136), the reference of the learning test (C6, D140)
+  systems: [static15, static50, staticH, random, sins, sins_frozen, sins_forget]
   sins_grid:
     sins.max_cases: [10, 20, 30, 40]
     sins.max_size: [5, 10, 15, 20]

@@ -84,7 +84,8 @@ CLAIMS = (
      f"{FAR_BETTER_STEPS_RATIO:g}; both clutters", claim_c5, c5_verdict),
     ("C6", "set2", "With 10-20 cases SINS learns within about 40 worlds; 30-40 cases learn slower with no later "
      "gain.",
-     f"gain over the frozen learner (its steps / the group's, per world; the median of a window) per replication: "
+     f"gain over the learner that forgets between worlds (its steps / the group's, per world; the median of a window) "
+     f"per replication: "
      f"worlds {LEARN_ABOUT_WORLDS} on; their last / first half; early share of the settled gain, worlds "
      f"0-{LEARN_FIRST - 1}, {LEARN_FIRST}-{LEARN_EARLY - 1}, {LEARN_EARLY}-{LEARN_ABOUT_WORLDS - 1}; final gain, "
      f"(30-40) / (10-20) cases",
@@ -168,7 +169,8 @@ def _finish(entry, claim: Claim, parts: list, method: str, data: dict) -> Claim:
         claim.note += "; per estimator: " + ", ".join(f"{n} {v}" for (n, _), v in zip(C12_ESTIMATORS, per))
     if cid == "C6":
         ref = c6_reference(data["set2"])
-        claim.note += f"; reference: {ref}" + ("" if ref != "staticH" else " (no sins_frozen point: its parameters)")
+        claim.note += f"; reference: {ref}" + ("" if ref.startswith("sins_forget") else
+                                                " (no sins_forget point: it stands in, D140)")
     if cid == "C7":
         notes = []
         for clutter in (0.15, 0.5):

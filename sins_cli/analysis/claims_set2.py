@@ -1,8 +1,8 @@
 """The claims of experiment set 2 (Figures 7-8, section 3.4): C6 (learning speed) and C7 (max-size).
 
-C6 reads learning curves against the frozen learner (``sins_frozen``, SINS with learning off, on
-the same worlds of each replication; decision D62): the gain of a world is the frozen learner's
-steps / the group's steps, the gain of a window of worlds is the median of its worlds' gains, and
+C6 reads learning curves against the learner that forgets between worlds (``sins_forget``, SINS whose
+library starts empty at every world, on the same worlds of each replication; D140, D62's windows): the gain
+of a world is that learner's steps / the group's steps, the gain of a window of worlds is the median of its worlds' gains, and
 every statistic is one value per replication, bootstrapped over replications (world order matters,
 so worlds are never resampled).
 """
@@ -15,7 +15,8 @@ import pandas as pd
 from sins_cli.analysis.comparisons import Comparison, compare, replication_compare
 from sins_cli.analysis.tolerances import (LEARN_ABOUT_WORLDS, LEARN_EARLY, LEARN_FIRST, LEARN_GAIN, LEARN_TOLERANCE,
                                           NO_LATER_GAIN)
-from sins_cli.analysis.worlds import NotRun, aligned, frozen_points, need, sequence_of, sins_grid, world_matrix
+from sins_cli.analysis.worlds import (NotRun, aligned, forget_points, frozen_points, need, sequence_of, sins_grid,
+                                      world_matrix)
 
 EARLY = ("first", "early", "before40")  # the windows before world 40, in order
 
@@ -113,12 +114,13 @@ def c6_groups(df: pd.DataFrame) -> tuple[list, list]:
 
 
 def c6_reference(df: pd.DataFrame) -> str:
-    """The frozen learner's point, else staticH (the frozen learner keeps staticH's parameters, D38)."""
-    frozen = frozen_points(df)
-    if frozen:
-        return frozen[0]
+    """C6's reference (D140): the learner that forgets between worlds, else the frozen learner (D62), else
+    staticH (the frozen learner keeps staticH's parameters, D38)."""
+    for points in (forget_points(df), frozen_points(df)):
+        if points:
+            return points[0]
     if not (df["point"] == "staticH").any():
-        raise NotRun("set2 lacks sins_frozen and staticH")
+        raise NotRun("set2 lacks sins_forget, sins_frozen and staticH")
     return "staticH"
 
 
@@ -132,7 +134,7 @@ def c6_gains(df: pd.DataFrame, seq: str, points) -> np.ndarray:
 def claim_c6(data: dict) -> list[Comparison]:
     """C6 (set 2, Figs 7-8): 10-20 cases learn within about 40 worlds; 30-40 learn slower, no later gain.
 
-    Per clutter (D62), with gains over the frozen learner: the 10-20 cases learn (gain of worlds
+    Per clutter (D62, D140), with gains over the learner that forgets between worlds: the 10-20 cases learn (gain of worlds
     40 on > 1.1) and are settled by world 40 (gain of the last half of worlds 40 on / of the first
     half < 1.1); the 30-40 cases reach a lower share of their settled gain over worlds 0-39 and end
     with a gain not 10% above the 10-20 cases'.

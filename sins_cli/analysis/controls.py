@@ -24,7 +24,7 @@ import pandas as pd
 from sins_cli.analysis import claims as C
 from sins_cli.analysis import worlds as W
 from sins_cli.analysis.claims_set1 import c10_rows
-from sins_cli.analysis.claims_set2 import c6_groups
+from sins_cli.analysis.claims_set2 import c6_groups, c6_reference
 from sins_cli.analysis.verdicts import FAILS, HOLDS, INCONCLUSIVE, NOT_RUN, all_of
 
 NOT_HOLDS = "not holds"
@@ -206,10 +206,12 @@ def learner(rows: pd.DataFrame, name: str) -> pd.DataFrame:
 
 
 def _c6_pair(fast_name: str, slow_name: str):
-    """10-20 cases := a known learner on staticH's rows, 30-40 cases := another."""
+    """10-20 cases := a known learner on staticH's rows, 30-40 cases := another, against the frozen learner (the
+    learner that forgets is left out: D140, the windows and the rule are what these controls check)."""
     def f(df, fast, slow):
         base = _rows(df, "staticH")
         rows = {k: learner(base, k) for k in {fast_name, slow_name}}
+        df = df[~df["point"].isin(W.forget_points(df))]
         return replace_all(df, {**{p: rows[fast_name] for p in fast}, **{p: rows[slow_name] for p in slow}})
     return _c6(f)
 
@@ -310,8 +312,8 @@ CONTROLS = (
     ("C5", "sins := staticH", FAILS, _sins1(lambda df, s: copy_to(df, s, "staticH")), claim_verdict("C5")),
     ("C5", "sins := staticH with 0.5x steps", HOLDS,
      _sins1(lambda df, s: copy_to(df, s, "staticH", scale("steps", 0.5))), claim_verdict("C5")),
-    ("C6", "learns, 10-20 cases := sins_frozen (its gain is exactly 1)", FAILS,
-     _c6(lambda df, f, s: copy_to(df, f, (W.frozen_points(df) or ["staticH"])[0])), part_verdict("C6", "learns")),
+    ("C6", "learns, 10-20 cases := C6's reference (its gain is exactly 1)", FAILS,
+     _c6(lambda df, f, s: copy_to(df, f, c6_reference(df))), part_verdict("C6", "learns")),
     ("C7", "every max-size := the smallest max-size's rows", FAILS, _c7(), claim_verdict("C7")),
     ("C7", "every max-size := the smallest's rows; the target size with 0.8x steps", HOLDS, _c7(0.8),
      claim_verdict("C7")),

@@ -217,6 +217,16 @@ def frozen_points(df: pd.DataFrame) -> list[str]:
                   SINS_POINT.match(str(p)).group("name") == FROZEN_NAME)
 
 
+FORGET_NAME = "sins_forget"
+
+
+def forget_points(df: pd.DataFrame) -> list[str]:
+    """The points of the learner that forgets between worlds (``sins.library_across_worlds=false``, D136): C6's
+    reference (D140)."""
+    return sorted(p for p in point_names(df) if SINS_POINT.match(str(p)) and
+                  SINS_POINT.match(str(p)).group("name") == FORGET_NAME)
+
+
 def need(data: dict, experiment: str) -> pd.DataFrame:
     """The experiment's rows; NotRun when it has none."""
     df = data.get(experiment)
