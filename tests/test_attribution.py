@@ -218,6 +218,8 @@ def test_without_the_grid_the_section_says_to_run_it_and_writes_no_number(tmp_pa
 
 def test_the_section_counts_its_sentences_from_the_table_and_a_stale_store_says_so(tmp_path):
     from sins_cli.report import attribution as R
+    from sins_cli.report.document import Document
+    from sins_cli.report.results import Results
 
     set1 = set1_frame()
     base = R.cell_values(set1).assign(condition="baseline")
@@ -233,7 +235,8 @@ def test_the_section_counts_its_sentences_from_the_table_and_a_stale_store_says_
     assert "1 of the 50 cells of Tables 2-3 lie outside [0.8, 1.25]" in text
     assert "Their causes by D144's rule: reading good_motion_0.5 1." in text
     assert "1 of the 1 outside cells move toward the paper under some condition; 1 of them into the band." in text
-    assert "| 2 | steps | sins | 140 | 68.9 | **2.03** | good_motion_0.5 | -60 [-60, -60] (paired t) | 1.16 |" in text
+    assert ("| 2 | steps | sins | 140 | 68.9 | **2.03** | good_motion_0.5 | -60 [-60, -60] (paired t) | 1.16 | "
+            "reading good_motion_0.5, x0.571, 1.16 left |") in text
     got = pd.read_csv(tables / "attribution.csv")
     assert len(got) == 60 and int(got["outside"].sum()) == 1
     assert (figures.path / "attribution.png").is_file()
@@ -242,3 +245,15 @@ def test_the_section_counts_its_sentences_from_the_table_and_a_stale_store_says_
     res2.results_dir = tmp_path / "results"
     assert R.attribution_section(doc2, res2, tables2, figures2) == {}
     assert "stale" in doc2.markdown() and not list(tables2.iterdir())
+    # and a stale section beside the first report's files removes them
+    R.attribution_section(Document("t"), Results(tmp_path / "results", ["set1"], frames={"set1": set1_frame((1.0, 1.0))},
+                                                 manifests={"set1": {}}), tables, figures)
+    assert not (tables / "attribution.csv").exists() and not (figures.path / "attribution.png").exists()
+
+
+def test_a_condition_reads_the_estimators_with_its_own_settings():
+    from sins_cli.analysis.estimators import DEFAULT_SETTINGS
+    from sins_cli.report.attribution import settings_of
+
+    assert settings_of(DEFAULT_SETTINGS, ["estimators.ratio_over=solved"]).ratio_over == "solved"
+    assert settings_of(DEFAULT_SETTINGS, ["sins.good_motion=0.5"]) is DEFAULT_SETTINGS

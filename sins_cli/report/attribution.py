@@ -203,7 +203,8 @@ def _cause(r) -> str:
     if not r["cause"]:
         return ""
     eff = f", x{_num(r['cause_effect'])}" if r["cause_effect"] == r["cause_effect"] else ""
-    return f"{r['cause']}{eff}"
+    left = f", {_num(r['cause_left'])} left" if r["cause_left"] == r["cause_left"] else ""
+    return f"{r['cause']}{eff}{left}"
 
 
 def summary_sentences(cells: pd.DataFrame) -> list[str]:
@@ -235,8 +236,10 @@ def attribution_section(doc: Document, res, tables: Path, figures, claims: list 
     comparisons read (for the verdict summary), empty without a current attribution."""
     doc.h(2, HEADING)
     got = read_attribution(res.results_dir)
-    for name in FILES:
+    for name in FILES:  # nothing of an earlier build stays beside a section that does not show it
         (tables / f"{name}.csv").unlink(missing_ok=True)
+    for ext in ("png", "svg"):
+        (figures.path / f"attribution.{ext}").unlink(missing_ok=True)
     if got is None:
         doc.p(f"No attribution in these results: {RUN_GRID} to compute every cell of Tables 2-3 under every "
               "condition of the robustness grid.")
