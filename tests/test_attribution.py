@@ -257,3 +257,14 @@ def test_a_condition_reads_the_estimators_with_its_own_settings():
 
     assert settings_of(DEFAULT_SETTINGS, ["estimators.ratio_over=solved"]).ratio_over == "solved"
     assert settings_of(DEFAULT_SETTINGS, ["sins.good_motion=0.5"]) is DEFAULT_SETTINGS
+
+
+def test_a_subset_of_the_configured_grid_says_so():
+    from sins_cli.report.attribution import partial_sentence
+
+    conds = pd.DataFrame({"condition": ["baseline", "baseline", "seed-1", "good_motion_0.5", "ratio_over_solved"],
+                          "kind": ["baseline", "baseline", "seed", "reading", "check"]})
+    assert partial_sentence(conds, {"seeds": 4, "readings": 15}) == [
+        "A partial grid: 2 of 4 root seeds and 1 of 15 readings (run `sins robustness` for the rest)."]
+    assert partial_sentence(conds, {"seeds": 2, "readings": 1}) == []
+    assert partial_sentence(conds, None) == []

@@ -230,6 +230,20 @@ def summary_sentences(cells: pd.DataFrame) -> list[str]:
     return text
 
 
+def partial_sentence(conds: pd.DataFrame, configured: dict | None) -> list[str]:
+    """A sentence when the conditions are a subset of the configured grid (the grid store's ``configured``:
+    its number of root seeds, the baseline's included, and of readings)."""
+    if not configured:
+        return []
+    kinds = conds.drop_duplicates("condition")["kind"]
+    seeds = int(kinds.isin([A.BASELINE, A.SEED_KIND]).sum())
+    readings = int((kinds == "reading").sum())
+    if seeds >= int(configured["seeds"]) and readings >= int(configured["readings"]):
+        return []
+    return [f"A partial grid: {seeds} of {configured['seeds']} root seeds and {readings} of "
+            f"{configured['readings']} readings ({RUN_GRID} for the rest)."]
+
+
 def attribution_section(doc: Document, res, tables: Path, figures, claims: list | None = None, *,
                         settings: EstimatorSettings = DEFAULT_SETTINGS) -> dict:
     """The section "Why our numbers differ from the paper's"; returns claim id -> the causes of the cells its
@@ -248,7 +262,10 @@ def attribution_section(doc: Document, res, tables: Path, figures, claims: list 
     if stale(cells, res.by_role().get("set1"), settings):
         doc.p(f"The stored attribution is of other results than these Tables 2-3 (stale): {RUN_GRID}.")
         return {}
-    for line in summary_sentences(cells):
+    from sins_cli.report.robustness import read_store
+
+    configured = (read_store(res.results_dir) or {}).get("configured")
+    for line in summary_sentences(cells) + partial_sentence(conds, configured):
         doc.p(line)
     stem = fig_attribution(cells, conds, figures)
     doc.figure(f"figures/{stem}.png", f"{int((cells['estimator'] != A.TIME).sum())} cells of Tables 2-3 (rows) "
