@@ -52,9 +52,9 @@ def test_the_learner_that_forgets_holds_only_what_each_world_created():
 def test_the_forgetting_system_is_defined_and_hashed_alone():
     """systems.sins_forget runs wherever it is listed, at one point (20 cases of 15), and listing it changes no
     other task's hash."""
-    ov = ["experiment=set2", "worlds=4", "replications=1"]
+    ov = ["experiment=set2", "worlds=4", "replications=1", "experiment.systems=[static15,static50,staticH,random,sins,sins_frozen]"]
     base = {t.task_id: t.config_hash for t in plan_tasks(compose_config(ov), ov)}
-    ov2 = ov + ["experiment.systems=[static15,static50,staticH,random,sins,sins_frozen,sins_forget]"]
+    ov2 = ov[:3] + ["experiment.systems=[static15,static50,staticH,random,sins,sins_frozen,sins_forget]"]
     mine = {t.task_id: t.config_hash for t in plan_tasks(compose_config(ov2), ov2)}
     assert {k: v for k, v in mine.items() if k in base} == base
     assert sorted(k for k in mine if k not in base) == ["c15__sins_forget-mc20-ms15-ci4__r000",
@@ -123,3 +123,21 @@ def test_create_case_s_updated_test_creates_fewer_cases():
     updated, _, _ = _run("sins", "sins.create_against=updated")
     assert not _same(base, updated)
     assert updated["n_cases"][-1] < base["n_cases"][-1]
+
+
+@pytest.mark.parametrize("reading", ["robot.sensor_range=4.0", "robot.density_norm=6.0", "sins.create_against=updated"])
+def test_a_reading_of_sins_changes_sins_rows(reading):
+    assert not _same(_run("sins")[0], _run("sins", reading)[0])
+
+
+@pytest.mark.parametrize("system", ["static15", "random"])
+def test_the_perception_is_not_read_by_what_does_not_perceive(system):
+    """static and random rows are the same under another sensor range or density norm, and their tasks hash the
+    same, so a reading of the perception reruns none of them (D139)."""
+    moved = ("robot.sensor_range=2.0", "robot.density_norm=9.0")
+    assert _same(_run(system)[0], _run(system, *moved)[0])
+    ov = ["experiment=set1", "worlds=4", "replications=1"]
+    base = {t.task_id: t.config_hash for t in plan_tasks(compose_config(ov), ov) if system in t.task_id}
+    mine = {t.task_id: t.config_hash for t in plan_tasks(compose_config(ov + list(moved)), ov + list(moved))
+            if system in t.task_id}
+    assert base and mine == base
