@@ -158,7 +158,7 @@ def test_claims_name_the_causes_of_the_outside_cells_they_read():
             self.id, self.comparisons = id_, [Comp(x) for x in labels]
 
     claims = [Claim("C3", ["c15 virtual collisions, sins - static15"]), Claim("C1", ["c15 solved, sins - static15"]),
-              Claim("C6", ["c15 10-20 cases learns: gain over frozen, worlds 40-199"])]
+              Claim("C6", ["c15 10-20 cases learns: gain over the reference, worlds 40-199"])]
     reads = A.claim_reads(claims)
     assert reads["C3"] == [(0.15, "avg_virtual_collisions", "sins"), (0.15, "avg_virtual_collisions", "static15")]
     assert "C6" not in reads

@@ -76,14 +76,14 @@ def _span(w) -> str:
 def check_learns(label: str, gain: np.ndarray) -> Comparison:
     """'learns': the settled worlds' gain over the frozen learner is clearly above 1 (CI lower bound > 1.1)."""
     w = learn_windows(gain.shape[-1])
-    return replication_compare(f"{label} learns: gain over frozen, worlds {_span(w['settled'])}",
+    return replication_compare(f"{label} learns: gain over the reference, worlds {_span(w['settled'])}",
                                window_gain(gain, "settled"), "ratio", "above", 1.0 + LEARN_GAIN, "ratio")
 
 
 def check_settled(label: str, gain: np.ndarray) -> Comparison:
     """'within about 40 worlds': no later window improves on world 40's gain (CI upper bound < 1.1)."""
     w = learn_windows(gain.shape[-1])
-    return replication_compare(f"{label} settled by world {LEARN_ABOUT_WORLDS}: gain over frozen, worlds "
+    return replication_compare(f"{label} settled by world {LEARN_ABOUT_WORLDS}: gain over the reference, worlds "
                                f"{_span(w['late'])} / {_span(w['mid'])}", window_gain(gain, "late") /
                                window_gain(gain, "mid"), "ratio", "below", 1.0 + LEARN_TOLERANCE, "ratio")
 
@@ -98,7 +98,7 @@ def check_slower(label: str, slow: np.ndarray, fast: np.ndarray) -> Comparison:
 def check_no_later_gain(label: str, slow: np.ndarray, fast: np.ndarray) -> Comparison:
     """'no later gain': the slow group ends with a gain not clearly above the fast group's (CI upper bound < 1.1)."""
     w = learn_windows(fast.shape[-1])
-    return replication_compare(f"{label} no later gain: gain over frozen, worlds {_span(w['late'])}, (30-40) / "
+    return replication_compare(f"{label} no later gain: gain over the reference, worlds {_span(w['late'])}, (30-40) / "
                                f"(10-20) cases", window_gain(slow, "late") / window_gain(fast, "late"), "ratio",
                                "below", 1.0 + NO_LATER_GAIN, "ratio")
 
