@@ -19,7 +19,7 @@ import time
 
 from sins_cli.config import ConfigError, compose_config
 from sins_cli.run.lock import results_lock
-from sins_cli.run.plan import Estimate, check_room, estimate, plan_run
+from sins_cli.run.plan import Estimate, about, check_room, estimate, parts_of, plan_run
 from sins_cli.run.store import check_writable
 
 
@@ -63,23 +63,28 @@ def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
     worlds = sum(x.n_worlds for _s, _e, t in stage_plans for x in t)
     seen = set(index)
     run_tasks = run_worlds = 0
+    to_run = []
     for _s, _e, tasks in stage_plans:
         for t in tasks:
             if t.config_hash not in seen:
                 seen.add(t.config_hash)
                 run_tasks += 1
                 run_worlds += t.n_worlds
-    workers = 1 if cfg.executor.name == "serial" else (int(cfg.executor.workers) or __import__("os").cpu_count() or 1)
-    from sins_cli.run.plan import WORLDS_PER_S
+                to_run.append(t)
+    # the command's time: compiling on a cold cache, its start and pool, the tasks to run, then the robustness
+    # report (every condition's claims) and the paper report (D113)
+    from sins_cli.run.costs import run_cost, workers_of
 
-    seconds = run_worlds / (WORLDS_PER_S * workers)
+    workers = workers_of(cfg)
+    cost = run_cost(cfg, to_run, "report", rows=worlds)
+    seconds = cost.seconds
     with_peers = f", the peers on {peers} root seed{'s' if peers != 1 else ''}" if peers else ""
     line = (f"[robustness] {len(conditions)} conditions (the baseline, {seeds} other root seed{'s' if seeds != 1 else ''}, "
             f"{readings} reading{'s' if readings != 1 else ''}{with_peers}): "
             f"{total:,} tasks, {worlds:,} worlds; {total - est.tasks:,} already done, {est.tasks - run_tasks:,} "
-            f"reused from another condition, {run_tasks:,} to run ({run_worlds:,} worlds, about {seconds:.0f} s "
-            f"on {workers} worker{'s' if workers != 1 else ''})")
-    return line, Estimate(est.tasks, est.worlds, est.bytes, seconds)
+            f"reused from another condition, {run_tasks:,} to run ({run_worlds:,} worlds on {workers} "
+            f"worker{'s' if workers != 1 else ''}); {about(seconds)}{parts_of(cost)}")
+    return line, Estimate(est.tasks, est.worlds, est.bytes, seconds, cost)
 
 
 def run(overrides: list[str], quiet: bool = False, log=_stderr, paper_report: bool = True) -> str:
@@ -97,7 +102,10 @@ def run(overrides: list[str], quiet: bool = False, log=_stderr, paper_report: bo
     check_room(cfg, est)
     if not q:
         log(line)
-    with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
+    from sins_cli.run.costs import CompileWatch
+
+    with CompileWatch(est.cost.cold if not q else [], est.cost.compile_s, log), \
+            results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
         return _run_locked(cfg, overrides, conditions, derived, index, q, log, paper_report)
 
 
@@ -115,27 +123,20 @@ def _stage_cfg(cfg, experiment: str, tasks: list):
 
 def _run_locked(cfg, overrides, conditions, derived, index, quiet, log, paper_report: bool = True) -> str:
     from sins_cli.run import robustness as R
-    from sins_cli.run import reuse
     from sins_cli.run.executors import shared_pool
-    from sins_cli.run.stages import run_planned
+    from sins_cli.run.grid_progress import GridProgress
 
     t0 = time.perf_counter()
     own = [o for o in overrides if not o.startswith("experiment=")]
     peers_cfg = compose_config(own + ["experiment=peers"]) if any(c.kind == R.PEERS for c in conditions) else None
+    progress = GridProgress(len(conditions), quiet)
     with shared_pool():
-        for cond in conditions:
-            tc = time.perf_counter()
-            ran = reused = worlds = 0
-            base_cfg = peers_cfg if cond.kind == R.PEERS else cfg  # a stage's provenance is its experiment's config
-            for _stage, experiment, tasks in derived[cond.name]:
-                reused += reuse.adopt_shared(cfg.results_dir, tasks, index)
-                summary = run_planned(_stage_cfg(base_cfg, experiment, tasks), tasks, True)
-                ran += summary.ran
-                worlds += summary.worlds
-                reuse.add_to_index(index, cfg.results_dir, experiment)
-            if not quiet:
-                log(f"[robustness] {cond.name}: {sum(len(t) for _s, _e, t in derived[cond.name]):,} tasks ({ran:,} run, "
-                    f"{reused:,} reused), {worlds:,} worlds run, {time.perf_counter() - tc:.1f} s")
+        try:
+            for cond in conditions:
+                _run_condition(cfg, cond, derived[cond.name], index, peers_cfg if cond.kind == R.PEERS else cfg,
+                               quiet, log, progress)
+        finally:
+            progress.close()
     from pipelines import report as report_stage
     from sins_cli.report.robustness import build_robustness
 
@@ -151,6 +152,34 @@ def _run_locked(cfg, overrides, conditions, derived, index, quiet, log, paper_re
     if not quiet:
         log(f"[report] {paper}")
     return str(path)
+
+
+def _run_condition(cfg, cond, stages: list, index: dict, base_cfg, quiet: bool, log, progress) -> None:
+    """One condition's stages (a stage's provenance is its experiment's config, ``base_cfg``): a line says
+    what it does and how much of it is left before it runs, one what it did."""
+    from sins_cli.run import reuse
+    from sins_cli.run.grid_progress import describe
+    from sins_cli.run.stages import run_planned
+
+    tc = time.perf_counter()
+    total = sum(len(t) for _s, _e, t in stages)
+    left = sum(1 for _s, _e, t in stages for x in t if x.config_hash not in index)
+    if not quiet:
+        log(f"[robustness] {cond.name}: {describe(cond)}: {total:,} tasks, {left:,} to run")
+    progress.start(cond, total)
+    ran = reused = worlds = 0
+    for _stage, experiment, tasks in stages:
+        reused += reuse.adopt_shared(cfg.results_dir, tasks, index)
+        summary = run_planned(_stage_cfg(base_cfg, experiment, tasks), tasks, True,
+                              on_task=lambda _t: progress.advance(1))
+        progress.advance(summary.skipped)  # done before, or reused: counted at once
+        ran += summary.ran
+        worlds += summary.worlds
+        reuse.add_to_index(index, cfg.results_dir, experiment)
+    progress.end()
+    if not quiet:
+        log(f"[robustness] {cond.name}: {total:,} tasks ({ran:,} run, {reused:,} reused), {worlds:,} worlds run, "
+            f"{time.perf_counter() - tc:.1f} s")
 
 
 def check(overrides: list[str]) -> None:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from pipelines import report as report_stage
 from sins_cli.config import ConfigError, Name, compose_config, group_options
 from sins_cli.run import plan_cache
+from sins_cli.run.costs import CompileWatch
 from sins_cli.run.lock import results_lock
 from sins_cli.run.plan import (check_room, clutter_warnings, estimate, plan_cached, report_experiments,
                                sweep_runs)
@@ -37,33 +38,40 @@ class RunOutcome:
     table: pd.DataFrame | None = None  # the six estimators of a single experiment (no report)
     title: str = ""
     experiment: str = ""  # the experiment's name (a sweep point's own)
+    # (experiment, its final estimators table) of every experiment the run wrote that has them (``tables``)
+    estimators: list = field(default_factory=list)
 
 
-def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr) -> RunOutcome:
+def run(overrides: list[str], quiet: bool = False, suffix: str = "", log=_stderr, tables: bool = False) -> RunOutcome:
     """Run the experiment the overrides select (its stages, then its report). The plan comes from the
-    plan cache when nothing it depends on changed (``sins_cli.run.plan_cache``)."""
+    plan cache when nothing it depends on changed (``sins_cli.run.plan_cache``). ``tables``: the outcome
+    carries the final estimators of every experiment it ran (a single experiment's always)."""
     planned = plan_cached(overrides, suffix)
     cfg, plans = planned.cfg, planned.plans
     staged = len(cfg.experiment.stages) > 0
     single = not staged and (cfg.experiment.name == "single" or plans[0][0] == "single")
     q = quiet or cfg.quiet
-    est = estimate(cfg, plans)
+    est = estimate(cfg, plans, "table" if single else "report")
     check_writable(cfg.results_dir)
     check_room(cfg, est)
     if not single:
         check_writable(cfg.reports_dir, "reports_dir")
     if not q:
         log(est.line())  # the first line of a run that goes ahead
-    if planned.warnings is None:  # a cached plan has them (a sample world of each clutter, D85)
-        planned.warnings = clutter_warnings(plans)
-    for line in planned.warnings:
-        log(line)
-    with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
-        outcome = _run_locked(cfg, plans, planned.stage_cfgs, overrides, suffix, staged, single, q, log)
-        # a plan whose run went through, for the next run: a run refused or stopped in a stage (a broken
-        # controller's first world, Ctrl-C) leaves nothing behind that it did not write as results
-        plan_cache.save(planned, overrides)
-        return outcome
+    # on a cold kernel cache, a line says the kernels compile (and one when they are), D112
+    with CompileWatch(est.cost.cold if not q else [], est.cost.compile_s, log):
+        if planned.warnings is None:  # a cached plan has them (a sample world of each clutter, D85)
+            planned.warnings = clutter_warnings(plans)
+        for line in planned.warnings:
+            log(line)
+        with results_lock(cfg.results_dir, wait=bool(cfg.wait_for_lock)):
+            outcome = _run_locked(cfg, plans, planned.stage_cfgs, overrides, suffix, staged, single, q, log)
+            if tables and not single:
+                outcome.estimators = estimators_of(cfg, [s.experiment for s in outcome.summaries])
+            # a plan whose run went through, for the next run: a run refused or stopped in a stage (a broken
+            # controller's first world, Ctrl-C) leaves nothing behind that it did not write as results
+            plan_cache.save(planned, overrides)
+            return outcome
 
 
 def _run_locked(cfg, plans, stage_cfgs, overrides, suffix, staged, single, q, log) -> RunOutcome:
@@ -86,6 +94,7 @@ def _run_locked(cfg, plans, stage_cfgs, overrides, suffix, staged, single, q, lo
                                     settings=EstimatorSettings.of(cfg.estimators))
         outcome.title = f"{cfg.experiment.name}: the six estimators"
         outcome.experiment = cfg.experiment.name
+        outcome.estimators = [(outcome.experiment, outcome.table)]
         return outcome
     name = cfg.experiment.name + suffix if staged else cfg.experiment.name
     experiments = [s.experiment for s in outcome.summaries] if staged else [cfg.experiment.name]
@@ -121,10 +130,27 @@ def _default_experiment() -> str | None:
     return found[0] if len(found) == 1 else None
 
 
-def multirun(overrides: list[str], quiet: bool = False, log=_stderr) -> list[RunOutcome]:
+def multirun(overrides: list[str], quiet: bool = False, log=_stderr, tables: bool = False) -> list[RunOutcome]:
     """A sweep: every point (key=a,b crossed with the other swept keys) is checked, then run
     as its own experiment."""
-    return [run(point, quiet, suffix, log) for point, suffix in sweep_runs(overrides)]
+    return [run(point, quiet, suffix, log, tables) for point, suffix in sweep_runs(overrides)]
+
+
+# the columns a final estimators table is computed from (a timing run's rows have others: it has none)
+ESTIMATOR_INPUTS = ("solved", "steps", "distance", "actual_optimal_ratio", "virtual_collisions", "time_ms")
+
+
+def estimators_of(cfg, experiments: list[str]) -> list:
+    """(experiment, final estimators table) of each experiment whose rows have the estimators' columns: each
+    estimator per (sequence, system) from the experiment's own rows (its time, its own wall time per world)."""
+    from sins_cli.analysis.estimators import EstimatorSettings, final_table
+
+    out = []
+    for name in dict.fromkeys(experiments):
+        rows = read_metrics(cfg.results_dir, name)
+        if len(rows) and all(c in rows.columns for c in ESTIMATOR_INPUTS):
+            out.append((name, final_table(rows, settings=EstimatorSettings.of(cfg.estimators))))
+    return out
 
 
 def report(overrides: list[str], experiment: str = "paper") -> str:

@@ -119,12 +119,13 @@ def print_estimators(df, title: str | None = None) -> None:
 
 
 def print_machine(outcomes, fmt: str) -> None:
-    """The final estimators tables as CSV or JSON records on stdout, for scripts: the table's own
-    columns (each estimator and its ``_ci``) after the experiment's name."""
+    """The final estimators tables of every experiment the run wrote (a single one's, each stage of the
+    paper's, a sweep's points) as CSV or JSON records on stdout, for scripts: the table's own columns
+    (each estimator and its ``_ci``) after the experiment's name."""
     import pandas as pd
 
-    tables = [o.table.assign(experiment=o.experiment)[["experiment", *o.table.columns]]
-              for o in outcomes if o.table is not None]
+    tables = [table.assign(experiment=name)[["experiment", *table.columns]]
+              for o in outcomes for name, table in o.estimators]
     if not tables:
         return
     df = pd.concat(tables, ignore_index=True)
@@ -149,8 +150,9 @@ def run(ctx: typer.Context,
                                       "with other swept keys) as its own experiment."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="Plain log lines only at the end, no progress bar."),
         fmt: Format = typer.Option(Format.table, "--format",
-                                help="A single experiment's estimators: a table, or csv / json on stdout for "
-                                     "scripts (log lines stay on stderr).")):
+                                help="The estimators: a single experiment's as a table, or those of every "
+                                     "experiment the run wrote as csv / json on stdout for scripts (log lines "
+                                     "stay on stderr).")):
     """Run an experiment: `sins run` alone runs the whole paper (sets 1-4 and the report).
 
     Examples: `sins run experiment=set3`; `sins run experiment=single system=static50 world.clutter=0.5
@@ -169,12 +171,15 @@ def run(ctx: typer.Context,
         from pipelines import run as pipeline
 
         plugin_warnings(log)
-        outcomes = pipeline.multirun(overrides, quiet, log) if multirun else [pipeline.run(overrides, quiet, log=log)]
+        machine = fmt is not Format.table
+        outcomes = (pipeline.multirun(overrides, quiet, log, tables=machine) if multirun
+                    else [pipeline.run(overrides, quiet, log=log, tables=machine)])
     if fmt is not Format.table:
         with contextlib.redirect_stdout(stdout):
             print_machine(outcomes, fmt.value)
-        if all(o.table is None for o in outcomes):
-            _log(f"warning: --format {fmt.value}: this run wrote a report, it has no table to print")
+        if not any(o.estimators for o in outcomes):
+            _log(f"warning: --format {fmt.value}: this run has no estimators to print (its experiments' rows "
+                 f"have none)")
     for outcome in outcomes if fmt is Format.table else ():
         if outcome.table is not None:
             print_estimators(outcome.table, title=outcome.title)

@@ -332,23 +332,38 @@ def report_experiments(cfg, experiment: str, groups: set[str]) -> list[str]:
 ROW_BYTES = 64             # a metrics row in Parquet (about 58 B in a million-row file)
 FILE_BYTES = 48 * 1024     # a task's file overhead (schema, metadata, footer), and its case library
 TRACE_ROW_BYTES = 48       # one step of a trace
-WORLDS_PER_S = 3_000       # a conservative pipeline rate per worker on a 2 GHz core
 ROOM_SHARE = 0.95          # of the free space a run may fill
 
 
 @dataclass
 class Estimate:
-    """What the tasks still to run would write and take."""
+    """What the tasks still to run would write and take (``seconds``: the command's wall time, its
+    parts in ``cost``, ``sins_cli.run.costs``)."""
 
     tasks: int
     worlds: int
     bytes: int
     seconds: float
+    cost: object = None
 
     def line(self) -> str:
-        took = human_seconds(self.seconds)
         return (f"plan: {self.tasks:,} tasks to run, {self.worlds:,} worlds, about {human_bytes(self.bytes)} of "
-                f"results, {took if took.startswith('under') else 'about ' + took}")
+                f"results, {about(self.seconds)}{parts_of(self.cost)}")
+
+
+def about(seconds: float) -> str:
+    took = human_seconds(seconds)
+    return took if took.startswith("under") else "about " + took
+
+
+def parts_of(cost) -> str:
+    """`` (compiling the kernels 70 s, the worlds 3 s, starting and reporting 20 s)``, or nothing."""
+    if cost is None or cost.seconds < 1:
+        return ""
+    parts = [f"compiling the kernels {human_seconds(cost.compile_s)}"] if cost.compile_s >= 1 else []
+    parts.append(f"the worlds {human_seconds(cost.worlds_s)}")
+    parts.append(f"starting, workers and reporting {human_seconds(cost.fixed_s)}")
+    return " (" + ", ".join(parts) + ")"
 
 
 def human_bytes(n: float) -> str:
@@ -378,23 +393,32 @@ def _done_hashes(results_dir, experiment: str) -> dict:
     return {k: v.get("config_hash") for k, v in tasks.items()}
 
 
-def estimate(cfg, plans: list[Plan]) -> Estimate:
-    """The tasks not already done (same config hash in the manifest), their worlds, the bytes they
-    would write (rows, files, case libraries, traces) and a rough wall time on the executor."""
-    tasks = worlds = size = 0
+def todo_tasks(cfg, plans: list[Plan]) -> list[Task]:
+    """The planned tasks not already done (the same config hash in their experiment's manifest)."""
+    out = []
     for _stage, _sov, planned in plans:
         done = {} if cfg.overwrite else _done_hashes(cfg.results_dir, planned[0].experiment) if planned else {}
-        for t in planned:
-            if done.get(t.task_id) == t.config_hash:
-                continue
-            tasks += 1
-            worlds += t.n_worlds
-            size += FILE_BYTES + ROW_BYTES * t.n_worlds
-            if kind_of(t.settings["system"]["kind"]).case_library:
-                size += FILE_BYTES
-            size += TRACE_ROW_BYTES * (int(t.settings["max_steps"]) + 1) * len(t.trace_worlds)
-    workers = 1 if cfg.executor.name == "serial" else (int(cfg.executor.workers) or os.cpu_count() or 1)
-    return Estimate(tasks, worlds, size, worlds / (WORLDS_PER_S * workers))
+        out += [t for t in planned if done.get(t.task_id) != t.config_hash]
+    return out
+
+
+def estimate(cfg, plans: list[Plan], report: str | None = None, cold: list[str] | None = None) -> Estimate:
+    """The tasks not already done, their worlds, the bytes they would write (rows, files, case libraries,
+    traces) and the command's wall time: compiling the kernels on a cold cache, its fixed costs and the
+    worlds on the executor (``costs.run_cost``; ``report``: what follows the stages, "table" or "report")."""
+    from sins_cli.run.costs import run_cost
+
+    todo = todo_tasks(cfg, plans)
+    worlds = size = 0
+    for t in todo:
+        worlds += t.n_worlds
+        size += FILE_BYTES + ROW_BYTES * t.n_worlds
+        if kind_of(t.settings["system"]["kind"]).case_library:
+            size += FILE_BYTES
+        size += TRACE_ROW_BYTES * (int(t.settings["max_steps"]) + 1) * len(t.trace_worlds)
+    rows = sum(t.n_worlds for _s, _o, planned in plans for t in planned)
+    cost = run_cost(cfg, todo, report, rows=rows, cold=cold)
+    return Estimate(len(todo), worlds, size, cost.seconds, cost)
 
 
 def check_room(cfg, est: Estimate) -> None:

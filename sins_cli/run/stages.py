@@ -54,8 +54,8 @@ class _Progress:
         if not quiet and sys.stderr.isatty():
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-            self.bar = Progress(TextColumn(f"[bold]{name}"), BarColumn(), MofNCompleteColumn(),
-                                TextColumn("{task.fields[rate]} worlds/s"), TimeRemainingColumn(), transient=False)
+            self.bar = Progress(TextColumn(f"[bold]{name}"), BarColumn(), MofNCompleteColumn(), _rate_column(),
+                                TimeRemainingColumn(), transient=False)
             self.bar.start()
             self.task = self.bar.add_task(name, total=total, rate="-")
 
@@ -75,6 +75,22 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.stop()
+
+
+def _rate_column():
+    """The bar's worlds per second, or ``compiling kernels`` while they compile (``costs.CompileWatch``)."""
+    from rich.progress import ProgressColumn
+    from rich.text import Text
+
+    from sins_cli.run.costs import compiling
+
+    class Rate(ProgressColumn):
+        def render(self, task):
+            if compiling():
+                return Text("compiling kernels", style="yellow")
+            return Text(f"{task.fields.get('rate', '-')} worlds/s")
+
+    return Rate()
 
 
 # the manifest is rewritten after a finished task at most this often [s] (and when the stage ends or
@@ -168,21 +184,22 @@ def _check_python_driven(tasks: list) -> None:
             check_first_world(t)
 
 
-def run_planned(cfg, tasks: list, quiet: bool) -> StageSummary:
+def run_planned(cfg, tasks: list, quiet: bool, on_task=None) -> StageSummary:
     """The stage loop over tasks planned (and possibly edited) by the caller: skip the tasks the
     manifest lists with the same config hash, run the rest, write each as it finishes. Its summary
     carries the seconds of its phases (its tasks', its writer threads' and its own, ``run.phases``),
-    which also go to the caller's."""
+    which also go to the caller's. ``on_task(task)`` is called as each task is recorded done (a caller's
+    progress bar)."""
     outer = phases.current()
     with phases.collecting() as sums:
-        summary = _run_planned(cfg, tasks, quiet, sums)
+        summary = _run_planned(cfg, tasks, quiet, sums, on_task)
     summary.phases = sums.as_dict()
     outer.merge(summary.phases)
     phases.WALLS.add("stages", summary.wall_s)
     return summary
 
 
-def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
+def _run_planned(cfg, tasks: list, quiet: bool, sums, on_task=None) -> StageSummary:
     t0 = time.perf_counter()
     experiment = cfg.experiment.name
     _check_python_driven(tasks)
@@ -242,6 +259,8 @@ def _run_planned(cfg, tasks: list, quiet: bool, sums) -> StageSummary:
                 journal.append(store.experiment_dir(cfg.results_dir, experiment), task.task_id,
                                done[task.task_id])
         progress.advance(task.n_worlds)
+        if on_task is not None:
+            on_task(task)
 
     # a task's files are written by a few threads (Parquet encoding and fsync release the GIL), so the
     # loop keeps collecting results meanwhile; an entry is recorded only once its files are written (D58)
