@@ -45,7 +45,9 @@ def prose(name: str, **values) -> str:
 
 
 def slug(text: str) -> str:
-    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+    """A heading's anchor as GitHub makes it (lower case; punctuation dropped; each space a hyphen), so a link
+    works in the HTML report and in the Markdown one on GitHub alike."""
+    return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
 
 
 def _cell(value) -> str:
