@@ -96,13 +96,24 @@ def test_every_kind_of_change_misses(tmp_path, monkeypatch):
         assert not plan_cache.load(overrides).hit  # the current directory (relative paths)
 
 
+def _entry_with(head: dict, body: dict, digest: str | None = None) -> str:
+    """An entry's text: its head (with the body's digest, or ``digest``) and its body."""
+    import hashlib
+
+    text = json.dumps(body, sort_keys=True) + "\n"
+    sha = digest if digest is not None else hashlib.sha256(text.encode()).hexdigest()
+    return json.dumps({**head, "sha256": sha}) + "\n" + text
+
+
 def test_a_corrupt_entry_is_ignored(tmp_path):
     overrides = ["experiment=set3"] + SMALL + [f"results_dir={tmp_path / 'results'}"]
     entry = plan_cache.entry_path(str(tmp_path / "results"), _stored(overrides)[1].key)
     good = entry.read_text()
-    damaged = json.loads(good)
-    damaged["plan"]["stages"][0]["tasks"][0]["settings"] = 10**6  # valid JSON of the right key, a broken plan
-    for text in ("{not json", "", "[]", '{"format": 1}', json.dumps(damaged), "\x00\xff"):
+    head, body = (json.loads(line) for line in good.splitlines())
+    damaged = json.loads(json.dumps(body))
+    damaged["plan"]["stages"][0]["tasks"][0]["settings"] = 10**6  # valid JSON under its own digest, a broken plan
+    for text in ("{not json", "", "[]", '{"format": 1}', _entry_with(head, damaged), "\x00\xff", good.splitlines()[1],
+                 json.dumps(head) + "\n", _entry_with(head | {"format": 2}, body)):
         entry.write_text(text)
         assert not plan_cache.load(overrides).hit, text
     entry.chmod(0)
@@ -113,6 +124,62 @@ def test_a_corrupt_entry_is_ignored(tmp_path):
     got = plan.plan_cached(overrides)
     assert not got.hit and got.plans[0][2]  # planned afresh
     assert plan_cache.save(got, overrides) and plan.plan_cached(overrides).hit
+
+
+@pytest.mark.parametrize("edit", [("replication", "1"), ("replication", "10" * 15), ("worlds", "3")],
+                         ids=["one-bit", "huge", "worlds"])
+def test_an_entry_edited_into_other_valid_json_is_not_served(tmp_path, edit):
+    """Every body is checked against the digest in its head: an entry damaged into other valid JSON (a flipped
+    bit, an out-of-range number) plans afresh, and the fresh plan is the one first stored."""
+    overrides = ["experiment=single"] + SMALL + [f"results_dir={tmp_path / 'results'}"]
+    fresh, _hit = _stored(overrides)
+    entry = plan_cache.entry_path(str(tmp_path / "results"), fresh.key)
+    good = entry.read_text()
+    key, value = edit
+    bad = re.sub(rf'"{key}": \d+', f'"{key}": {value}', good, count=1)
+    assert bad != good and json.loads(bad.splitlines()[1])  # still valid JSON, the head untouched
+    entry.write_text(bad)
+    got = plan.plan_cached(overrides)
+    assert not got.hit
+    assert [_task(t) for t in got.plans[0][2]] == [_task(t) for t in fresh.plans[0][2]]
+
+
+def test_a_world_file_rewritten_in_place_with_its_times_set_back_misses(tmp_path):
+    """Input files are keyed by content: the same size, inode and mtime (cp -p, touch -d, an archive) with
+    other bytes is another plan, with the config hash of the new bytes."""
+    world = tmp_path / "w.json"
+    data = good_world()
+    world.write_text(json.dumps(data, indent=1))
+    os.utime(world, ns=(10**18, 10**18))
+    overrides = ["experiment=single", "worlds=2", f"world.file={world}", f"results_dir={tmp_path / 'r'}"]
+    fresh, _hit = _stored(overrides)
+    st = os.stat(world)
+    swapped = data | {"start": data["goal"], "goal": data["start"]}
+    text = json.dumps(swapped, indent=1)
+    assert len(text) == st.st_size and text != world.read_text()
+    with open(world, "r+") as f:  # in place: the same inode
+        f.write(text)
+    os.utime(world, ns=(st.st_atime_ns, st.st_mtime_ns))
+    now = os.stat(world)
+    assert (now.st_size, now.st_mtime_ns, now.st_ino) == (st.st_size, st.st_mtime_ns, st.st_ino)
+    got = plan.plan_cached(overrides)
+    assert not got.hit
+    assert got.plans[0][2][0].inputs["world"]["start"] == list(data["goal"])
+    assert got.plans[0][2][0].config_hash != fresh.plans[0][2][0].config_hash
+
+
+def test_a_world_file_changed_while_planning_is_not_stored(tmp_path):
+    """A plan is stored only with the bytes it was planned from: a file rewritten between the plan and its
+    storing (whatever its times say) leaves no entry."""
+    world = tmp_path / "w.json"
+    world.write_text(json.dumps(good_world()))
+    overrides = ["experiment=single", "worlds=2", f"world.file={world}", f"results_dir={tmp_path / 'r'}"]
+    fresh = plan.plan_cached(overrides)
+    world.write_text(json.dumps(good_world() | {"width": 60.0, "height": 60.0}))
+    assert not plan_cache.save(fresh, overrides)
+    assert not plan_cache.entry_path(str(tmp_path / "r"), fresh.key).exists()
+    again = plan.plan_cached(overrides)
+    assert not again.hit and plan_cache.save(again, overrides) and plan.plan_cached(overrides).hit
 
 
 def test_no_entry_for_an_interpolated_results_dir(tmp_path):

@@ -7,13 +7,18 @@ paths), every file under ``conf/``, the source of the modules that plan (``sins_
 ``sins_cli.model``, ``sins_cli.run``'s planner and tasks), the versions of Python, OmegaConf and
 Hydra, and the installed ``sins.systems`` entry points (name, target, package version) with the
 settings their controllers register. The input files the plan read (world files, suites, initial
-case libraries) are listed in the entry with their size, mtime and inode, checked on every hit.
+case libraries) are listed in the entry with their size and the sha256 of their bytes, read again and
+compared on every hit: a stamp of size, mtime and inode cannot prove a file unchanged (``cp -p``,
+``touch -d`` or an archive rewrite one in place and set its times back), so input files are keyed by
+content (D103).
 
 A hit rebuilds exactly the tasks a fresh plan gives (their input files' contents are read again,
 as the planner reads them) and the configs they were planned from, without composing anything.
 The entry is plain JSON (it can never run code), written atomically and only for a plan that
-passed every check, so a mistake is never cached; an entry that cannot be read, parsed or trusted
-is ignored and the run plans afresh (D85).
+passed every check, so a mistake is never cached. It is two lines: a head (the format, the key and the
+sha256 of the second line's bytes) and the body (the input files and the plan); a body that is not the
+one its head's digest was taken of (one flipped bit, an edit into other valid JSON) is not trusted.
+An entry that cannot be read, parsed or trusted is ignored and the run plans afresh (D85, D103).
 """
 
 from __future__ import annotations
@@ -27,9 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 CACHE = ".plan-cache"
-FORMAT = 2  # 2: with the plan's warnings
+FORMAT = 3  # 2: with the plan's warnings; 3: a head with the body's digest, input files by content
 KEEP = 32                 # entries kept per results_dir (the oldest go first)
-RACY_S = 2.0              # an input file changed this recently is not trusted by size and mtime alone
 # the source files planning runs (relative to the sins_cli package): an edit of any plans afresh
 SOURCES = ("__init__.py", "config/*.py", "model/*.py", "run/plan.py", "run/plan_cache.py", "run/tasks.py",
            "run/timing.py", "kernels/worldgen.py")
@@ -141,25 +145,59 @@ def input_paths(datas: list[dict]) -> list[tuple[str, str]]:
     return sorted(found)
 
 
-def _stat(path) -> list:
-    st = os.stat(path)
-    return [str(path), st.st_size, st.st_mtime_ns, st.st_ino]
+def _content(path, limit: int | None = None) -> list:
+    """[path, size, sha256 of its bytes]: what an input file holds now. ``limit``: the size it had when the
+    plan was stored (a file grown since is changed; it is not read in full to say so). Raises OSError or
+    InputFileError (a ValueError) when it is gone or no regular file: the caller plans afresh."""
+    from sins_cli.model.files import read_regular
+
+    if limit is not None and (size := os.stat(path).st_size) != limit:
+        return [str(path), size, None]
+    data = read_regular(path, limit)  # a device or a FIFO is refused, never read
+    return [str(path), len(data), _sha(data)]
 
 
-def input_state(paths: list[tuple[str, str]]) -> list:
-    """What each input file is now: (path, size, mtime, inode); a suite's directory or list file and every
-    world file it names. Raises OSError (or the suite's error) when one is gone: the caller plans afresh."""
+def input_state(paths: list[tuple[str, str]], sizes: dict | None = None) -> list:
+    """What each input file holds now: [path, size, sha256]; a suite's list file and every world file it
+    names (a directory's or a glob's files are listed again). ``sizes``: path -> the size stored with the
+    plan. Raises OSError, ValueError (or the suite's error) when one is gone: the caller plans afresh."""
+    def now(path) -> list:
+        if sizes is None:
+            return _content(path)
+        return _content(path, sizes[str(path)]) if str(path) in sizes else [str(path), None, None]  # a new file
+
     out = []
     for kind, path in paths:
         if kind == "suite":
             from sins_cli.model.suites import suite_files
 
-            if not any(ch in path for ch in "*?["):
-                out.append(_stat(path))
-            out += [_stat(p) for p in suite_files(path)]
+            if not any(ch in path for ch in "*?[") and not os.path.isdir(path):
+                out.append(now(path))
+            out += [now(p) for p in suite_files(path)]
         else:
-            out.append(_stat(path))
+            out.append(now(path))
     return out
+
+
+def read_as_planned(datas: list[dict], state: list) -> bool:
+    """Whether the input files' contents ``state`` are those the plan's settings ``datas`` hold the digests
+    of (``world.file_sha256``, ``world.suite_sha256``, ``sins.initial_cases_sha256``): a file changed
+    between planning and storing would otherwise be stored with the plan of its old bytes."""
+    from sins_cli.model.suites import suite_digest, suite_files
+
+    digests = {s[0]: s[2] for s in state}
+    for data in datas:
+        world, sins = data.get("world") or {}, data.get("sins") or {}
+        if world.get("file") and world.get("file_sha256") not in (None, digests.get(str(world["file"]))):
+            return False
+        if sins.get("initial_cases") and sins.get("initial_cases_sha256") not in (
+                None, digests.get(str(sins["initial_cases"]))):
+            return False
+        if world.get("suite") and world.get("suite_sha256") is not None:
+            files = suite_files(str(world["suite"]))
+            if suite_digest([{"name": p.name, "sha256": digests.get(str(p))} for p in files]) != world["suite_sha256"]:
+                return False
+    return True
 
 
 # --- an entry: plain JSON of the configs and the tasks ------------------------------------------------
@@ -224,6 +262,19 @@ def _decode(body: dict) -> tuple:
     return cfg, plans, [_config(data, like=(cfg, body["cfg"])) for data in stage_cfgs]
 
 
+def read_entry(path: Path) -> tuple[dict, dict]:
+    """An entry's head and body; ValueError unless the body's bytes are those its head's digest was taken of."""
+    raw = path.read_bytes()
+    first, sep, rest = raw.partition(b"\n")
+    head = json.loads(first)
+    if not sep or not isinstance(head, dict) or head.get("sha256") != _sha(rest):
+        raise ValueError("the body is not the one its head's digest was taken of")
+    body = json.loads(rest)
+    if not isinstance(body, dict):
+        raise ValueError("not an entry")
+    return head, body
+
+
 def load(overrides: list[str], suffix: str = "") -> CachedPlan | None:
     """The cached plan of these overrides, or None (no entry, another key, a changed input file, or an
     entry that cannot be read: never an error)."""
@@ -235,13 +286,14 @@ def load(overrides: list[str], suffix: str = "") -> CachedPlan | None:
     except Exception:  # noqa: BLE001 - a key that cannot be made is a miss; planning says what is wrong
         return None
     try:
-        entry = json.loads(entry_path(results_dir, key).read_text(encoding="utf-8"))
-        if not isinstance(entry, dict) or entry.get("format") != FORMAT or entry.get("key") != key:
+        head, body = read_entry(entry_path(results_dir, key))
+        if head.get("format") != FORMAT or head.get("key") != key:
             raise ValueError("another key")
-        if input_state([tuple(p) for p in entry["input_paths"]]) != entry["inputs"]:
+        paths = [tuple(p) for p in body["input_paths"]]
+        if input_state(paths, {s[0]: s[1] for s in body["inputs"]}) != body["inputs"]:
             raise ValueError("an input file changed")
-        cfg, plans, stage_cfgs = _decode(entry["plan"])
-        warnings = [str(line) for line in entry["warnings"]]
+        cfg, plans, stage_cfgs = _decode(body["plan"])
+        warnings = [str(line) for line in body["warnings"]]
     except Exception:  # noqa: BLE001 - missing, corrupt, stale or unreadable: plan afresh
         STATS["misses"] += 1
         return CachedPlan(None, [], [], key=key)
@@ -252,9 +304,7 @@ def load(overrides: list[str], suffix: str = "") -> CachedPlan | None:
 def save(planned: CachedPlan, overrides: list[str]) -> bool:
     """Store a plan that passed every check under its key, atomically; returns whether it was stored.
     A plan that does not survive JSON exactly, whose results_dir is not the one its overrides give, or
-    whose input files changed a moment ago (too recently for size and mtime to tell) is not stored."""
-    import time
-
+    whose input files no longer hold the bytes it was planned from is not stored."""
     from omegaconf import OmegaConf
 
     from sins_cli.model.files import atomic_write_bytes
@@ -270,17 +320,18 @@ def save(planned: CachedPlan, overrides: list[str]) -> bool:
         stages = [(stage, sov, OmegaConf.to_container(scfg, resolve=True), tasks)
                   for (stage, sov, tasks), scfg in zip(planned.plans, planned.stage_cfgs)]
         body = _encode(cfg_data, stages)
-        paths = input_paths([cfg_data] + [d for d in body["shared"] if isinstance(d, dict)])
+        datas = [cfg_data] + [d for d in body["shared"] if isinstance(d, dict)]
+        paths = input_paths(datas)
         state = input_state(paths)
-        if any(time.time_ns() - s[2] < RACY_S * 1e9 for s in state):
-            return False
-        entry = {"format": FORMAT, "key": planned.key, "input_paths": paths, "inputs": state, "plan": body,
-                 "warnings": list(planned.warnings)}
-        text = json.dumps(entry, sort_keys=True, allow_nan=False)
+        if not read_as_planned(datas, state):
+            return False  # an input file changed while the plan was made
+        text = json.dumps({"input_paths": paths, "inputs": state, "plan": body, "warnings": list(planned.warnings)},
+                          sort_keys=True, allow_nan=False) + "\n"
         if "${" in text or json.loads(text)["plan"] != body:
             return False  # something JSON would change, or OmegaConf would read as an interpolation
+        head = json.dumps({"format": FORMAT, "key": planned.key, "sha256": _sha(text.encode())}, sort_keys=True)
         path = entry_path(str(planned.cfg.results_dir), planned.key)
-        atomic_write_bytes(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+        atomic_write_bytes(path, lambda tmp: tmp.write_bytes((head + "\n" + text).encode()))
         _prune(path.parent)
     except Exception:  # noqa: BLE001 - a read-only results_dir, an odd value: the run goes on uncached
         return False
