@@ -61,13 +61,28 @@ def _twin_apart(reps: pd.DataFrame, by: float) -> pd.DataFrame:
     return out
 
 
-def test_sins_plus_own_twin_reading_is_added_only_where_its_rate_is_above_the_limit(tmp_path):
-    """A twin like SINS+ (the null): one sentence, the same interval. A twin apart from SINS+ in every estimator
-    (rate 100%): the verdicts again under the t interval D52 would choose, beside the ones the report decided."""
-    for by, expected in ((0.0, "chooses the same interval"), (0.2, "would choose the Student t interval")):
-        comp, ctrl = plus_tables(_sets(_twin_apart(_reps(), by)), "bootstrap")
+def test_sins_plus_own_twin_is_a_calibration_that_decides_nothing(tmp_path):
+    """A twin like SINS+ (the null) and a twin apart from SINS+ in every estimator (rate 100%): the same
+    comparisons, decided by the same interval; the twin's differences are counted in one sentence (D121)."""
+    base, _ = plus_tables(_sets(_twin_apart(_reps(), 0.0)), "t")
+    for by, differ in ((0.0, 0), (0.2, len(ESTIMATORS))):
+        comp, ctrl = plus_tables(_sets(_twin_apart(_reps(), by)), "t")
+        pd.testing.assert_frame_equal(comp, base)
         doc = Document("t")
-        plus_section(doc, comp, ctrl, ["set-1 worlds, c50"], "bootstrap", tmp_path)
+        plus_section(doc, comp, ctrl, ["set-1 worlds, c50"], "t", tmp_path)
         text = doc.markdown()
-        assert expected in text
-        assert ("a second reading" in text) == (by > 0)
+        assert (f"SINS+'s twin differs from SINS+ in {differ} of {len(ESTIMATORS)} comparisons" in text
+                and "with Student's t, the interval that decides" in text and "decides nothing" in text)
+        assert "D52" not in text and "second reading" not in text
+
+
+def test_one_choice_of_interval_from_the_nulls_of_sins_and_sins_plus_each_pair_once():
+    """D121: the skew-keeping nulls of SINS against every other system and of SINS+ against its rivals; SINS
+    against SINS+ is one pair (one key), not two."""
+    from sins_cli.report.peers import choose_sets
+
+    method, _why, skew = choose_sets(_sets(_reps()), nulls=50)
+    # SINS against lm, bandit, static15, sins_plus; SINS+ against lm and bandit (against SINS: the same pair)
+    assert skew["comparisons"] == (4 + 2) * len(ESTIMATORS) and skew["nulls"] == skew["comparisons"] * 50
+    assert sum(" sins - sins_plus" in k for k in skew["per"]) == len(ESTIMATORS)
+    assert method in ("t", "bca", "bootstrap")

@@ -226,14 +226,48 @@ def test_experiment_peers_writes_reports_peers_with_all_nine_systems(tmp_path):
 def test_the_t_interval_and_the_rule_that_picks_the_deciding_test():
     from scipy import stats
 
-    from sins_cli.analysis.peers import TWIN_RATE_MAX, choose_method, t_interval
+    from sins_cli.analysis.peers import choose, null_pairs, t_interval
 
     d = np.array([1.0, 2.0, 3.0, 4.0])
     half = stats.t.ppf(0.975, 3) * d.std(ddof=1) / 2.0
     assert t_interval(d) == pytest.approx((2.5 - half, 2.5 + half))
     assert all(np.isnan(t_interval(np.array([1.0]))))
-    assert choose_method(TWIN_RATE_MAX) == "bootstrap" and choose_method(TWIN_RATE_MAX + 0.01) == "t"
-    assert choose_method(float("nan")) == "bootstrap"
+    # D121: D119's rule on the skew-keeping nulls of every comparison; normal differences: t is within the bound
+    rng = np.random.default_rng(3)
+    reps = _reps({s: [{e: 50 + rng.normal(0, 5) for e in DIRECTION} for _ in range(10)] for s in ("sins", "lm")})
+    pairs = null_pairs(reps, "w", "c15", list(DIRECTION))
+    assert [k for k, *_ in pairs] == [f"peers w {e} sins - lm" for e in DIRECTION]
+    method, why, skew = choose(pairs, nulls=200)
+    assert method == "t" and skew["comparisons"] == 7 and skew["nulls"] == 7 * 200
+    assert skew["pooled"]["t"] <= 0.075 and "within the bound" in why
+    # a twin that differs from SINS in every comparison decides nothing: the pairs are SINS's against the others
+    twin = reps[reps["system"] == "sins"].assign(system="sins_twin", point="sins_twin")
+    for e in DIRECTION:
+        twin[e] = twin[e] * 1.5
+    assert null_pairs(pd.concat([reps, twin]), "w", "c15", list(DIRECTION))[0][0] == pairs[0][0]
+    assert len(null_pairs(pd.concat([reps, twin]), "w", "c15", list(DIRECTION))) == len(pairs)
+
+
+def test_the_percentile_bootstrap_decides_when_d119s_rule_names_it(monkeypatch):
+    """D119's names map onto the peers' (its percentile is the peers' ``bootstrap``), and the verdicts then read
+    that method's interval, BCa's from its own columns."""
+    import sins_cli.analysis.peers as peers
+
+    rng = np.random.default_rng(4)
+    reps = _reps({s: [{e: 50 + rng.normal(0, 5) + (4 if s == "lm" else 0) for e in DIRECTION} for _ in range(10)]
+                  for s in ("sins", "lm")})
+    for got, want in (("percentile", "bootstrap"), ("bca", "bca"), ("t", "t")):
+        monkeypatch.setattr(peers, "choose_skew", lambda rates, g=got: (g, "named"))
+        assert peers.choose(peers.null_pairs(reps, "w", "c15", ["avg_steps"]), nulls=20)[0] == want
+    comp = comparisons(reps, "w", "c15", ["avg_steps"], method="bca").iloc[0]
+    from sins_cli.analysis.intervals import intervals
+    from sins_cli.analysis.verdicts import direction_verdict
+
+    a = reps[reps["system"] == "sins"]["avg_steps"].to_numpy()
+    b = reps[reps["system"] == "lm"]["avg_steps"].to_numpy()
+    lo, hi = intervals(a, b, "difference", "peers w avg_steps sins - lm")["bca"]
+    assert (comp["bca_lo"], comp["bca_hi"]) == (lo, hi) and comp["method"] == "bca"
+    assert comp["verdict"] == direction_verdict(lo, hi, DIRECTION["avg_steps"])
 
 
 def test_on_null_data_the_bootstrap_over_ten_replications_is_liberal_and_the_t_interval_is_not():

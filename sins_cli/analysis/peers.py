@@ -28,10 +28,11 @@ Controls (``controls``), known answers the test must give before it decides anyt
   nothing but chance; the share of its comparisons that report a difference is the test's
   false-difference rate (nominally 5%). The twin is a control, never shown as a system.
 
-The rule, fixed before any result of the twin was seen (D52): the claims' percentile bootstrap decides
-when the twin's false-difference rate is at most ``TWIN_RATE_MAX``; above it, the bootstrap is
-too liberal on these results and the Student-t interval of the paired differences decides
-(``choose_method``). Both CIs are always in the tables.
+Every comparison carries three 95% intervals over replications: the claims' percentile bootstrap
+(``lo``, ``hi``; method ``bootstrap``), the BCa bootstrap of the same resamples (``bca_lo``, ``bca_hi``) and
+Student's t of the paired differences (``t_lo``, ``t_hi``). Which decides is D119's rule, the claims' (D121):
+the skew-keeping null of every comparison over replications (``null_pairs``; ``choose``), Student's t unless
+the same condition picks BCa or the percentile bootstrap. The twin is a calibration and decides nothing.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ import pandas as pd
 from sins_cli.analysis.bootstrap import paired_bootstrap
 from sins_cli.analysis.estimators import (BARN, DEFAULT_SETTINGS, ESTIMATORS, EstimatorSettings, has_reference,
                                           per_replication, t_quantile)
+from sins_cli.analysis.intervals import choose_skew, intervals, skew_null_rates
 from sins_cli.analysis.verdicts import BETTER, NA, UNCLEAR, WORSE, direction_verdict
 from sins_cli.analysis.worlds import SINS_POINT
 
@@ -53,9 +55,11 @@ DIRECTION = {"percent_solved": 1, "avg_steps": -1, "avg_distance": -1, "avg_actu
              "avg_virtual_collisions": -1, "avg_time_ms": -1, BARN: 1}
 TWINS = {"sins": "sins_twin", "sins_plus": "sins_plus_twin"}  # a system -> its twin: the same system on its own
 # random stream (a control)
-# the twin's false-difference rate up to which the bootstrap's verdicts stand (else the t interval's, D52)
-TWIN_RATE_MAX = 0.10
-METHODS = ("bootstrap", "t")
+METHODS = ("bootstrap", "bca", "t")  # the percentile bootstrap, BCa, Student's t (D121)
+COLUMNS = {"bootstrap": ("lo", "hi"), "bca": ("bca_lo", "bca_hi"), "t": ("t_lo", "t_hi")}  # each one's interval
+NAMES = {"bootstrap": "the percentile bootstrap", "bca": "the BCa bootstrap", "t": "Student's t"}
+# D119's method names (``intervals.METHODS``) -> the peers'
+FROM_D119 = {"percentile": "bootstrap", "bca": "bca", "t": "t"}
 
 
 def system_of(point: str) -> str:
@@ -111,22 +115,31 @@ def t_interval(d: np.ndarray) -> tuple[float, float]:
     return float(d.mean() - half), float(d.mean() + half)
 
 
+def interval_of(row, method: str) -> tuple[float, float]:
+    """(lo, hi) of ``method``'s interval in a comparison's row (a dict, a Series or a namedtuple)."""
+    lo, hi = COLUMNS[method]
+    get = row.get if hasattr(row, "get") else lambda k: getattr(row, k)
+    return get(lo), get(hi)
+
+
 def compare_values(a: pd.Series, b: pd.Series, estimator: str, key: str, method: str = "bootstrap") -> dict:
-    """SINS - peer on the replications both have: the estimate, the claims' bootstrap CI and the
-    Student-t CI of the paired differences, and the verdict (better/worse/...) of ``method``'s CI."""
+    """SINS - peer on the replications both have: the estimate, the claims' bootstrap CI, the BCa CI of the same
+    resamples and the Student-t CI of the paired differences, and the verdict (better/worse/...) of ``method``'s
+    CI."""
     if method not in METHODS:
         raise ValueError(f"method: one of {', '.join(METHODS)}, got {method!r}")
     common = a.index.intersection(b.index)
     x, y = a.loc[common].to_numpy(float), b.loc[common].to_numpy(float)
     if len(common) == 0 or np.isnan(x).any() or np.isnan(y).any():
         nan = float("nan")
-        return {"estimate": nan, "lo": nan, "hi": nan, "t_lo": nan, "t_hi": nan, "replications": len(common),
-                "method": method, "verdict": NA}
+        return {"estimate": nan, "lo": nan, "hi": nan, "bca_lo": nan, "bca_hi": nan, "t_lo": nan, "t_hi": nan,
+                "replications": len(common), "method": method, "verdict": NA}
     est, lo, hi, _ = paired_bootstrap(x, y, "difference", key)
+    bca_lo, bca_hi = intervals(x, y, "difference", key)["bca"] if len(common) >= 2 else (float("nan"),) * 2
     t_lo, t_hi = t_interval(x - y)
-    use = (lo, hi) if method == "bootstrap" else (t_lo, t_hi)
-    return {"estimate": est, "lo": lo, "hi": hi, "t_lo": t_lo, "t_hi": t_hi, "replications": len(common),
-            "method": method, "verdict": direction_verdict(*use, DIRECTION[estimator])}
+    out = {"estimate": est, "lo": lo, "hi": hi, "bca_lo": bca_lo, "bca_hi": bca_hi, "t_lo": t_lo, "t_hi": t_hi,
+           "replications": len(common), "method": method}
+    return {**out, "verdict": direction_verdict(*interval_of(out, method), DIRECTION[estimator])}
 
 
 def pair_order(base: str, peer: str) -> tuple[str, str]:
@@ -141,19 +154,51 @@ def pair_order(base: str, peer: str) -> tuple[str, str]:
 def mirrored(c: dict, estimator: str) -> dict:
     """A ``compare_values`` result of b - a as the one of a - b: the estimate and both intervals negated (exact in
     floating point), the verdict taken from the negated interval."""
-    out = dict(c, estimate=-c["estimate"], lo=-c["hi"], hi=-c["lo"], t_lo=-c["t_hi"], t_hi=-c["t_lo"])
+    out = dict(c, estimate=-c["estimate"], lo=-c["hi"], hi=-c["lo"], bca_lo=-c["bca_hi"], bca_hi=-c["bca_lo"],
+               t_lo=-c["t_hi"], t_hi=-c["t_lo"])
     if c["verdict"] != NA:
-        use = (out["lo"], out["hi"]) if c["method"] == "bootstrap" else (out["t_lo"], out["t_hi"])
-        out["verdict"] = direction_verdict(*use, DIRECTION[estimator])
+        out["verdict"] = direction_verdict(*interval_of(out, c["method"]), DIRECTION[estimator])
     return out
+
+
+def _key(world_set: str, estimator: str, first: str, second: str) -> str:
+    return f"peers {world_set} {estimator} {first} - {second}"
 
 
 def compare_pair(groups: dict, world_set: str, estimator: str, base: str, peer: str, method: str) -> dict:
     """``base`` - ``peer`` on one estimator, computed in the pair's own orientation (``pair_order``)."""
     first, second = pair_order(base, peer)
     c = compare_values(_values(groups, first, estimator), _values(groups, second, estimator), estimator,
-                       f"peers {world_set} {estimator} {first} - {second}", method)
+                       _key(world_set, estimator, first, second), method)
     return c if first == base else mirrored(c, estimator)
+
+
+def null_pairs(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins",
+               peers=None) -> list:
+    """(key, "difference", a, b) of every comparison of ``base`` with another system (or with ``peers``) on this
+    world set, in the pair's own orientation, on the replications both have: what D119's skew-keeping nulls are
+    drawn from (``choose``)."""
+    systems = ordered(reps.loc[reps["sequence"] == sequence, "system"])
+    if base not in systems:
+        return []
+    groups = _by_system(reps, sequence)
+    out = []
+    for peer in [s for s in systems if s != base and (peers is None or s in peers)]:
+        first, second = pair_order(base, peer)
+        for e in estimators:
+            a, b = _values(groups, first, e), _values(groups, second, e)
+            common = a.index.intersection(b.index)
+            out.append((_key(world_set, e, first, second), "difference", a.loc[common].to_numpy(float),
+                        b.loc[common].to_numpy(float)))
+    return out
+
+
+def choose(pairs: list, nulls: int | None = None) -> tuple[str, str, dict]:
+    """D121: D119's rule on the skew-keeping nulls of ``pairs`` (``null_pairs``): (the deciding method, why in
+    words, the rates: per comparison and pooled, ``intervals.skew_null_rates``)."""
+    skew = skew_null_rates(pairs, **({} if nulls is None else {"nulls": nulls}))
+    method, why = choose_skew(skew)
+    return FROM_D119[method], why, skew
 
 
 def comparisons(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base: str = "sins",
@@ -204,7 +249,7 @@ def controls(reps: pd.DataFrame, world_set: str, sequence: str, estimators, base
         c = compare_values(a, b, e, f"peers control {control} {world_set} {e} {system}", method)
         rows.append({"world_set": world_set, "control": control, "system": system, "estimator": e,
                      "expected": expected, "method": method, "verdict": c["verdict"], "lo": c["lo"], "hi": c["hi"],
-                     "t_lo": c["t_lo"], "t_hi": c["t_hi"],
+                     "bca_lo": c["bca_lo"], "bca_hi": c["bca_hi"], "t_lo": c["t_lo"], "t_hi": c["t_hi"],
                      "passed": c["verdict"] == expected, "can_fail": can_fail})
 
     for s in systems:
@@ -235,23 +280,24 @@ def control_summary(table: pd.DataFrame) -> dict:
     if table.empty:
         return {"passed": 0, "total": 0, "could_fail": 0, "could_fail_passed": 0, "by_construction": 0,
                 "twin_differences": 0, "twin_total": 0, "twin_rate": float("nan"),
+                "twin_differences_bca": 0, "twin_rate_bca": float("nan"),
                 "twin_differences_t": 0, "twin_rate_t": float("nan")}
     must = table[table["control"] != "twin"]
     real = must[must["can_fail"].astype(bool)]
     cal = table[table["control"] == "twin"]
-    boot = [direction_verdict(r.lo, r.hi, DIRECTION[r.estimator]) for r in cal.itertuples()]
-    t = [direction_verdict(r.t_lo, r.t_hi, DIRECTION[r.estimator]) for r in cal.itertuples()]
-    diff, diff_t = sum(v in (BETTER, WORSE) for v in boot), sum(v in (BETTER, WORSE) for v in t)
+    diff, diff_bca, diff_t = (sum(direction_verdict(*interval_of(r, m), DIRECTION[r.estimator]) in (BETTER, WORSE)
+                                  for r in cal.itertuples()) for m in METHODS)
     n = len(cal)
     return {"passed": int(must["passed"].sum()), "total": int(len(must)), "could_fail": int(len(real)),
             "could_fail_passed": int(real["passed"].sum()), "by_construction": int(len(must) - len(real)),
             "twin_differences": diff, "twin_total": n, "twin_rate": diff / n if n else float("nan"),
+            "twin_differences_bca": diff_bca, "twin_rate_bca": diff_bca / n if n else float("nan"),
             "twin_differences_t": diff_t, "twin_rate_t": diff_t / n if n else float("nan")}
 
 
-def choose_method(twin_rate: float) -> str:
-    """The bootstrap while its false-difference rate on the twin is at most TWIN_RATE_MAX, else t."""
-    return "t" if twin_rate == twin_rate and twin_rate > TWIN_RATE_MAX else "bootstrap"
+def twin_differences(summary: dict, method: str) -> int:
+    """The twin's comparisons that show a difference with ``method``'s interval (``control_summary``)."""
+    return summary["twin_differences" + {"bootstrap": "", "bca": "_bca", "t": "_t"}[method]]
 
 
 def verdict_counts(comp: pd.DataFrame) -> pd.DataFrame:

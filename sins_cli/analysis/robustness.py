@@ -160,9 +160,11 @@ PEER_COLUMNS = ["condition", "seed_condition", "base", "peer", "world_set", "est
 def peer_rows(condition: str, seed_condition: str, base: str, comp: pd.DataFrame) -> list[dict]:
     """One row per comparison of ``base`` with a peer (``sins_cli.analysis.peers.comparisons``), with the interval
     that decided it."""
+    from sins_cli.analysis.peers import interval_of
+
     rows = []
     for r in comp.itertuples():
-        lo, hi = (r.lo, r.hi) if r.method == "bootstrap" else (r.t_lo, r.t_hi)
+        lo, hi = interval_of(r, r.method)
         rows.append({"condition": condition, "seed_condition": seed_condition, "base": base, "peer": r.peer,
                      "world_set": r.world_set, "estimator": r.estimator, "estimate": float(r.estimate),
                      "lo": float(lo), "hi": float(hi), "method": r.method, "verdict": r.verdict})

@@ -17,13 +17,14 @@ import pandas as pd
 from sins_cli.analysis import formatting
 from sins_cli.analysis.estimators import (BARN, DEFAULT_SETTINGS, ESTIMATORS, LABELS, EstimatorSettings, cumulative,
                                           mean_ci)
-from sins_cli.analysis.peers import (ORDER, PEERS, TWIN_RATE_MAX, choose_method, comparisons, control_summary,
-                                     controls, estimators_in, ordered, replication_table, system_of, verdict_counts,
-                                     with_reference)
+from sins_cli.analysis.intervals import RATE_BOUND
+from sins_cli.analysis.peers import (NAMES, ORDER, PEERS, choose, comparisons, control_summary, controls,
+                                     estimators_in, interval_of, null_pairs, ordered, replication_table, system_of,
+                                     verdict_counts, with_reference)
 from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.report.curves import Figure, _style, curves, plot_band
 from sins_cli.report.document import Document, prose
-from sins_cli.report.peers_plus import plus_section, plus_tables
+from sins_cli.report.peers_plus import PLUS, RIVALS, plus_section, plus_tables
 from sins_cli.report.figures import FigureDir, plt
 from sins_cli.report.results import open_report, safe_name, write_csv
 from sins_cli.report.styles import styles_for
@@ -53,7 +54,9 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
     report.md."""
     res, out, figures, tables = open_report(results_dir, experiments, reports_dir, name, formats)
     sets = world_sets(res, settings)
-    comp, ctrl, method = decide_sets(sets)
+    method, why, skew = choose_sets(sets)
+    comp, ctrl, method = decide_sets(sets, method)
+    write_csv(rates_table(skew, method), tables / "interval_rates.csv")
     write_csv(comp, tables / "comparisons.csv")
     write_csv(ctrl, tables / "controls.csv")
     write_task_tables(res, tables)
@@ -65,7 +68,7 @@ def build_peers_report(results_dir, experiments, name, reports_dir="reports", *,
     doc.h(2, "Provenance")
     provenance_section(doc, res)
     glance_section(doc, comp, [ws for ws, *_ in sets])
-    controls_section(doc, ctrl, method)
+    controls_section(doc, ctrl, method, why, skew)
     plus_comp, plus_ctrl = plus_tables(sets, method)  # SINS+ in SINS's place, where it ran
     plus_section(doc, plus_comp, plus_ctrl, [ws for ws, *_ in sets], method, tables)
     for ws, e, seq, rows, reps, est in sets:
@@ -90,19 +93,40 @@ def world_sets(res, settings: EstimatorSettings = DEFAULT_SETTINGS) -> list:
     return sets
 
 
+def choose_sets(sets: list, nulls: int | None = None) -> tuple[str, str, dict]:
+    """D121: (the deciding method, why, the rates) by D119's rule on the skew-keeping nulls of every comparison the
+    report decides: SINS against every other system and SINS+ against its rivals, per world set and estimator."""
+    pairs = {}
+    for ws, _, seq, _, r, est in sets:
+        for p in null_pairs(r, ws, seq, est) + null_pairs(r, ws, seq, est, base=PLUS, peers=RIVALS):
+            pairs.setdefault(p[0], p)  # SINS against SINS+ once: one key, one orientation (D96)
+    return choose(list(pairs.values()), nulls)
+
+
 def decide_sets(sets: list, method: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame, str]:
     """(comparisons, controls, method) of SINS on every world set; the interval is ``method`` when given, else the
-    one the rule of D52 chooses from the twin's false-difference rate, before any comparison is made."""
-    ctrl = None
+    one D121's rule chooses (``choose_sets``), before any comparison is made."""
     if method is None:
-        ctrl = pd.concat([controls(r, ws, seq, est) for ws, _, seq, _, r, est in sets], ignore_index=True)
-        method = choose_method(control_summary(ctrl)["twin_rate"])
-    if ctrl is None or method != "bootstrap":
-        ctrl = pd.concat([controls(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
-                         ignore_index=True)
+        method = choose_sets(sets)[0]
+    ctrl = pd.concat([controls(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets], ignore_index=True)
     comp = pd.concat([comparisons(r, ws, seq, est, method=method) for ws, _, seq, _, r, est in sets],
                      ignore_index=True)
     return comp, ctrl, method
+
+
+def rates_table(skew: dict, method: str) -> pd.DataFrame:
+    """interval_rates.csv: per method, its pooled and worst false-difference rate on the skew-keeping nulls, how
+    many comparisons exceed the bound, and whether it decides."""
+    per, pooled = skew.get("per") or {}, skew.get("pooled") or {}
+    rows = []
+    for m, d119 in (("t", "t"), ("bca", "bca"), ("bootstrap", "percentile")):
+        worst = max(per, key=lambda k: (per[k][d119], k)) if per else ""
+        rows.append({"method": m, "label": NAMES[m], "comparisons": skew.get("comparisons", 0),
+                     "nulls": skew.get("nulls", 0), "pooled_rate": pooled.get(d119, float("nan")),
+                     "worst_rate": per[worst][d119] if per else float("nan"), "worst_comparison": worst,
+                     "over_bound": sum(1 for r in per.values() if r[d119] > RATE_BOUND), "bound": RATE_BOUND,
+                     "decides": m == method})
+    return pd.DataFrame(rows)
 
 
 def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> None:
@@ -146,22 +170,33 @@ def _twin_time_note(ctrl: pd.DataFrame) -> str:
             "differences are the least trustworthy.")
 
 
-def controls_section(doc: Document, ctrl: pd.DataFrame, method: str) -> None:
+def controls_section(doc: Document, ctrl: pd.DataFrame, method: str, why: str = "", skew: dict | None = None) -> None:
     doc.h(2, "The paired test and its controls")
     s = control_summary(ctrl)
-    decides = (f"the claims' bootstrap decides (its rate is at most {TWIN_RATE_MAX:.0%})" if method == "bootstrap"
-               else f"the bootstrap's rate is above {TWIN_RATE_MAX:.0%}, so the Student-t interval of the paired "
-                    "differences decides below; the bootstrap's CI stays in `tables/comparisons.csv`")
     doc.p(prose("peers_controls", could_fail=s["could_fail"], could_fail_passed=s["could_fail_passed"],
                 by_construction=s["by_construction"], self_passed=s["passed"] - s["could_fail_passed"],
                 passed=s["passed"], total=s["total"], diff=s["twin_differences"],
-                n=s["twin_total"], rate=_pct(s["twin_rate"]), diff_t=s["twin_differences_t"],
-                rate_t=_pct(s["twin_rate_t"]), decides=decides) + _twin_time_note(ctrl))
+                n=s["twin_total"], rate=_pct(s["twin_rate"]), diff_bca=s["twin_differences_bca"],
+                rate_bca=_pct(s["twin_rate_bca"]), diff_t=s["twin_differences_t"],
+                rate_t=_pct(s["twin_rate_t"]), decides=decides_sentence(method, why, skew)) + _twin_time_note(ctrl))
     failed = ctrl[(ctrl["control"] != "twin") & ~ctrl["passed"].astype(bool)]
     if len(failed):
         doc.p("Failed controls (the comparisons below are not to be trusted until these pass):")
         doc.table(["world set", "control", "system", "estimator", "expected", "verdict"],
                   failed[["world_set", "control", "system", "estimator", "expected", "verdict"]].values.tolist())
+
+
+def decides_sentence(method: str, why: str, skew: dict | None) -> str:
+    """Which interval decides and why, from the skew-keeping nulls' rates (D121)."""
+    pooled = (skew or {}).get("pooled") or {}
+    head = f"**{NAMES[method][0].upper()}{NAMES[method][1:]} decides**"
+    if not pooled:
+        return f"{head}: {why}." if why else f"{head} (named by the caller, not chosen here)."
+    rates = ", ".join(f"{NAMES[m]} {_pct(pooled[d])}"
+                      for m, d in (("t", "t"), ("bca", "bca"), ("bootstrap", "percentile")))
+    return (f"On the skew-keeping nulls of the {skew['comparisons']} comparisons over three or more replications "
+            f"({skew['nulls']} nulls), the false-difference rates are {rates} (bound {RATE_BOUND:.1%}): {why}. "
+            f"{head}; every interval stays in `tables/comparisons.csv`, the rates in `tables/interval_rates.csv`")
 
 
 def _estimator_rows(reps: pd.DataFrame, est, systems) -> list[list[str]]:
@@ -194,16 +229,15 @@ def world_set_section(doc, ws, experiment, sequence, rows, reps, est, comp, figu
     c = comp[comp["world_set"] == ws]
     if c.empty:
         return
-    ci = "bootstrap CI over replications" if method == "bootstrap" else "Student-t CI of the paired differences"
-    doc.p(f"SINS minus each system, paired by replication (95% {ci}); **better** / **worse** when the whole CI "
-          "is on one side of 0:")
+    doc.p(f"SINS minus each system, paired by replication (95% CI of {NAMES[method]}); **better** / **worse** when "
+          "the whole CI is on one side of 0:")
     table = []
     for peer in ordered(c["peer"]):
         cells = []
         for e in est:
             r = c[(c["peer"] == peer) & (c["estimator"] == e)].iloc[0]
             d = DECIMALS.get(e, 2)
-            lo, hi = (r["lo"], r["hi"]) if method == "bootstrap" else (r["t_lo"], r["t_hi"])
+            lo, hi = interval_of(r, method)
             mark = f" **{r['verdict']}**" if r["verdict"] in (BETTER, WORSE) else ""
             cells.append(f"{formatting.number(r['estimate'], d)} [{formatting.number(lo, d)}, "
                          f"{formatting.number(hi, d)}]{mark}")

@@ -10,9 +10,9 @@ from pathlib import Path
 import pandas as pd
 
 from sins_cli.analysis import formatting
-from sins_cli.analysis.peers import (DIRECTION, SELF, TWIN_RATE_MAX, choose_method, comparisons, control_summary,
-                                     controls, verdict_counts)
-from sins_cli.analysis.verdicts import BETTER, WORSE, direction_verdict
+from sins_cli.analysis.peers import (NAMES, SELF, comparisons, control_summary, controls, interval_of,
+                                     twin_differences, verdict_counts)
+from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.report.document import Document
 from sins_cli.report.results import write_csv
 from sins_cli.report.tables import SHORT
@@ -68,7 +68,7 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
     doc.ul(lines)
     own_twin_reading(doc, comp, s, method)
     shown = [e for e in SHOWN if e in set(comp["estimator"])]
-    doc.p("SINS+ minus each system, per world set, paired by replication (95% CI):")
+    doc.p(f"SINS+ minus each system, per world set, paired by replication (95% CI of {NAMES[method]}):")
     table = []
     for ws in world_sets:
         for rival in RIVALS:
@@ -80,7 +80,7 @@ def plus_section(doc: Document, comp: pd.DataFrame, ctrl: pd.DataFrame, world_se
                     continue
                 r = r.iloc[0]
                 d = formatting.DECIMALS.get(e, 3)
-                lo, hi = (r["lo"], r["hi"]) if method == "bootstrap" else (r["t_lo"], r["t_hi"])
+                lo, hi = interval_of(r, method)
                 mark = f" **{r['verdict']}**" if r["verdict"] in (BETTER, WORSE) else ""
                 cells.append(f"{formatting.number(r['estimate'], d)} [{formatting.number(lo, d)}, "
                              f"{formatting.number(hi, d)}]{mark}")
@@ -106,27 +106,12 @@ def controls_sentence(ctrl: pd.DataFrame) -> str:
 
 
 def own_twin_reading(doc: Document, comp: pd.DataFrame, summary: dict, method: str) -> None:
-    """SINS+'s own twin against D52's limit, and, where D52's rule applied to that twin would choose another
-    interval than the baseline's, the verdicts under that interval (a second reading, added after SINS+'s twin
-    rate was first seen; the comparisons above stay decided by the baseline's interval, D93)."""
-    rate = summary["twin_rate"]
-    if rate != rate:
+    """SINS+'s own twin as a calibration: how many of its comparisons show a difference with the interval that
+    decides (D121: the claims' rule on the skew-keeping nulls of SINS's and SINS+'s comparisons, not the twin)."""
+    n = summary["twin_total"]
+    if not n:
         return
-    own = choose_method(rate)
-    text = (f"SINS+'s twin differs from SINS+ in {summary['twin_differences']} of {summary['twin_total']} comparisons "
-            f"({rate:.1%}; D52's limit {TWIN_RATE_MAX:.0%}). The comparisons above use the interval D52 chose from "
-            f"SINS's twin ({'bootstrap' if method == 'bootstrap' else 'Student t'}).")
-    if own == method:
-        doc.p(text + " D52's rule applied to SINS+'s own twin chooses the same interval.")
-        return
-    cols = ("lo", "hi") if own == "bootstrap" else ("t_lo", "t_hi")
-    verdicts = [direction_verdict(r[cols[0]], r[cols[1]], DIRECTION[r["estimator"]]) for _, r in comp.iterrows()]
-    again = comp.assign(verdict=verdicts)
-    parts = []
-    for rival in [r for r in RIVALS if r in set(again["peer"])]:
-        g, h = again[again["peer"] == rival], comp[comp["peer"] == rival]
-        parts.append(f"`{rival}` {int((g['verdict'] == BETTER).sum())} / {int((g['verdict'] == WORSE).sum())} "
-                     f"(above: {int((h['verdict'] == BETTER).sum())} / {int((h['verdict'] == WORSE).sum())})")
-    doc.p(text + f" D52's rule applied to SINS+'s own twin would choose the {'bootstrap' if own == 'bootstrap' else 'Student t'}"
-          " interval; read with it (a second reading, added after this rate was seen, not the rule), SINS+ is "
-          "better / worse than " + ", ".join(parts) + ".")
+    d = twin_differences(summary, method)
+    doc.p(f"SINS+'s twin differs from SINS+ in {d} of {n} comparisons ({d / n:.1%}; nominally 5%) with "
+          f"{NAMES[method]}, the interval that decides the comparisons above (the claims' rule on the skew-keeping "
+          "nulls of SINS's and SINS+'s comparisons, D121). The twin is a calibration and decides nothing.")

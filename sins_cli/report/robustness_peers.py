@@ -3,7 +3,8 @@
 ``evaluate_peers`` reads each peers condition's Parquet results (the stages of ``experiment=peers``
 on one root seed), decides the peers report's comparisons there (``sins_cli.report.peers.decide_sets``,
 SINS against every other system; ``plus_tables``, SINS+ against SINS, LM and the bandit) with the
-interval the baseline's D52 rule chose, and counts each condition's controls. ``write_peers`` stores the
+interval the baseline's rule chose (D121: the claims' rule on the skew-keeping nulls), and counts each
+condition's controls (the twin's differences with that interval). ``write_peers`` stores the
 rows in ``results_dir/robustness/peers_*.parquet``; ``peers_section`` draws the robustness report's
 section from those files alone (``docs/robustness.md`` has the rule, written before its results).
 """
@@ -15,7 +16,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sins_cli.analysis import robustness as A
-from sins_cli.analysis.peers import TWIN_RATE_MAX, control_summary
+from sins_cli.analysis.peers import control_summary, twin_differences
 from sins_cli.analysis.verdicts import BETTER, WORSE
 from sins_cli.model.files import write_table
 from sins_cli.report.document import Document
@@ -53,7 +54,8 @@ def evaluate_peers(cfg, conditions, derived) -> tuple[pd.DataFrame, pd.DataFrame
             rows += A.peer_rows(cond.name, cond.seed_name, base, c)
             s = control_summary(k)
             ctrl_rows.append({"condition": cond.name, "seed_condition": cond.seed_name, "base": base,
-                              **{x: s[x] for x in CONTROL_COLUMNS[3:-1]}, "method": method})
+                              **{x: s[x] for x in CONTROL_COLUMNS[3:-1]},
+                              "twin_differences": twin_differences(s, method), "method": method})
     return pd.DataFrame(rows, columns=A.PEER_COLUMNS), pd.DataFrame(ctrl_rows, columns=CONTROL_COLUMNS)
 
 
@@ -132,12 +134,10 @@ def peers_section(doc: Document, results_dir, tables_dir) -> None:
     for base, g in ctrl.groupby("base", sort=False):
         d, n = int(g["twin_differences"].sum()), int(g["twin_total"].sum())
         if n:
-            over = int((g["twin_differences"] > TWIN_RATE_MAX * g["twin_total"]).sum())
-            pooled.append(f"{NAMES.get(base, base)}'s twin {d} of {n} ({d / n:.1%}; above the {TWIN_RATE_MAX:.0%} up to "
-                          f"which D52 lets the bootstrap decide on {over} of {len(g)} seeds)")
+            pooled.append(f"{NAMES.get(base, base)}'s twin {d} of {n} ({d / n:.1%})")
     failing = ctrl[ctrl["could_fail_passed"] < ctrl["could_fail"]]
-    doc.p("The known-answer controls that can fail, and the twin's comparisons that report a difference (chance "
-          "alone: nominally 5%), per seed: "
+    doc.p("The known-answer controls that can fail, and the twin's comparisons that report a difference with the "
+          "deciding interval (chance alone: nominally 5%; a calibration, it decides nothing), per seed: "
           + "; ".join(f"{NAMES.get(r.base, r.base)} {r.seed_condition} {r.could_fail_passed} of {r.could_fail}, "
                       f"twin {r.twin_differences} of {r.twin_total}" for r in ctrl.itertuples()) + "."
           + (" Over all seeds: " + "; ".join(pooled) + "." if pooled else "")
