@@ -76,7 +76,7 @@ def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
     from sins_cli.run.costs import run_cost, workers_of
 
     workers = workers_of(cfg)
-    cost = run_cost(cfg, to_run, "report", rows=worlds)
+    cost = run_cost(cfg, to_run, "report", rows=worlds, conditions=len(conditions))
     seconds = cost.seconds
     with_peers = f", the peers on {peers} root seed{'s' if peers != 1 else ''}" if peers else ""
     line = (f"[robustness] {len(conditions)} conditions (the baseline, {seeds} other root seed{'s' if seeds != 1 else ''}, "
@@ -165,7 +165,7 @@ def _run_condition(cfg, cond, stages: list, index: dict, base_cfg, quiet: bool, 
     total = sum(len(t) for _s, _e, t in stages)
     left = sum(1 for _s, _e, t in stages for x in t if x.config_hash not in index)
     if not quiet:
-        log(f"[robustness] {cond.name}: {describe(cond)}: {total:,} tasks, {left:,} to run")
+        log(f"[robustness] {cond.name} ({describe(cond)}): {total:,} tasks, {left:,} to run")
     progress.start(cond, total)
     ran = reused = worlds = 0
     for _stage, experiment, tasks in stages:

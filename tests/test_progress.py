@@ -52,10 +52,10 @@ def _cold(cache, step):
 
 def test_a_cold_cache_is_read_from_numbas_index_and_warms_by_group(tmp_path):
     (first,) = _cold(tmp_path, "compile")
-    assert first["before"] == ["navigate", "shortest", "worlds"]  # an empty cache: every group compiles
-    assert first["after"] == ["navigate", "shortest"]  # the worlds' kernels are cached now, the others not
+    assert first["before"] == ["navigate", "shortest", "worlds", "timing"]  # an empty cache: every group compiles
+    assert first["after"] == ["navigate", "shortest", "timing"]  # the worlds' kernels are cached now, the others not
     counts, second = _cold(tmp_path, "load")
-    assert second["before"] == ["navigate", "shortest"]
+    assert second["before"] == ["navigate", "shortest", "timing"]
     assert counts["hits"] >= 1 and counts["misses"] == 0  # what was read as warm, numba loaded, compiling nothing
 
 
@@ -206,8 +206,8 @@ def test_each_condition_says_what_it_runs_before_it_runs(monkeypatch):
     base = _conditions()[0]
     P._run_condition(SimpleNamespace(results_dir="r"), base, [("set1", "set1", tasks)], {"a": "set1"}, None,
                      False, lines.append, progress)
-    assert lines[0] == ("[robustness] baseline: the paper's own run (sets 1-4, the paper report's results), "
-                        "which every condition is compared with: 3 tasks, 2 to run")
+    assert lines[0] == ("[robustness] baseline (the paper's own run, sets 1-4 as the paper report reads them, "
+                        "which every condition is compared with): 3 tasks, 2 to run")
     assert lines[1].startswith("[robustness] baseline: 3 tasks (2 run, 0 reused), 8 worlds run")
     assert advanced == [("start", 3), 1, 1, 1, "end"]  # each task as it finishes, the one done before at once
 
@@ -237,3 +237,19 @@ def test_json_and_csv_hold_every_experiments_estimators(tmp_path, monkeypatch):
     res = CliRunner().invoke(app, grid + ["--format", "csv"])  # a rerun: nothing to run, the same estimators
     got = pd.read_csv(io.StringIO(res.stdout))
     pd.testing.assert_frame_equal(got, records, check_dtype=False)
+
+
+@pytest.mark.slow
+def test_the_robustness_estimate_is_within_3x_of_its_wall_time(tmp_path):
+    args = [str(SINS), "robustness", "worlds=4", "replications=1", "robustness.conditions=[seed-1]",
+            "robustness.peers=false", f"results_dir={tmp_path / 'results'}", f"reports_dir={tmp_path / 'rep'}"]
+    t0 = time.perf_counter()
+    res = subprocess.run(args, capture_output=True, text=True, timeout=3600)
+    wall = time.perf_counter() - t0
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = res.stderr.splitlines()
+    m = re.search(r"; (?:about )?(under a second|[\d.,]+ (?:s|min|h))", lines[0])
+    assert m, lines[0]
+    est = _seconds("results, " + m.group(1))
+    assert wall / 3 <= est <= 3 * wall, (est, wall)
+    assert lines[1].startswith("[robustness] baseline (the paper's own run") and lines[1].endswith("74 to run")

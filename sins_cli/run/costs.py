@@ -2,8 +2,8 @@
 the command (its start, its workers, its report) and the worlds (D113).
 
 Every figure below was measured on the project's 2-core host (Intel Xeon 2.0 GHz), shared with other
-runs, in fresh processes; ``host_speed`` scales them by this host's time for a small fixed workload
-against that host's (``PROBE_REF_S``). A cold cache is read from numba's own cache index of each
+runs, in fresh processes; ``host_speed`` scales them up on a host that is slower (a small fixed workload
+against that host's time, ``PROBE_REF_S``) or more loaded. A cold cache is read from numba's own cache index of each
 kernel group's entry point (``cold_groups``): a group whose index is missing, from another numba or
 another state of its source is compiled by the run, and the run says so (``CompileWatch``).
 """
@@ -20,12 +20,16 @@ from sins_cli.model.kinds import kind_of
 # --- measured figures (D113) ----------------------------------------------------------------------
 # the probe's best time on the reference host (``host_speed``: 300,000 additions in pure Python)
 PROBE_REF_S = 0.023
+# the reference host's load when they were measured: runnable processes per core (a load of 3-7 on 2 cores)
+REF_LOAD_PER_CPU = 2.0
 # compiling each kernel group in one process on an empty cache [s] (``sins_cli.run.tasks.warm_up`` per
-# group, the reference host at a load of 3 on its 2 cores): the control loop, the shortest path, the worlds
-COMPILE_S = {"navigate": 69.0, "shortest": 20.2, "worlds": 6.3}
+# group, the reference host at a load of 3 on its 2 cores): the control loop, the shortest path, the worlds;
+# the timing run's timed loop (``kernels.cputime``), compiled by the first timing task, the others cached
+COMPILE_S = {"navigate": 69.0, "shortest": 20.2, "worlds": 6.3, "timing": 4.0}
 # a group's entry points: its kernels are compiled (and cached) with them (``tasks._WARM_UP``)
 ENTRY_POINTS = {"navigate": (("batch", "navigate_worlds"),), "shortest": (("batch", "shortest_worlds"),),
-                "worlds": (("worldgen", "generate_worlds"), ("seeds", "system_states"))}
+                "worlds": (("worldgen", "generate_worlds"), ("seeds", "system_states")),
+                "timing": (("cputime", "navigate_timed"),)}
 START_S = 2.5         # the command's start to its plan line: Python, the imports, the plan
 IN_PROCESS_S = 3.5    # a stage run in the command's process: loading the cached kernels, pandas and pyarrow
 POOL_S = 7.0          # a local pool's start: each worker spawned, its imports and the cached kernels loaded
@@ -33,6 +37,13 @@ TABLE_S = 4.0         # a single experiment's estimators table, and the command'
 REPORT_S = 18.0       # a small experiment's report (tables, figures, claims), and the command's exit
 REPORT_ROW_S = 1e-5   # the report's time per result row beyond that (the paper's: about 30 s for 1.5 M rows)
 WORLD_S = 8e-5        # a world's pipeline time per worker beside its steps and its shortest path (generation, rows)
+TASK_S = 0.01         # a task's files written and its manifest entry, in the command's process
+# ``sins robustness``: planning the paper once, then each condition (its config composed, its tasks derived);
+# the robustness report (every condition's claims) beside the paper report redrawn with its column
+GRID_PLAN_S = 5.0
+GRID_CONDITION_S = 1.0
+GRID_REPORT_S = 4.0
+GRID_REPORT_CONDITION_S = 3.0
 STEP_S = {"sins": 1.0e-6, "lm": 6e-7, "bandit": 6e-7}  # a control-loop step, by kind (others: STEP_OTHER_S)
 STEP_OTHER_S = 2.6e-7  # a static or random step
 STEP_PYTHON_S = 2e-5   # a step of a controller or policy written in Python (one call per step at most)
@@ -43,8 +54,11 @@ SHORTEST_KNEE = 450.0          # 0.15 ms at 10 random obstacles, 15 ms at 100, 0
 
 
 def host_speed() -> float:
-    """How much slower this host runs than the reference host (>1: slower), from the best of three
-    runs of a small pure-Python workload; clamped to [0.5, 4]."""
+    """How much slower this host runs than the reference host did when the figures were measured (>= 1):
+    its speed, the best of three runs of a small pure-Python workload against ``PROBE_REF_S``, and its
+    load, the runnable processes per core (``os.getloadavg``) against ``REF_LOAD_PER_CPU``. Never below 1:
+    a short probe on a shared host reads fast when it gets a core to itself, and a faster host's estimate
+    is at worst about twice its time (the figures' host, idle, ran them in 0.5-0.65 of the time)."""
     best = float("inf")
     for _ in range(3):
         t0 = time.perf_counter()
@@ -52,7 +66,12 @@ def host_speed() -> float:
         for i in range(300_000):
             s += i * i
         best = min(best, time.perf_counter() - t0)
-    return min(4.0, max(0.5, best / PROBE_REF_S))
+    try:
+        per_cpu = os.getloadavg()[0] / (os.cpu_count() or 1)
+    except (OSError, AttributeError):  # no load average on this system
+        per_cpu = REF_LOAD_PER_CPU
+    load = (1.0 + per_cpu) / (1.0 + REF_LOAD_PER_CPU)
+    return min(6.0, max(1.0, best / PROBE_REF_S) * max(1.0, load))
 
 
 def _entry_caches(groups):
@@ -189,23 +208,28 @@ def compile_seconds(cold: list[str], workers: int) -> float:
 
 
 def run_cost(cfg, todo: list, report: str | None, rows: int = 0, speed: float | None = None,
-             cold: list[str] | None = None) -> Cost:
+             cold: list[str] | None = None, conditions: int = 0) -> Cost:
     """The cost of running the tasks ``todo`` (those not done) on ``cfg``'s executor, then ``report``
     (``"table"``: a single experiment's table; ``"report"``: a report of ``rows`` result rows; None:
-    nothing); ``cold``: the kernel groups to compile (read from the cache when None)."""
+    nothing); ``cold``: the kernel groups to compile (read from the cache when None); ``conditions``: a
+    robustness grid's, planned, run and reported on (its paper report is ``report``)."""
     workers = workers_of(cfg)
     pooled = workers > 1 and len(todo) > 1 and cfg.executor.name != "serial"
+    grid = (GRID_PLAN_S + (GRID_CONDITION_S + GRID_REPORT_CONDITION_S) * conditions + GRID_REPORT_S
+            if conditions else 0.0)
     if not todo:
-        return Cost(fixed_s=START_S * (speed or 1.0))
+        return Cost(fixed_s=(START_S + grid) * (speed or 1.0))
     speed = host_speed() if speed is None else speed
     cold = cold_groups() if cold is None else cold
-    from sins_cli.run.tasks import task_groups
+    from sins_cli.run.tasks import WARM_GROUPS, task_groups
 
     used = {g for t in todo for g in task_groups(t.settings)}
     if pooled:
-        used = set(COMPILE_S)  # a pool's workers warm every group
+        used = set(WARM_GROUPS)  # a pool's workers warm every group
+    if any(str(t.settings["system"]["kind"]) == "timing" for t in todo):
+        used.add("timing")
     cold = [g for g in cold if g in used]
-    fixed = START_S + (POOL_S if pooled else IN_PROCESS_S)
+    fixed = START_S + grid + (POOL_S if pooled else IN_PROCESS_S) + TASK_S * len(todo)
     if report == "table":
         fixed += TABLE_S
     elif report == "report":

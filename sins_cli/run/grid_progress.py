@@ -11,7 +11,7 @@ import sys
 def describe(cond) -> str:
     """What running a condition does, in words (its line before it runs, and its bar)."""
     if cond.kind == "baseline":
-        return "the paper's own run (sets 1-4, the paper report's results), which every condition is compared with"
+        return "the paper's own run, sets 1-4 as the paper report reads them, which every condition is compared with"
     if cond.kind == "seed":
         return f"the whole paper under root seed {cond.name.split('-', 1)[1]}"
     if cond.kind == "peers":
