@@ -200,6 +200,20 @@ def _check_report(path, world_sets: int):
     # is what the direction controls are for, and the report lists it
     assert must["passed"].all() or "Failed controls" in text
     assert (ctrl["control"] == "twin").any() and "| `sins_twin` |" not in text
+    # no timing run in experiment=peers (D125): its time is wall time, and the report says so
+    assert text.count("experiment=peers has no timing run") == 1 and "| wall time, ms |" in text
+
+
+def test_the_wall_time_line_is_there_only_when_time_is_compared():
+    from sins_cli.report.document import Document
+    from sins_cli.report.peers import WALL_TIME, glance_section
+
+    rng = np.random.default_rng(5)
+    reps = _reps({s: [{e: 50 + rng.normal(0, 5) for e in DIRECTION} for _ in range(5)] for s in ("sins", "lm")})
+    for estimators, shown in ((list(DIRECTION), True), (["avg_steps", "percent_solved"], False)):
+        doc = Document("t")
+        glance_section(doc, comparisons(reps, "w", "c15", estimators), ["w"])
+        assert (WALL_TIME in doc.markdown()) == shown and "D65" in WALL_TIME
 
 
 def test_one_peers_stage_runs_all_its_systems_resumes_and_reports(tmp_path):

@@ -32,7 +32,11 @@ from sins_cli.report.tables import SHORT, fmt_ci, provenance_section, write_task
 
 TITLES = {"peers_set1": "set-1 worlds", "peers_unseen_c30": "unseen: 30% clutter",
           "peers_unseen_large": "unseen: large world", "peers_unseen_small": "unseen: small obstacles"}
-SHORT_ALL = {**SHORT, BARN: "BARN score"}
+# experiment=peers has no timing run (D125): its time per world is each world's wall time, and says so
+SHORT_ALL = {**SHORT, BARN: "BARN score", "avg_time_ms": "wall time, ms"}
+WALL_TIME = ("The time per world of this report is wall time: experiment=peers has no timing run (the CPU-time run "
+             "that Tables 2-3, C10 and C12 read times only set 1's systems at set 1's point, D65), so its time "
+             "comparisons measure the machine's load while each task ran as well as the system (D125).")
 DECIMALS = {**formatting.DECIMALS, BARN: 3}
 
 
@@ -153,6 +157,8 @@ def glance_section(doc: Document, comp: pd.DataFrame, world_sets: list[str]) -> 
                      f"{int((g['verdict'] == WORSE).sum())} of {len(g)} comparisons")
     if lines:
         doc.ul(lines)
+    if "avg_time_ms" in set(comp["estimator"]):
+        doc.p(WALL_TIME)
 
 
 def _pct(rate: float) -> str:
