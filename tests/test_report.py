@@ -520,3 +520,19 @@ def test_the_simulated_controls_table_has_every_claim_that_ran_and_every_level(r
     md = (report / "report.md").read_text()
     assert "### Simulated controls of the claim tests" in md
     assert f"**{len(passing)} of the {len(simulated)} claims simulated pass all 3 levels**" in md
+
+
+def test_the_interval_section_shows_the_skew_keeping_nulls_that_decide(report):
+    """D119: the rates that decide are the skew-keeping nulls'; each comparison's rates are in
+    claim_comparisons.csv, and the count of those above the bound in the report is the table's."""
+    comp = pd.read_csv(report / "tables" / "claim_comparisons.csv")
+    rates = pd.read_csv(report / "tables" / "interval_rates.csv")
+    method = rates.loc[rates["decides"], "method"].iloc[0]
+    measured = comp.dropna(subset=[f"null_rate_{method}"]).drop_duplicates("comparison")
+    assert len(measured) == int(rates["skew_comparisons"].iloc[0]) > 0
+    over = measured[f"null_rate_{method}"] > 0.075
+    assert (measured["null_rate_exceeds_bound"] == over).all()
+    md = (report / "report.md").read_text()
+    section = md[md.index("### Which interval decides"):md.index("### Controls of the claim tests")]
+    assert "the rule (D56" not in section and "skew-keeping nulls: pooled rate" in section
+    assert f"With it, {int(over.sum())} of the {len(measured)} comparisons have a rate above 7.5%" in section

@@ -40,6 +40,8 @@ from sins_cli.run.phases import phase
 GRID_COLUMNS = ("pooled_verdict", "pooled_models", "heterogeneous", "label", "readings_changing")
 # each comparison decided against the paper's printed static and random values (when the claims stage has them)
 VS_PAPER_COLUMNS = ("vs_paper_estimate", "vs_paper_lo", "vs_paper_hi", "vs_paper_verdict")
+# each comparison's skew-keeping null rates (D119) and whether the deciding method's is above the bound
+NULL_COLUMNS = tuple(f"null_rate_{m}" for m in METHODS) + ("null_rate_exceeds_bound",)
 COMPARISON_COLUMNS = ["claim", "comparison", "statistic", "estimate", "ci_lo", "ci_hi", "criterion", "unit",
                       "verdict", "method"] + [f"{m}_{end}" for m in METHODS for end in ("lo", "hi")]
 
@@ -124,30 +126,52 @@ def claims_section(doc: Document, res: Results, tables: Path, figures: FigureDir
                              **{f"{m}_{end}": comp.interval(m)[i] if comp.intervals else float("nan")
                                 for m in METHODS for i, end in enumerate(("lo", "hi"))},
                              **{k: (getattr(c, "vs_paper_columns", {}).get(comp.label) or {}).get(k)
-                                for k in VS_PAPER_COLUMNS}}
+                                for k in VS_PAPER_COLUMNS},
+                             **decision.null_columns(comp.label)}
                             for c in claims for comp in c.comparisons],
-                           columns=COMPARISON_COLUMNS + list(VS_PAPER_COLUMNS)),
+                           columns=COMPARISON_COLUMNS + list(VS_PAPER_COLUMNS) + list(NULL_COLUMNS)),
               tables / "claim_comparisons.csv")
     return claims
 
 
 def intervals_section(doc: Document, decision: D.Decision, tables: Path) -> None:
-    """Each interval method's measured false-difference rate, and which decides (D56)."""
+    """Each interval method's measured false-difference rates, and which decides (D119)."""
     doc.h(3, "Which interval decides")
-    rates = decision.rates
+    rates, skew = decision.rates, decision.skew
     per = rates["nulls"] // rates["comparisons"] if rates.get("comparisons") else 0
+    skew_per = skew["nulls"] // skew["comparisons"] if skew.get("comparisons") else 0
     doc.p(prose("paper_intervals", comparisons=rates.get("comparisons", 0), per_comparison=per,
-                nulls=rates.get("nulls", 0), bound=f"{RATE_BOUND:.1%}",
-                twin_n=0 if decision.twin is None else len(decision.twin)))
+                skew_comparisons=skew.get("comparisons", 0), skew_per=skew_per, skew_nulls=skew.get("nulls", 0),
+                bound=f"{RATE_BOUND:.1%}", twin_n=0 if decision.twin is None else len(decision.twin)))
     t = decision.rows()
-    rows = [[r.label, pct(r.null_rate), f"{r.twin_differences} of {r.twin_comparisons}"
-             if r.twin_comparisons else "not run", "**yes**" if r.decides else ""] for r in t.itertuples()]
-    doc.table(["interval", "false-difference rate, simulated nulls", "twin: comparisons with a difference",
-               "decides"], rows, right={1, 2})
-    doc.p(f"**Decided by {LABELS[decision.method]}**: {decision.why}.")
+    rows = [[r.label, pct(r.skew_null_rate), pct(r.skew_worst_rate), f"{r.skew_over_bound} of {r.skew_comparisons}",
+             pct(r.null_rate), f"{r.twin_differences} of {r.twin_comparisons}" if r.twin_comparisons else "not run",
+             "**yes**" if r.decides else ""] for r in t.itertuples()]
+    doc.table(["interval", "skew-keeping nulls: pooled rate", "worst comparison", "comparisons above the bound",
+               "swap nulls (reported)", "twin: comparisons with a difference", "decides"], rows,
+              right={1, 2, 3, 4, 5})
+    doc.p(f"**Decided by {LABELS[decision.method]}**: {decision.why}." + over_bound_sentence(decision))
     write_csv(t, tables / "interval_rates.csv")
     if decision.twin is not None:
         write_csv(decision.twin, tables / "twin_comparisons.csv")
+
+
+def over_bound_sentence(decision: D.Decision) -> str:
+    """How many comparisons the deciding method's skew-keeping null rate puts above the bound, its worst, and how
+    many a method of exactly 5% would put there by the nulls' sampling alone (the binomial)."""
+    skew = decision.skew
+    n = skew.get("comparisons", 0)
+    if not n:
+        return ""
+    from scipy.stats import binom
+
+    nulls = skew["nulls"] // n
+    chance = n * float(binom.sf(int(RATE_BOUND * nulls), nulls, 0.05))
+    label, worst = decision.worst()
+    return (f" With it, {decision.exceeding()} of the {n} comparisons have a rate above {RATE_BOUND:.1%} (marked in "
+            f"`claim_comparisons.csv`; the worst, {label}, {pct(worst)}); a method of exactly 5% would have about "
+            f"{chance:.1f} there from {nulls} nulls each by chance alone. A marked comparison keeps its verdict: its "
+            "interval is less reliable than nominal.")
 
 
 def controls_section(doc: Document, res: Results, tables: Path, method: str = "percentile",
