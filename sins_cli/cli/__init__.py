@@ -389,6 +389,20 @@ def robustness(ctx: typer.Context,
 
 @app.command(context_settings=EXTRA)
 @guard
+def reachability(ctx: typer.Context,
+                 quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress lines, only the results' path.")):
+    """Is there a reading under which the paper comes back? Searches the open readings in combination (the
+    protocol of docs/decisions.md, D149) on calibration worlds of their own, for the SINS rows closest to the
+    paper's; runs the winner once on the report's worlds, labelled as fitted, and redraws the paper report."""
+    from pipelines import reachability as pipeline
+    from pipelines import run as paper
+
+    typer.echo(pipeline.run(overrides_of(ctx), quiet=quiet))
+    typer.echo(paper.report([o for o in overrides_of(ctx)], "paper"))
+
+
+@app.command(context_settings=EXTRA)
+@guard
 def bench(ctx: typer.Context, quick: bool = typer.Option(False, help="A short workload (under a minute)."),
           out: Path = typer.Option(Path("bench.json"), help="Where to write bench.json.")):
     """Benchmark the kernels and the pipeline; prints a table and writes bench.json."""

@@ -76,6 +76,10 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
                                     later=lambda fn, *args: drawn.submit(_timed_call, fn, *args))
         with phase("report.attribution"):
             causes, attributed = attribution_part(doc, res, tables, figures, claims, settings)
+        with phase("report.reachability"):
+            from sins_cli.report.reachability import reachability_section
+
+            reachability_section(doc, res.results_dir, tables)
         with phase("report.tables"):
             tables_section(doc, res, tables, settings=settings)
         with phase("report.final_estimators"):
