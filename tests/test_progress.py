@@ -148,7 +148,7 @@ def test_the_estimate_of_a_dense_suite_counts_its_shortest_paths(tmp_path):
     (the old rate of worlds per second said under a second)."""
     suite, obstacles = _dense_suite(tmp_path)
     assert min(obstacles) > 300
-    est, wall = _timed_run(tmp_path, "experiment=single", "system=static15", f"world.suite={suite}", "worlds=30",
+    est, wall = _timed_run(tmp_path, "experiment=single", "system=static15", f"world.suite={suite}", "worlds=60",
                            "replications=2", "executor=serial")
     assert wall / 3 <= est <= 3 * wall, (est, wall)
 

@@ -16,12 +16,14 @@ import time
 from dataclasses import dataclass, field
 
 from sins_cli.model.kinds import kind_of
+from sins_cli.run.workers import cores, workers_of
 
 # --- measured figures (D113) ----------------------------------------------------------------------
 # the probe's best time on the reference host (``host_speed``: 300,000 additions in pure Python)
 PROBE_REF_S = 0.023
-# the reference host's load when they were measured: runnable processes per core (a load of 3-7 on 2 cores)
-REF_LOAD_PER_CPU = 2.0
+# the reference host's load the figures are for: runnable processes per core (a load of 3 on its 2 cores; the
+# fixed costs, measured at loads of 5-7, were divided by the load factor of ``host_speed`` there, about 1.6)
+REF_LOAD_PER_CPU = 1.5
 # compiling each kernel group in one process on an empty cache [s] (``sins_cli.run.tasks.warm_up`` per
 # group, the reference host at a load of 3 on its 2 cores): the control loop, the shortest path, the worlds;
 # the timing run's timed loop (``kernels.cputime``), compiled by the first timing task, the others cached
@@ -30,35 +32,36 @@ COMPILE_S = {"navigate": 69.0, "shortest": 20.2, "worlds": 6.3, "timing": 4.0}
 ENTRY_POINTS = {"navigate": (("batch", "navigate_worlds"),), "shortest": (("batch", "shortest_worlds"),),
                 "worlds": (("worldgen", "generate_worlds"), ("seeds", "system_states")),
                 "timing": (("cputime", "navigate_timed"),)}
-START_S = 2.5         # the command's start to its plan line: Python, the imports, the plan
-IN_PROCESS_S = 3.5    # a stage run in the command's process: loading the cached kernels, pandas and pyarrow
-POOL_S = 7.0          # a local pool's start: each worker spawned, its imports and the cached kernels loaded
-TABLE_S = 4.0         # a single experiment's estimators table, and the command's exit
-REPORT_S = 18.0       # a small experiment's report (tables, figures, claims), and the command's exit
+START_S = 1.8         # the command's start to its plan line: Python, the imports, the plan
+IN_PROCESS_S = 2.2    # a stage run in the command's process: loading the cached kernels, pandas and pyarrow
+POOL_S = 4.5          # a local pool's start: each worker spawned, its imports and the cached kernels loaded
+TABLE_S = 2.5         # a single experiment's estimators table, and the command's exit
+REPORT_S = 12.0       # a small experiment's report (tables, figures, claims), and the command's exit
 REPORT_ROW_S = 1e-5   # the report's time per result row beyond that (the paper's: about 30 s for 1.5 M rows)
 WORLD_S = 8e-5        # a world's pipeline time per worker beside its steps and its shortest path (generation, rows)
 TASK_S = 0.01         # a task's files written and its manifest entry, in the command's process
 # ``sins robustness``: planning the paper once, then each condition (its config composed, its tasks derived);
 # the robustness report (every condition's claims) beside the paper report redrawn with its column
-GRID_PLAN_S = 5.0
+GRID_PLAN_S = 2.0
 GRID_CONDITION_S = 1.0
-GRID_REPORT_S = 4.0
-GRID_REPORT_CONDITION_S = 3.0
+GRID_REPORT_S = 3.0
+GRID_REPORT_CONDITION_S = 2.5
 STEP_S = {"sins": 1.0e-6, "lm": 6e-7, "bandit": 6e-7}  # a control-loop step, by kind (others: STEP_OTHER_S)
 STEP_OTHER_S = 2.6e-7  # a static or random step
 STEP_PYTHON_S = 2e-5   # a step of a controller or policy written in Python (one call per step at most)
 STEP_OBSTACLE_S = 1e-9  # each obstacle of the world adds this to a step
 STEPS_PER_U = 5.0      # steps a world takes per unit of start-goal distance per max_step (at most max_steps)
-SHORTEST_OBSTACLE2_S = 1.6e-6  # a world's shortest path: this times its obstacles squared, up to the knee:
-SHORTEST_KNEE = 450.0          # 0.15 ms at 10 random obstacles, 15 ms at 100, 0.16 s at 400, 0.35 s at 800
+SHORTEST_OBSTACLE2_S = 1.2e-6  # a world's shortest path: this times its obstacles squared, up to the knee:
+SHORTEST_KNEE = 250.0          # measured: 15 ms at 100 random obstacles, 0.16 s at 400, 0.35 s at 800; 45 ms
+#                                at 170 circles of an imported map, 0.12 s at 880 (a model within 2.2x of each)
 
 
 def host_speed() -> float:
-    """How much slower this host runs than the reference host did when the figures were measured (>= 1):
-    its speed, the best of three runs of a small pure-Python workload against ``PROBE_REF_S``, and its
-    load, the runnable processes per core (``os.getloadavg``) against ``REF_LOAD_PER_CPU``. Never below 1:
-    a short probe on a shared host reads fast when it gets a core to itself, and a faster host's estimate
-    is at worst about twice its time (the figures' host, idle, ran them in 0.5-0.65 of the time)."""
+    """How much slower this host runs than the reference host the figures are for: its speed, the best of
+    three runs of a small pure-Python workload against ``PROBE_REF_S`` (never below 1: a short probe on a
+    shared host reads fast when it gets a core to itself), times its load, 1 + the runnable processes per
+    core (``os.getloadavg``) against 1 + ``REF_LOAD_PER_CPU``, within [0.5, 3] (the figures' host, idle,
+    ran them in 0.5-0.65 of the time)."""
     best = float("inf")
     for _ in range(3):
         t0 = time.perf_counter()
@@ -67,11 +70,11 @@ def host_speed() -> float:
             s += i * i
         best = min(best, time.perf_counter() - t0)
     try:
-        per_cpu = os.getloadavg()[0] / (os.cpu_count() or 1)
+        per_cpu = os.getloadavg()[0] / cores()
     except (OSError, AttributeError):  # no load average on this system
         per_cpu = REF_LOAD_PER_CPU
     load = (1.0 + per_cpu) / (1.0 + REF_LOAD_PER_CPU)
-    return min(6.0, max(1.0, best / PROBE_REF_S) * max(1.0, load))
+    return min(6.0, max(1.0, best / PROBE_REF_S) * min(3.0, max(0.5, load)))
 
 
 def _entry_caches(groups):
@@ -129,7 +132,8 @@ def _world_facts(task) -> list[tuple[int, float, float]]:
     from sins_cli.model.world import covered_fraction
 
     w = task.settings["world"]
-    files = task.inputs.get("suite") or ([task.inputs["world"]] if "world" in task.inputs else [])
+    suite = [f.get("world", f) for f in task.inputs.get("suite") or ()]  # a suite's entries hold their world
+    files = suite or ([task.inputs["world"]] if "world" in task.inputs else [])
     if files:
         n = task.n_worlds
         obstacles = sum(len(f.get("obstacles", ())) for f in files) / len(files)
@@ -191,10 +195,6 @@ def shortest_seconds(tasks) -> float:
     return total
 
 
-def workers_of(cfg) -> int:
-    return 1 if cfg.executor.name == "serial" else (int(cfg.executor.workers) or os.cpu_count() or 1)
-
-
 def compile_seconds(cold: list[str], workers: int) -> float:
     """The wall time of compiling the cold groups [s] (the reference host): one after the other in one
     process; a pool's workers take different groups at once (``tasks.warm_up``'s locks), so the longest
@@ -213,7 +213,7 @@ def run_cost(cfg, todo: list, report: str | None, rows: int = 0, speed: float | 
     (``"table"``: a single experiment's table; ``"report"``: a report of ``rows`` result rows; None:
     nothing); ``cold``: the kernel groups to compile (read from the cache when None); ``conditions``: a
     robustness grid's, planned, run and reported on (its paper report is ``report``)."""
-    workers = workers_of(cfg)
+    workers = workers_of(cfg.executor)
     pooled = workers > 1 and len(todo) > 1 and cfg.executor.name != "serial"
     grid = (GRID_PLAN_S + (GRID_CONDITION_S + GRID_REPORT_CONDITION_S) * conditions + GRID_REPORT_S
             if conditions else 0.0)
