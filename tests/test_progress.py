@@ -76,6 +76,16 @@ def test_the_compile_lines_say_it_starts_and_when_it_is_done(monkeypatch, tmp_pa
     assert quiet == []
 
 
+def test_the_stage_bar_says_compiling_in_place_of_its_rate(monkeypatch, tmp_path):
+    from sins_cli.run.stages import _rate_column
+
+    column, task = _rate_column(), SimpleNamespace(fields={"rate": "1,234"})
+    monkeypatch.setattr(costs, "index_files", lambda groups: [str(tmp_path / "never-written.nbi")])
+    with costs.CompileWatch(["navigate"], 60.0, lambda line: None, poll_s=0.01):
+        assert column.render(task).plain == "compiling kernels"
+    assert column.render(task).plain == "1,234 worlds/s"
+
+
 def test_a_cold_run_says_so_before_its_first_task(no_run, monkeypatch):
     monkeypatch.setattr(costs, "cold_groups", lambda groups=None: list(groups or costs.COMPILE_S))
     monkeypatch.setattr(costs, "host_speed", lambda: 1.0)
