@@ -136,20 +136,26 @@ def multirun(overrides: list[str], quiet: bool = False, log=_stderr, tables: boo
     return [run(point, quiet, suffix, log, tables) for point, suffix in sweep_runs(overrides)]
 
 
-# the columns a final estimators table is computed from (a timing run's rows have others: it has none)
+# the columns a final estimators table is computed from
 ESTIMATOR_INPUTS = ("solved", "steps", "distance", "actual_optimal_ratio", "virtual_collisions", "time_ms")
 
 
 def estimators_of(cfg, experiments: list[str]) -> list:
     """(experiment, final estimators table) of each experiment whose rows have the estimators' columns: each
-    estimator per (sequence, system) from the experiment's own rows (its time, its own wall time per world)."""
-    from sins_cli.analysis.estimators import EstimatorSettings, final_table
+    estimator per (sequence, system) from the experiment's own rows, its time its own wall time per world;
+    the timing run's each world once (every repeat has its outcome), its time the world's CPU time in its
+    fastest repeat, as Tables 2-3 read it (D65, D115)."""
+    from sins_cli.analysis.estimators import CPU_COLUMN, TIME_KEYS, EstimatorSettings, fastest_repeat, final_table
 
     out = []
     for name in dict.fromkeys(experiments):
         rows = read_metrics(cfg.results_dir, name)
-        if len(rows) and all(c in rows.columns for c in ESTIMATOR_INPUTS):
-            out.append((name, final_table(rows, settings=EstimatorSettings.of(cfg.estimators))))
+        if not len(rows) or not all(c in rows.columns for c in ESTIMATOR_INPUTS):
+            continue
+        if "repeat" in rows.columns and CPU_COLUMN in rows.columns:
+            fast = fastest_repeat(rows)[TIME_KEYS + [CPU_COLUMN]].rename(columns={CPU_COLUMN: "time_ms"})
+            rows = rows[rows["repeat"] == rows["repeat"].min()].drop(columns="time_ms").merge(fast, on=TIME_KEYS)
+        out.append((name, final_table(rows, settings=EstimatorSettings.of(cfg.estimators))))
     return out
 
 

@@ -263,3 +263,26 @@ def test_the_robustness_estimate_is_within_3x_of_its_wall_time(tmp_path):
     est = _seconds("results, " + m.group(1))
     assert wall / 3 <= est <= 3 * wall, (est, wall)
     assert lines[1].startswith("[robustness] baseline (the paper's own run") and lines[1].endswith("74 to run")
+
+
+def test_the_timing_runs_estimators_count_each_world_once_at_its_fastest_cpu_time(tmp_path, monkeypatch):
+    import pipelines.report as report
+
+    monkeypatch.setattr(report, "run", lambda *a, **k: str(tmp_path / "report.md"))
+    grid = ["run", "experiment=timing", "experiment.systems=[static15,sins]", "max_steps=100", "executor=serial",
+            "quiet=true", f"results_dir={tmp_path / 'r'}", f"reports_dir={tmp_path / 'p'}", "--format", "json"]
+    res = CliRunner().invoke(app, grid)
+    assert res.exit_code == 0, (res.output, res.exception)
+    records = pd.DataFrame(json.loads(res.stdout)).set_index(["sequence", "system"])
+    rows = pd.concat([pd.read_parquet(p) for p in sorted((tmp_path / "r" / "metrics").rglob("*.parquet"))])
+    assert rows["repeat"].nunique() > 1
+    world = ["point", "sequence", "replication", "world_index"]
+    fastest = rows.groupby(world)["cpu_ms"].min().reset_index()  # each world's fastest repeat
+    per_rep = fastest.groupby(["sequence", "point", "replication"])["cpu_ms"].mean()
+    by_hand = per_rep.groupby(["sequence", "point"]).mean()
+    assert set(records.index) == set(by_hand.index)
+    for key, want in by_hand.items():
+        assert records.loc[key, "avg_time_ms"] == pytest.approx(want)
+    once = rows[rows["repeat"] == 0].groupby(["sequence", "point"])["steps"].mean()
+    for key, want in once.items():
+        assert records.loc[key, "avg_steps"] == pytest.approx(want)
