@@ -31,6 +31,7 @@ from sins_cli.analysis.evidence import library_growth  # noqa: F401  (public: th
 from sins_cli.analysis.worlds import NotRun, sequence_of, sins_grid
 from sins_cli.model.simulate import PARAM_NAMES
 from sins_cli.report import cases_section
+from sins_cli.report.calibration_residuals import residuals_section
 from sins_cli.report.claims_section import claims_section, tolerances_section
 from sins_cli.report.curves import fig6, fig9, fig10, fig_cumulative, fig_library_growth, fig_set2
 from sins_cli.report.document import Document, prose
@@ -103,7 +104,7 @@ def _build_report(results_dir, experiments, name, reports_dir, interval, setting
     ratio = "all worlds, like the distance" if settings.ratio_over == "all" else "the solved worlds only"
     doc.p(prose("paper_method", ratio_over=ratio))
     tolerances_section(doc)
-    calibration_section(doc, res)
+    calibration_section(doc, res, tables, figures)
     doc.h(2, "Provenance")  # at the end: the verdicts first (the summary above)
     with phase("report.provenance"):
         provenance_section(doc, res)
@@ -250,8 +251,11 @@ def figures_section(doc: Document, drawn: list, figures: FigureDir, after: dict 
         doc.p("No results to plot.")
 
 
-def calibration_section(doc: Document, res: Results) -> None:
-    """Where the static systems' parameters come from, and the parameters these results used."""
+def calibration_section(doc: Document, res: Results, tables: Path | None = None, figures: FigureDir | None = None,
+                        calibration=None) -> None:
+    """Where the static systems' parameters come from, the parameters these results used and, given ``tables``
+    and ``figures``, the calibration's residuals read from its stored output (``calibration``, by default
+    ``docs/calibration.json``: ``calibration_residuals``, D145-D147)."""
     doc.h(2, "Calibration reference")
     doc.p(prose("paper_calibration", calibration=CALIBRATION_DOC, decisions=DECISIONS_DOC))
     rows = []
@@ -270,3 +274,5 @@ def calibration_section(doc: Document, res: Results) -> None:
     if rows:
         doc.p("Static parameters recorded in the manifests' provenance (the first experiment using each set):")
         doc.table(["system", "experiment", *PARAM_NAMES], rows, right={2, 3, 4, 5})
+    if tables is not None and figures is not None:
+        residuals_section(doc, tables, figures, calibration)
