@@ -70,6 +70,7 @@ def test_the_compile_lines_say_it_starts_and_when_it_is_done(monkeypatch, tmp_pa
         index.write_bytes(b"index")
         assert watch.done.wait(5)
     assert re.fullmatch(r"kernels compiled \(\d+ s\)", lines[1]) and not costs.compiling()
+    assert costs.compiled_at() >= watch.t0
     quiet = []
     with costs.CompileWatch([], 100.0, quiet.append):  # a warm cache says nothing
         assert not costs.compiling()
@@ -84,6 +85,18 @@ def test_the_stage_bar_says_compiling_in_place_of_its_rate(monkeypatch, tmp_path
     with costs.CompileWatch(["navigate"], 60.0, lambda line: None, poll_s=0.01):
         assert column.render(task).plain == "compiling kernels"
     assert column.render(task).plain == "1,234 worlds/s"
+
+
+def test_the_time_left_counts_from_when_the_kernels_were_compiled(monkeypatch, capsys):
+    from sins_cli.run.stages import _Progress
+
+    progress = _Progress("set1", 10, 40, quiet=False)  # not a terminal: plain lines
+    progress.t0 -= 100.0  # the stage started 100 s ago, and its kernels compiled until 2 s ago
+    monkeypatch.setattr(costs, "_COMPILED_AT", [time.perf_counter() - 2.0])
+    progress.advance(4)
+    line = capsys.readouterr().err.strip()
+    eta = int(re.search(r"eta (\d+) s", line).group(1))
+    assert 9 <= eta <= 30, line  # 9 tasks left at about 2 s each, not at 100 s each
 
 
 def test_a_cold_run_says_so_before_its_first_task(no_run, monkeypatch):

@@ -273,6 +273,7 @@ class CompileWatch:
     def _watch(self, before: dict) -> None:
         while not self._stop.wait(self.poll_s):
             if all(_mtime(p) not in (None, was) for p, was in before.items()):
+                _COMPILED_AT[:] = [time.perf_counter()]
                 self.done.set()
                 self.log(f"kernels compiled ({time.perf_counter() - self.t0:.0f} s)")
                 return
@@ -294,6 +295,13 @@ def _mtime(path: str):
 
 
 _CURRENT: list = []
+_COMPILED_AT: list = []
+
+
+def compiled_at() -> float | None:
+    """When this process last saw the kernels compiled (``time.perf_counter()``), or None: a rate or a
+    time left counts from then, not from a start the compilation took."""
+    return _COMPILED_AT[0] if _COMPILED_AT else None
 
 
 def compiling() -> bool:

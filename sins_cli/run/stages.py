@@ -60,9 +60,12 @@ class _Progress:
             self.task = self.bar.add_task(name, total=total, rate="-")
 
     def advance(self, worlds: int) -> None:
+        from sins_cli.run.costs import compiled_at
+
         self.done += 1
         self.worlds += worlds
-        elapsed = max(1e-9, time.perf_counter() - self.t0)
+        # from the start, or from when the kernels were compiled (the tasks' pace is not the compiler's)
+        elapsed = max(1e-9, time.perf_counter() - max(self.t0, compiled_at() or self.t0))
         rate = self.worlds / elapsed
         if self.bar is not None:
             self.bar.update(self.task, advance=1, rate=f"{rate:,.0f}")
