@@ -291,7 +291,10 @@ def cross_checks(c: dict, experiments: list[str]) -> None:
     _check_plugins(c.get("plugins") or {})
     systems = c["systems"]
     if c["system"]["name"] not in systems:
-        raise ConfigError(f"system: unknown system {show(c['system']['name'])} (known: {', '.join(systems)})")
+        from sins_cli.model.plugins import left_out
+
+        raise ConfigError(left_out(c["system"]["name"]) or
+                          f"system: unknown system {show(c['system']['name'])} (known: {', '.join(systems)})")
     init = c["sins"]["initial_system"]
     if init not in systems or systems[init]["kind"] != "static":
         raise ConfigError(f"sins.initial_system: must name a static system, got {show(init)}")

@@ -131,10 +131,10 @@ def check_overrides(overrides: list[str], sweep: bool = False) -> None:
                 values = [ov.value()]
             for v in values:
                 if not isinstance(v, str) or v not in options:
-                    from sins_cli.model.plugins import load_errors
+                    from sins_cli.model.plugins import left_out
 
-                    broken = [e for e in load_errors() if key == "system" and e.startswith(f"system {v}:")]
-                    raise ConfigError(broken[0] if broken else f"{key}: unknown {key} {show(v)} (known: "
+                    broken = left_out(v) if key == "system" else None
+                    raise ConfigError(broken or f"{key}: unknown {key} {show(v)} (known: "
                                       f"{', '.join(options)}){suggest(v, options)}")
 
 

@@ -227,6 +227,13 @@ def load_errors() -> list[str]:
     return list(_LOADED["errors"])
 
 
+def left_out(name) -> str | None:
+    """Why the installed system ``name`` was left out when the packages loaded (its warning line), or None:
+    a run of it is refused with that line, not as an unknown system."""
+    prefix = f"system {name}:"
+    return next((e for e in load_errors() if e.startswith(prefix) or e.startswith(f"system {name} (")), None)
+
+
 def plugin_systems() -> list[str]:
     """The names of the systems the installed packages register (each is also its kind)."""
     return [k.name for k in K.kinds().values() if k.controller is not None]
