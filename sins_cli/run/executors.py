@@ -14,7 +14,6 @@ bit for bit, whatever the executor and however many workers.
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import time
 from collections.abc import Callable, Iterator
@@ -22,14 +21,53 @@ from collections.abc import Callable, Iterator
 from sins_cli.run import phases
 from sins_cli.run.interrupts import POLL_S, at_safe_points, stop_point
 from sins_cli.run.tasks import WARM_GROUPS, Task, TaskResult, run_task, task_groups, warm_up
+from sins_cli.run.workers import pool_size
 
 
 class ExecutorError(RuntimeError):
     """An executor that cannot start; the message names the problem."""
 
 
-def _workers(n: int) -> int:
-    return n if n and n > 0 else (os.cpu_count() or 1)
+class WorkerDied(ExecutorError):
+    """A local worker process that died on its own while it ran tasks (the out-of-memory killer, a crash in
+    compiled code, a kill): a crash, exit 1, naming the system(s) and tasks it may have been running; the
+    tasks finished before it are kept."""
+
+    exit_code = 1
+
+
+def _death(pool, wait_s: float = 1.0) -> str:
+    """How a broken pool's worker ended (its exit code or signal), as a few words. The pool terminates
+    (SIGTERM) the workers left once one died, so the dead one is the one whose end is another; its exit
+    code is there once it is reaped, a moment after the pool saw it go (``wait_s`` at most)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    deadline = time.monotonic() + wait_s
+    codes: list = []
+    while True:
+        codes = [c for c in (getattr(p, "exitcode", None) for p in procs) if c is not None]
+        died = [c for c in codes if c != -signal.SIGTERM]
+        if died or time.monotonic() > deadline or len(codes) == len(procs):
+            break
+        time.sleep(0.02)
+    code = (died or codes or [None])[0]
+    if code is None:
+        return "ended"
+    if code < 0:
+        with contextlib.suppress(ValueError):
+            return f"was killed by {signal.Signals(-code).name}"
+        return f"was killed by signal {-code}"
+    return f"exited with status {code}"
+
+
+def worker_died(pool, jobs: list) -> WorkerDied:
+    """The one line of a pool broken by a worker's death: the systems and tasks in flight (one of them ran
+    in the worker that died)."""
+    tasks = [t for job in jobs for t in job]
+    systems = sorted({t.system for t in tasks})
+    names = ", ".join(t.task_id for t in tasks[:3]) + (f" and {len(tasks) - 3} more" if len(tasks) > 3 else "")
+    which = f"system {systems[0]}" if len(systems) == 1 else f"one of the systems {', '.join(systems)}"
+    return WorkerDied(f"{which}: a worker process {_death(pool)} while running it (tasks in flight: {names}); "
+                      f"the finished tasks are kept")
 
 
 def run_serial(tasks: list[Task]) -> Iterator[TaskResult]:
@@ -52,12 +90,18 @@ def wait_some(futures: set, poll_s: float = POLL_S) -> tuple[set, set]:
 
 def _map(pool, fn: Callable, items) -> list:
     """``pool.map`` whose waiting a stop signal ends promptly and safely."""
+    from concurrent.futures.process import BrokenProcessPool
+
     with at_safe_points():
         futures = [pool.submit(fn, item) for item in items]
         rest = set(futures)
         while rest:
             _done, rest = wait_some(rest)
-        return [f.result() for f in futures]
+        try:
+            return [f.result() for f in futures]
+        except BrokenProcessPool:
+            raise WorkerDied(f"{getattr(fn, '__name__', 'a job')}: a worker process {_death(pool)} while "
+                             f"running it") from None
 
 
 def _pool(n: int, groups: tuple = WARM_GROUPS):
@@ -207,22 +251,25 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
     times the wall time from the first submission to the last result, less the tasks' phases."""
     t0 = time.perf_counter()
     busy = 0.0
-    n = min(_workers(workers), max(1, len(tasks)))
+    n = min(pool_size(workers), max(1, len(tasks)))
     if _SHARED.get("on"):
-        n = _workers(workers)  # the same pool for every call, whatever its number of tasks
+        n = pool_size(workers)  # the same pool for every call, whatever its number of tasks
     if n == 1:
         yield from run_serial(tasks)
         return
     needed = {g for t in tasks for g in task_groups(t.settings)}
     pool, own = _local_pool(n, needed)
-    pending = set()
+    from concurrent.futures.process import BrokenProcessPool
+
+    pending: dict = {}  # future -> its job
     queue = batches(tasks, n)
     # workers are spawned by the first submissions: they inherit an ignored SIGINT (through
     # their imports too), so Ctrl-C interrupts only this process, which shuts the pool down
     old_handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         while queue and len(pending) < 2 * n:
-            pending.add(pool.submit(run_batch, queue.pop(0)))
+            job = queue.pop(0)
+            pending[pool.submit(run_batch, job)] = job
     finally:
         signal.signal(signal.SIGINT, old_handler)
     finished = False
@@ -230,10 +277,16 @@ def run_local(tasks: list[Task], workers: int) -> Iterator[TaskResult]:
         # keep a bounded number of jobs in flight so an interrupt leaves little half-done
         while queue or pending:
             while queue and len(pending) < 2 * n:
-                pending.add(pool.submit(run_batch, queue.pop(0)))
-            done, pending = wait_some(pending)
+                job = queue.pop(0)
+                pending[pool.submit(run_batch, job)] = job
+            done, _rest = wait_some(set(pending))
             for fut in done:
-                for result in fut.result():
+                try:
+                    results = fut.result()
+                except BrokenProcessPool:
+                    raise worker_died(pool, list(pending.values())) from None
+                del pending[fut]
+                for result in results:
                     busy += sum(result.phases.values())
                     yield result
         finished = True
@@ -255,7 +308,7 @@ def run_dask(tasks: list[Task], workers: int, address: str | None, timeout: floa
         if address:
             client = Client(address, timeout=f"{timeout}s")
         else:
-            cluster = LocalCluster(n_workers=_workers(workers), threads_per_worker=1, processes=True,
+            cluster = LocalCluster(n_workers=pool_size(workers), threads_per_worker=1, processes=True,
                                    dashboard_address=None)
             client = Client(cluster)
     except (OSError, TimeoutError) as exc:
