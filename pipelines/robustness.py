@@ -73,9 +73,10 @@ def plan_line(cfg, conditions, derived, index: dict) -> tuple[str, Estimate]:
                 to_run.append(t)
     # the command's time: compiling on a cold cache, its start and pool, the tasks to run, then the robustness
     # report (every condition's claims) and the paper report (D113)
-    from sins_cli.run.costs import run_cost, workers_of
+    from sins_cli.run.costs import run_cost
+    from sins_cli.run.workers import workers_of
 
-    workers = workers_of(cfg)
+    workers = workers_of(cfg.executor)
     cost = run_cost(cfg, to_run, "report", rows=worlds, conditions=len(conditions))
     seconds = cost.seconds
     with_peers = f", the peers on {peers} root seed{'s' if peers != 1 else ''}" if peers else ""

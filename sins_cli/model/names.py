@@ -38,6 +38,13 @@ UNREAD_PERCEPTION = {"sensor_range": 5.0, "density_norm": 5.0}
 GOAL_TARGET = (0.0, 1.0, 1.0, 1.0)
 # sins.memory_leaves when a settings dict has none (read by memory=approximate only, D94)
 MEMORY_LEAVES = 32
+# the sins.* and random.* keys a settings dict may leave out (one written before the key was, a test's or a
+# package's own) and the value each is read as then: conf/config.yaml's, written here once
+# (``simulate.sins_settings``; tests/test_no_hidden_state.py holds it to the YAML and the schema)
+ABSENT_READINGS = {"sins": {"explore": True, "extend": True, "explore_range": "full", "create_min_uses": 1,
+                            "replacement": "none", **LATER_READINGS["sins"], **PAPER_READINGS,
+                            "goal_target": GOAL_TARGET, "memory_leaves": MEMORY_LEAVES},
+                   "random": dict(LATER_READINGS["random"])}
 
 
 class AttrDict(dict):

@@ -21,9 +21,8 @@ from sins_cli.kernels.records import OUTCOME, SCENE, SETTINGS, new_record
 from sins_cli.kernels.seeds import system_states
 from sins_cli.model.kinds import kind_of
 from sins_cli.model.library import Library, library_arrays, library_of_arrays, new_library
-from sins_cli.model.names import (ALIGN_CHOICES, GOAL_TARGET, LM_SITUATIONS, MEMORY_CHOICES, MEMORY_LEAVES, PAPER_READINGS,
-                                  PARAM_NAMES, RETRIEVAL_MODES, RHO_CHOICES, SELECTION_CHOICES, WEIGHT_CHOICES,
-                                  AttrDict)
+from sins_cli.model.names import (ABSENT_READINGS, ALIGN_CHOICES, LM_SITUATIONS, MEMORY_CHOICES, PARAM_NAMES,
+                                  RETRIEVAL_MODES, RHO_CHOICES, SELECTION_CHOICES, WEIGHT_CHOICES, AttrDict)
 from sins_cli.model.packed import finite_ratio, pack_worlds, random_worlds, sequence_world_seeds
 from sins_cli.model.seeding import label_key, system_seed, world_seed, world_seed_sequence  # noqa: F401 - system_seed for callers
 from sins_cli.model.suites import suite_order, suite_worlds
@@ -42,8 +41,8 @@ _ZERO = np.zeros(1, dtype=np.int64)
 
 
 class _Untimed:
-    """``run_columns``' phase timer until the run layer sets ``timer`` to its own (``sins_cli.run.phases``:
-    this layer imports nothing above it): it times nothing."""
+    """``run_columns``' phase timer when its caller passes none: it times nothing (the run layer passes its
+    own, ``sins_cli.run.phases``; this layer imports nothing above it)."""
 
     @staticmethod
     def phase(name: str):
@@ -54,9 +53,6 @@ class _Untimed:
         return None
 
 
-timer = _Untimed
-
-
 def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
     """(lowest, highest) allowed value of each schema parameter, in ``PARAM_NAMES`` order."""
     ranges = settings["params"]
@@ -65,11 +61,17 @@ def param_ranges(settings: dict) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def sins_settings(settings: dict, section: str = "sins") -> dict:
+    """A settings dict's ``sins`` (or ``random``) section, each key it leaves out at the value every config
+    gives it (``names.ABSENT_READINGS``)."""
+    return {**ABSENT_READINGS[section], **(settings.get(section) or {})}
+
+
 def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     """The ``SETTINGS`` record (``sins_cli.kernels.records``) of a settings dict, built once per sequence."""
     robot = settings["robot"]
     system = settings["system"]
-    sins = settings["sins"]
+    sins = sins_settings(settings)
     rec = new_record(SETTINGS)
     cfg = rec[0]
     cfg.max_step = robot["max_step"]
@@ -101,21 +103,21 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     cfg.reinforce_weights = WEIGHT_CHOICES[sins["reinforce_weights"]]
     cfg.reinforce_align = ALIGN_CHOICES[sins["reinforce_align"]]
     cfg.incremental = RETRIEVAL_MODES[sins["retrieval"]]
-    cfg.explore = bool(sins.get("explore", True))
-    cfg.extend = bool(sins.get("extend", True))
-    cfg.explore_case_range = sins.get("explore_range", "full") == "case"
-    cfg.create_min_uses = int(sins.get("create_min_uses", 1))
-    cfg.replacement = sins.get("replacement", "none") == "least_used"
+    cfg.explore = bool(sins["explore"])
+    cfg.extend = bool(sins["extend"])
+    cfg.explore_case_range = sins["explore_range"] == "case"
+    cfg.create_min_uses = int(sins["create_min_uses"])
+    cfg.replacement = sins["replacement"] == "least_used"
     # readings of what the paper leaves open, each at the paper's reading when a settings dict has none
-    cfg.create_after_update = sins.get("create_against", "previous") == "updated"
-    cfg.history_across_worlds = bool(sins.get("history_across_worlds", False))
-    cfg.random_redraw = int((settings.get("random") or {}).get("redraw_every", 1))
+    cfg.create_after_update = sins["create_against"] == "updated"
+    cfg.history_across_worlds = bool(sins["history_across_worlds"])
+    cfg.random_redraw = int(sins_settings(settings, "random")["redraw_every"])
     # the paper's future work (section 4, D90-D91); a settings dict from before them is the paper's SINS
-    cfg.selection = SELECTION_CHOICES[sins.get("selection", PAPER_READINGS["selection"])]
+    cfg.selection = SELECTION_CHOICES[sins["selection"]]
     # one value per perceived input, in INPUT_NAMES' order (D90)
-    cfg.goal_target[:] = [float(v) for v in sins.get("goal_target", GOAL_TARGET)]
-    cfg.memory = MEMORY_CHOICES[sins.get("memory", PAPER_READINGS["memory"])]
-    cfg.memory_leaves = int(sins.get("memory_leaves", MEMORY_LEAVES))  # read by memory=approximate only (D94)
+    cfg.goal_target[:] = [float(v) for v in sins["goal_target"]]
+    cfg.memory = MEMORY_CHOICES[sins["memory"]]
+    cfg.memory_leaves = int(sins["memory_leaves"])  # read by memory=approximate only (D94)
     return rec
 
 
@@ -261,19 +263,22 @@ def _forgotten(start: dict, library: Library, keep_history: bool) -> Library:
 
 def run_columns(settings: dict, experiment: str, sequence_label: str, segments: list, replication: int,
                 system_label: str, library: Library | None = None, trace_worlds=(),
-                world_override: World | None = None, suite: list[dict] | None = None):
+                world_override: World | None = None, suite: list[dict] | None = None, timer=None):
     """``run_sequence``'s results as columns: (dict name -> array (or list of str), one entry per
-    world, library, traces). All the worlds run in a few kernel calls (``kernels.batch``)."""
+    world, library, traces). All the worlds run in a few kernel calls (``kernels.batch``). ``timer``: what
+    times the worlds, the kernel calls and the shortest paths, with ``phase(name)`` (a context) and
+    ``part(name, seconds)`` (``sins_cli.run.phases``); none, nothing is timed."""
+    timer = _Untimed if timer is None else timer
     kernel = build_kernel(settings)
-    sins = settings["sins"]
+    sins = sins_settings(settings)
     if library is None:
         library = new_library(int(sins["max_cases"]), int(sins["max_size"]))
     # sins.library_across_worlds=false: every world starts from the sequence's first library (empty, or
     # sins.initial_cases), adaptation within a world kept; sins.history_across_worlds: the library's meta
     # carries the environment history's (head, length) from world to world (kernels.control.navigate)
     case_library = kind_of(settings["system"]["kind"]).case_library
-    forget = case_library and not bool(sins.get("library_across_worlds", True))
-    keep_history = case_library and bool(sins.get("history_across_worlds", False))
+    forget = case_library and not bool(sins["library_across_worlds"])
+    keep_history = case_library and bool(sins["history_across_worlds"])
     if keep_history:
         library.meta = _history_room(library.meta)
     start = {k: v.copy() for k, v in library_arrays(library).items()} if forget else None

@@ -19,6 +19,8 @@ import os
 import signal
 import sys
 
+from sins_cli.run.workers import cores
+
 WORKERS = 2
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
 _JOBS: list = []  # the jobs of the pool being started: the forked workers find them here
@@ -56,7 +58,7 @@ class Pending:
         self._later = []  # the submitted jobs: their results, or AsyncResults of the pool
         # the heaviest first, so that the two workers finish together; the results keep the jobs' order
         self._order = sorted(range(len(self.jobs)), key=lambda i: -(weights[i] if weights else 0))
-        workers = min(WORKERS if workers is None else workers, os.cpu_count() or 1, len(self.jobs))
+        workers = min(WORKERS if workers is None else workers, cores(), len(self.jobs))
         if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
             _JOBS = self.jobs
             try:

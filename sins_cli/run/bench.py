@@ -228,10 +228,10 @@ def _pipeline(extra: list[str]) -> dict:
     out["paper_sets_s"] = sets_s
     out["paper_kernel_cpu_s"] = kernel
     from sins_cli.config import compose_config
-    from sins_cli.run.executors import _workers
+    from sins_cli.run.workers import workers_of
 
     cfg = compose_config(grid + extra)
-    workers = 1 if cfg.executor.name == "serial" else _workers(int(cfg.executor.get("workers") or 0))
+    workers = workers_of(cfg.executor)
     out["paper_sets_wall_over_kernel_cpu_per_worker"] = sets_s / (kernel / workers) if kernel > 0 else 0.0
     out["paper_report_s"] = report
     out["paper_report_rebuild_s"] = rebuild
@@ -261,12 +261,12 @@ def _phases(extra: list[str], quick: bool) -> dict:
     estimate, the lock); ``sets_wall_over_kernel_cpu_per_worker`` is the stages' wall time over the
     kernels' time per worker (1: the workers do nothing but navigate)."""
     from sins_cli.config import compose_config
-    from sins_cli.run.executors import _workers
+    from sins_cli.run.workers import workers_of
     from sins_cli.run.phases import OUT_ENV
 
     grid = ["experiment=set1", "replications=1"] if quick else ["replications=10"]
     cfg = compose_config(grid + extra)
-    workers = 1 if cfg.executor.name == "serial" else _workers(int(cfg.executor.get("workers") or 0))
+    workers = workers_of(cfg.executor)
     with tempfile.TemporaryDirectory() as tmp:
         dump = Path(tmp) / "phases.json"
         wall, _ = _wall(grid + [f"results_dir={tmp}/r", f"reports_dir={tmp}/rep", *extra],

@@ -146,11 +146,12 @@ def _timed(settings, saved: dict, worlds: int):
 
 def _row(memory: str, settings, saved: dict, best, calls: int) -> dict:
     from sins_cli.model.library import library_of_arrays
+    from sins_cli.model.simulate import sins_settings
 
     ms, cols, lib = best
     library = library_of_arrays(saved)
     record = np.zeros((calls, 2))
-    error = int(settings["sins"].get("memory_leaves", 32))
+    error = int(sins_settings(settings)["memory_leaves"])
     row = {"ms_per_world": ms, "cases": int(library.n_cases), "steps_per_world": float(cols["steps"].mean()),
            "solved": float(np.mean(cols["solved"])), "collisions_per_world": float(cols["virtual_collisions"].mean()),
            "retrieval_us": retrieval_us(library_of_arrays(saved, copy=True), memory, calls, error=error,

@@ -37,7 +37,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from sins_cli.model.files import atomic_write_bytes, fsync_path, write_bytes, write_json, write_table  # noqa: F401
-from sins_cli.run import journal
+from sins_cli.run import journal, workers
 from sins_cli.run.stamps import STAMPS, stamp, unchanged  # noqa: F401  (the store's, D89)
 from sins_cli.run.tables import PARTITION_COLUMNS, pandas_table, rows_table, with_metadata  # noqa: F401
 
@@ -377,7 +377,7 @@ def read_verified(results_dir: str | Path, experiment: str) -> tuple[dict, pd.Da
     runs, kept, systems = [], {}, []
     order = sorted(manifest["tasks"].items(), key=lambda kv: kv[1]["file"])
     rels = [f"metrics/experiment={experiment}/{e['file']}" for _t, e in order]
-    with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
+    with ThreadPoolExecutor(max_workers=min(4, workers.cores())) as pool:
         for (task_id, e), rel, (t, exc) in zip(order, rels, pool.map(
                 _verified_table, [results_dir] * len(order), rels, [e for _t, e in order])):
             if t is None:

@@ -406,13 +406,11 @@ def _run_task(task: Task) -> TaskResult:
         from sins_cli.run.timing import run_timing
 
         return run_timing(task)
-    from sins_cli.model import simulate
     from sins_cli.model.library import library_arrays, library_of_arrays
     from sins_cli.model.simulate import run_columns
     from sins_cli.model.world import world_from_dict
     from sins_cli.run import phases
 
-    simulate.timer = phases  # the worlds, the kernel calls and the shortest path, timed in run_columns
     with phase("warm_up"):
         warm_up(task_groups(task.settings))
     t0 = time.perf_counter()
@@ -432,7 +430,8 @@ def _run_task(task: Task) -> TaskResult:
     else:
         columns, lib, traces = run_columns(settings, task.stream, task.sequence, task.segments, task.replication,
                                            task.point, library=library, trace_worlds=task.trace_worlds,
-                                           world_override=world_override, suite=inputs.get("suite"))
+                                           world_override=world_override, suite=inputs.get("suite"),
+                                           timer=phases)  # the worlds, the kernel calls and the shortest path
     with phase("rows"):
         from sins_cli.run.encode import columns_table
 
