@@ -141,6 +141,9 @@ def _run_locked(cfg, overrides, conditions, derived, index, quiet, log, paper_re
     from pipelines import report as report_stage
     from sins_cli.report.robustness import build_robustness
 
+    if not quiet:
+        log(f"[robustness] testing the claims under {len(conditions)} condition{'s' if len(conditions) != 1 else ''}, "
+            f"then the robustness report and the paper report")
     path = build_robustness(cfg, overrides, conditions, derived)
     if not quiet:
         log(f"[robustness] {path} ({time.perf_counter() - t0:.1f} s)")

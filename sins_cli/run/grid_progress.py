@@ -42,7 +42,7 @@ class GridProgress:
         if self.bar is not None:
             self.bar.reset(self.tasks, total=max(1, total), visible=True,
                            description=f"{cond.name}: tasks")
-            self.bar.update(self.conditions, description=f"conditions ({cond.name}: {describe(cond)[:60]})")
+            self.bar.update(self.conditions, description=f"conditions ({cond.name})")
 
     def advance(self, n: int = 1) -> None:
         if self.bar is not None and n:
