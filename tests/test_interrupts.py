@@ -77,3 +77,59 @@ def test_ctrl_c_with_local_workers_keeps_finished_tasks(tmp_path, reference):
 def test_ctrl_c_with_local_workers_prints_one_line(tmp_path):
     code, lines, _done, _results = _interrupt(tmp_path, "local", True, seed=9)
     assert code == 130 and lines == [MESSAGE], lines
+
+
+HALF_SENT = '''
+import multiprocessing as mp, struct, sys, time
+from concurrent.futures import ProcessPoolExecutor
+
+from sins_cli.run import executors
+
+
+def half_sent():
+    """In a pool worker: begin sending a result (a 1 MiB message's header and 1,000 of its bytes, under the
+    queue's write lock, as a real send does) and be stopped before the rest."""
+    frame = sys._getframe()
+    while "result_queue" not in frame.f_locals:
+        frame = frame.f_back
+    queue = frame.f_locals["result_queue"]
+    queue._wlock.acquire()
+    queue._writer._send(struct.pack("!i", 1 << 20) + b"x" * 1000)
+    time.sleep(600)
+
+
+def reading(thread) -> bool:
+    frame = sys._current_frames().get(thread.ident)
+    while frame is not None:
+        if frame.f_code.co_name in ("_recv", "_recv_bytes"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+if __name__ == "__main__":
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    pool.submit(half_sent)
+    t0 = time.monotonic()
+    while not reading(pool._executor_manager_thread):
+        assert time.monotonic() - t0 < 60, "the pool never read the half-sent result"
+        time.sleep(0.05)
+    t1 = time.monotonic()
+    executors._close(pool, stop=True)  # as an interrupted run stops its workers
+    print(f"closed in {time.monotonic() - t1:.1f} s", flush=True)
+'''
+
+
+def test_a_stop_does_not_wait_on_a_half_sent_result(tmp_path):
+    """A worker stopped while it sends a result leaves half a message in the pool's result pipe, with the
+    pool's thread inside it (the hang of an interrupted run seen under load). Stopping the pool returns at
+    once, and so does the interpreter's exit (which joins that thread)."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "half_sent.py"
+    script.write_text(HALF_SENT)
+    t0 = time.perf_counter()
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and res.stdout.startswith("closed in "), res.stderr[-2000:]
+    assert float(res.stdout.split()[2]) < 15 and time.perf_counter() - t0 < 90

@@ -173,12 +173,20 @@ def _close(pool, stop: bool) -> None:
     interrupt, an error, an abandoned run) ends its workers first: they are busy with tasks whose results
     nobody will collect, and a shutdown that waits for them (or a second Ctrl-C cutting it short) left the
     process waiting for good at exit. Meanwhile SIGINT is ignored, so the clean-up, bounded by
-    ``STOP_GRACE_S``, is not cut short either."""
+    ``STOP_GRACE_S``, is not cut short either.
+
+    A worker stopped while it was sending a result leaves half a message in the pool's result pipe, and
+    the pool's reading thread, inside that message, would wait for its rest for good (and the shutdown,
+    and the interpreter's exit, for that thread). Once every worker has ended, the pipe's last writer, this
+    process's own end, is closed: the half-read message ends in an end of file, the pool sees itself
+    broken and its thread ends. Should it not end even so, the shutdown does not wait for it (D106)."""
     if not stop:
         pool.shutdown(wait=True, cancel_futures=True)
         return
     with _sigint_ignored():
         procs = list((getattr(pool, "_processes", None) or {}).values())
+        thread = getattr(pool, "_executor_manager_thread", None)
+        results = getattr(pool, "_result_queue", None)
         for proc in procs:
             with contextlib.suppress(Exception):
                 proc.terminate()
@@ -188,7 +196,33 @@ def _close(pool, stop: bool) -> None:
                 if proc.is_alive():
                     proc.kill()
                     proc.join(STOP_GRACE_S)
-        pool.shutdown(wait=True, cancel_futures=True)
+        if results is not None and not any(_alive(p) for p in procs):
+            with contextlib.suppress(Exception):
+                results._writer.close()  # noqa: SLF001 - no worker is left to complete a message
+        pool.shutdown(wait=False, cancel_futures=True)
+        if thread is not None:
+            thread.join(STOP_GRACE_S * 5)
+            if thread.is_alive():
+                _forget(thread)
+            elif results is not None:
+                with contextlib.suppress(Exception):
+                    results.close()
+
+
+def _alive(proc) -> bool:
+    try:
+        return proc.is_alive()
+    except Exception:  # noqa: BLE001 - a process never started, or closed
+        return False
+
+
+def _forget(thread) -> None:
+    """A pool thread that would not end is not joined at the interpreter's exit (``concurrent.futures``
+    joins every pool's thread then): the command exits all the same."""
+    from concurrent.futures import process
+
+    with contextlib.suppress(Exception):
+        process._threads_wakeups.pop(thread, None)  # noqa: SLF001
 
 
 @contextlib.contextmanager
