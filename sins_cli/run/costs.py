@@ -22,7 +22,7 @@ from sins_cli.run.workers import cores, workers_of
 # the probe's best time on the reference host (``host_speed``: 300,000 additions in pure Python)
 PROBE_REF_S = 0.023
 # the reference host's load the figures are for: runnable processes per core (a load of 3 on its 2 cores; the
-# fixed costs, measured at loads of 5-7, were divided by the load factor of ``host_speed`` there, about 1.6)
+# fixed costs, measured at loads of 5-7, were divided by about 1.6)
 REF_LOAD_PER_CPU = 1.5
 # compiling each kernel group in one process on an empty cache [s] (``sins_cli.run.tasks.warm_up`` per
 # group, the reference host at a load of 3 on its 2 cores): the control loop, the shortest path, the worlds;
@@ -32,10 +32,10 @@ COMPILE_S = {"navigate": 69.0, "shortest": 20.2, "worlds": 6.3, "timing": 4.0}
 ENTRY_POINTS = {"navigate": (("batch", "navigate_worlds"),), "shortest": (("batch", "shortest_worlds"),),
                 "worlds": (("worldgen", "generate_worlds"), ("seeds", "system_states")),
                 "timing": (("cputime", "navigate_timed"),)}
-START_S = 1.8         # the command's start to its plan line: Python, the imports, the plan
-IN_PROCESS_S = 2.2    # a stage run in the command's process: loading the cached kernels, pandas and pyarrow
+START_S = 1.5         # the command's start to its plan line: Python, the imports, the plan
+IN_PROCESS_S = 1.5    # a stage run in the command's process: loading the cached kernels, pandas and pyarrow
 POOL_S = 4.5          # a local pool's start: each worker spawned, its imports and the cached kernels loaded
-TABLE_S = 2.5         # a single experiment's estimators table, and the command's exit
+TABLE_S = 1.5         # a single experiment's estimators table, and the command's exit
 REPORT_S = 12.0       # a small experiment's report (tables, figures, claims), and the command's exit
 REPORT_ROW_S = 1e-5   # the report's time per result row beyond that (the paper's: about 30 s for 1.5 M rows)
 WORLD_S = 8e-5        # a world's pipeline time per worker beside its steps and its shortest path (generation, rows)
@@ -51,17 +51,20 @@ STEP_OTHER_S = 2.6e-7  # a static or random step
 STEP_PYTHON_S = 2e-5   # a step of a controller or policy written in Python (one call per step at most)
 STEP_OBSTACLE_S = 1e-9  # each obstacle of the world adds this to a step
 STEPS_PER_U = 5.0      # steps a world takes per unit of start-goal distance per max_step (at most max_steps)
-SHORTEST_OBSTACLE2_S = 1.2e-6  # a world's shortest path: this times its obstacles squared, up to the knee:
-SHORTEST_KNEE = 250.0          # measured: 15 ms at 100 random obstacles, 0.16 s at 400, 0.35 s at 800; 45 ms
-#                                at 170 circles of an imported map, 0.12 s at 880 (a model within 2.2x of each)
+SHORTEST_OBSTACLE2_S = 1.5e-6  # a world's shortest path: this times its obstacles squared, up to the knee,
+SHORTEST_KNEE = 208.0          # then as their square root. Measured: 15 ms at 100 random obstacles, 53 ms at
+#                                200; 45 ms at 170 circles of an imported map, 0.08-0.12 s at 880 (the model
+#                                within 1.8x of these); random circles are slower at many: 0.16 s at 400, 0.35
+#                                s at 800 (2.4x and 3.1x the model), but generated worlds hold a few dozen
 
 
 def host_speed() -> float:
     """How much slower this host runs than the reference host the figures are for: its speed, the best of
     three runs of a small pure-Python workload against ``PROBE_REF_S`` (never below 1: a short probe on a
-    shared host reads fast when it gets a core to itself), times its load, 1 + the runnable processes per
-    core (``os.getloadavg``) against 1 + ``REF_LOAD_PER_CPU``, within [0.5, 3] (the figures' host, idle,
-    ran them in 0.5-0.65 of the time)."""
+    shared host reads fast when it gets a core to itself), times its load: the square root of 1 + the
+    runnable processes per core (``os.getloadavg``) against 1 + ``REF_LOAD_PER_CPU``, within [0.6, 2] (the
+    figures' host, idle, ran them in 0.5-0.65 of the time; a load of 5-7 slowed small runs by 1-1.5, not
+    by the 1.4-1.8 the load says: the probe sees part of it, and the average lags)."""
     best = float("inf")
     for _ in range(3):
         t0 = time.perf_counter()
@@ -73,8 +76,8 @@ def host_speed() -> float:
         per_cpu = os.getloadavg()[0] / cores()
     except (OSError, AttributeError):  # no load average on this system
         per_cpu = REF_LOAD_PER_CPU
-    load = (1.0 + per_cpu) / (1.0 + REF_LOAD_PER_CPU)
-    return min(6.0, max(1.0, best / PROBE_REF_S) * min(3.0, max(0.5, load)))
+    load = ((1.0 + per_cpu) / (1.0 + REF_LOAD_PER_CPU)) ** 0.5
+    return min(6.0, max(1.0, best / PROBE_REF_S) * min(2.0, max(0.6, load)))
 
 
 def _entry_caches(groups):
@@ -176,8 +179,8 @@ def task_seconds(task) -> float:
 
 
 def shortest_world_s(obstacles: float) -> float:
-    """A world's shortest path [s]: quadratic in its obstacles, linear beyond ``SHORTEST_KNEE`` of them."""
-    return SHORTEST_OBSTACLE2_S * obstacles ** 2 / (1.0 + obstacles / SHORTEST_KNEE)
+    """A world's shortest path [s]: quadratic in its obstacles, as their square root beyond ``SHORTEST_KNEE``."""
+    return SHORTEST_OBSTACLE2_S * obstacles ** 2 / (1.0 + (obstacles / SHORTEST_KNEE) ** 1.5)
 
 
 def shortest_seconds(tasks) -> float:
