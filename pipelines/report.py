@@ -34,17 +34,25 @@ def run(overrides: list[str], experiments: list[str], name: str) -> str:
         return str(cached_report(build, cfg.results_dir, experiments, name, reports_dir=cfg.reports_dir,
                                  settings={"report": kind, "estimators": dict(cfg.estimators),
                                            "claims": dict(cfg.claims), "report_formats": list(cfg.report.formats),
-                                           "robustness": _robustness_digest(cfg)},
+                                           "beside": _beside_digests(cfg)},
                                  fresh=bool(cfg.overwrite)))
 
 
-def _robustness_digest(cfg) -> str | None:
-    """The robustness grid's summary (its bytes' sha256), which the paper report's column reads."""
+def _beside_digests(cfg) -> dict:
+    """What the paper report reads beside the experiments' results, by content (sha256): the robustness grid's
+    files (its summary, pooled verdicts, attribution), the reachability search's, and the calibration's stored
+    search (docs/calibration.json, its residuals section). A change to any of them rebuilds the report."""
     import hashlib
     from pathlib import Path
 
-    path = Path(cfg.results_dir) / "robustness" / "summary.parquet"
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+    out = {}
+    for store in ("robustness", "reachability"):
+        for path in sorted((Path(cfg.results_dir) / store).glob("*.parquet")):
+            out[f"{store}/{path.name}"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    calibration = Path("docs") / "calibration.json"
+    if calibration.is_file():
+        out["calibration.json"] = hashlib.sha256(calibration.read_bytes()).hexdigest()
+    return out
 
 
 def _groups() -> set[str]:

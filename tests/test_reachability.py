@@ -93,3 +93,23 @@ def test_the_stage_runs_a_tiny_search_and_the_winner(tmp_path):
     assert len(cells) == 2 * 10  # two readings x ten SINS cells
     claims = pd.read_parquet(root / "claims.parquet")
     assert set(claims["claim"]) >= {"C1", "C3", "C5"} and (claims["label"] == RA.FITTED).all()
+
+
+def test_the_paper_reports_cache_reads_the_searchs_and_the_grids_files(tmp_path):
+    """A new or changed file of results/reachability/ or results/robustness/ changes what the paper report's
+    cache keys on, so the report is rebuilt (it reads them)."""
+    from types import SimpleNamespace
+
+    from pipelines.report import _beside_digests
+
+    cfg = SimpleNamespace(results_dir=tmp_path)
+    before = _beside_digests(cfg)
+    (tmp_path / "reachability").mkdir()
+    (tmp_path / "reachability" / "search.parquet").write_bytes(b"one")
+    after = _beside_digests(cfg)
+    assert "reachability/search.parquet" in after and after != before
+    (tmp_path / "reachability" / "search.parquet").write_bytes(b"two")
+    assert _beside_digests(cfg) != after
+    (tmp_path / "robustness").mkdir()
+    (tmp_path / "robustness" / "attribution.parquet").write_bytes(b"x")
+    assert "robustness/attribution.parquet" in _beside_digests(cfg)
