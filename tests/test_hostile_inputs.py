@@ -4,7 +4,8 @@ paths too long for the file system, files a manifest no longer lists, and Ctrl-C
 
 Each is one line naming the problem and exit 2 (130 for the interrupt), before anything is
 written, and nothing finished is lost. The slow ones (a tmpfs, two runs, a pool of workers) are
-marked ``slow``."""
+marked ``slow``. Hostile user code (packages, policies, controllers, a worker that dies) is tried in
+tests/test_hostile_code.py."""
 
 from __future__ import annotations
 
