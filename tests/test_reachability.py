@@ -113,3 +113,18 @@ def test_the_paper_reports_cache_reads_the_searchs_and_the_grids_files(tmp_path)
     (tmp_path / "robustness").mkdir()
     (tmp_path / "robustness" / "attribution.parquet").write_bytes(b"x")
     assert "robustness/attribution.parquet" in _beside_digests(cfg)
+
+
+def test_the_readmes_sentences_on_the_attribution_and_the_search_count_their_tables():
+    from sins_cli.report.findings_short import attribution_sentence, reachability_sentence
+
+    cells = pd.DataFrame({"ratio": [1.0, 1.5, 0.5, 1.3, float("nan")],
+                          "outside": [False, True, True, True, False],
+                          "cause": [None, "the calibration", None, "the calibration", None]})
+    got = attribution_sentence(cells)
+    assert "3 of the 4 cells" in got and "the calibration 2, unexplained 1" in got
+    search = _search(0.40, 0.05, 0.32, 0.10).assign(winner=[False, True], paper_back=[False, False])
+    got = reachability_sentence(search)
+    assert "2 readings" in got and "distance 0.320 against the defaults' 0.400" in got and "does not come back" in got
+    assert "the paper comes back" in reachability_sentence(search.assign(paper_back=[True, True]))
+    assert attribution_sentence(None) is None and reachability_sentence(None) is None

@@ -122,6 +122,36 @@ def plus_controls_sentence(ctrl: pd.DataFrame | None) -> str | None:
     return "SINS+ (the peers report): " + controls_sentence(ctrl)[0].lower() + controls_sentence(ctrl)[1:]
 
 
+def attribution_sentence(cells: pd.DataFrame | None) -> str | None:
+    """How many cells of Tables 2-3 lie outside the band, and their causes (``paper/tables/attribution.csv``)."""
+    if cells is None or cells.empty or "outside" not in cells.columns:
+        return None
+    rated = cells[cells["ratio"].notna()]
+    out = rated[rated["outside"].astype(str).str.lower() == "true"]
+    causes = out["cause"].fillna("unexplained").value_counts()
+    said = ", ".join(f"{c} {n}" for c, n in causes.items())
+    return (f"Why our numbers differ (the paper report's section of that name): {len(out)} of the {len(rated)} cells "
+            f"of Tables 2-3 (time aside) lie outside [0.8, 1.25] of the paper's value" +
+            (f"; their causes: {said}." if len(out) else "."))
+
+
+def reachability_sentence(search: pd.DataFrame | None) -> str | None:
+    """Whether a search of the readings in combination brings the paper's SINS rows back
+    (``paper/tables/reachability_search.csv``, D149)."""
+    if search is None or search.empty or "winner" not in search.columns:
+        return None
+    win = search[search["winner"].astype(str).str.lower() == "true"]
+    base = search[search["draw"] == 0]
+    if win.empty or base.empty:
+        return None
+    w, b = win.iloc[0], base.iloc[0]
+    back = str(w["paper_back"]).lower() == "true"
+    return (f"A search of {len(search)} readings in combination for the SINS rows closest to the paper's (D149): the "
+            f"closest, fitted to the paper's SINS rows and never a default, lies at distance {float(w['distance']):.3f} "
+            f"against the defaults' {float(b['distance']):.3f}; by the protocol's rule the paper "
+            f"{'comes back' if back else 'does not come back'}.")
+
+
 def readme_markdown(reports: Path) -> str:
     """The README's findings, from the tables under ``reports`` (the committed reports' directory)."""
     reports = Path(reports)
@@ -140,7 +170,9 @@ def readme_markdown(reports: Path) -> str:
                    "[reports/paper/report.md](reports/paper/report.md); every claim in full: "
                    "[reports/paper/findings.md](reports/paper/findings.md).")
         out.append("\n".join(claim_lines(claims, summary)))
-    more = [s for s in (reading_sentence(_csv(reports / "robustness" / "tables" / "verdicts.csv")),
+    more = [s for s in (attribution_sentence(_csv(reports / "paper" / "tables" / "attribution.csv")),
+                        reachability_sentence(_csv(reports / "paper" / "tables" / "reachability_search.csv")),
+                        reading_sentence(_csv(reports / "robustness" / "tables" / "verdicts.csv")),
                         single_case_sentence(beyond), static_best_sentence(beyond),
                         plus_controls_sentence(_csv(reports / "peers" / "tables" / "controls_sins_plus.csv")))
             if s]
