@@ -179,7 +179,7 @@ def _close(pool, stop: bool) -> None:
     the pool's reading thread, inside that message, would wait for its rest for good (and the shutdown,
     and the interpreter's exit, for that thread). Once every worker has ended, the pipe's last writer, this
     process's own end, is closed: the half-read message ends in an end of file, the pool sees itself
-    broken and its thread ends. Should it not end even so, the shutdown does not wait for it (D106)."""
+    broken and its thread ends. Should it not end even so, the shutdown does not wait for it (D105)."""
     if not stop:
         pool.shutdown(wait=True, cancel_futures=True)
         return
