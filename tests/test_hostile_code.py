@@ -169,3 +169,19 @@ def test_a_worker_that_dies_is_one_line_exit_1(lib, tmp_path):
     assert error.startswith("error: system policy: a worker process was killed by SIGKILL while running it "
                             "(tasks in flight: main__policy__r00"), error
     assert "finished tasks are kept" in error
+
+
+def _die(_item):
+    """A pipeline's job that kills its own worker."""
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_pipeline_job_whose_worker_dies_is_one_line():
+    from sins_cli.run.executors import WorkerDied, worker_map
+
+    with pytest.raises(WorkerDied, match=r"^_die: a worker process was killed by SIGKILL while running it$") as got:
+        with worker_map(2) as pmap:
+            pmap(_die, [1, 2])
+    assert got.value.exit_code == 1
