@@ -53,6 +53,10 @@ POLICIES = {
     "diepol.py": "import multiprocessing, os, signal\nimport numpy as np\ndef act(obs):\n"
                  "    if multiprocessing.parent_process() is not None:  # a pool worker, not the planning process\n"
                  "        os.kill(os.getpid(), signal.SIGKILL)\n    return np.array([1.0, 1.0, 0.5, 5.0])\n",
+    "daskdie.py": "import os, signal\nimport numpy as np\ndef act(obs):\n    try:\n"
+                  "        from distributed import get_worker\n        get_worker()  # a dask worker\n"
+                  "    except (ImportError, ValueError):\n        return np.array([1.0, 1.0, 0.5, 5.0])\n"
+                  "    os.kill(os.getpid(), signal.SIGKILL)\n",
 }
 
 
@@ -169,6 +173,16 @@ def test_a_worker_that_dies_is_one_line_exit_1(lib, tmp_path):
     assert error.startswith("error: system policy: a worker process was killed by SIGKILL while running it "
                             "(tasks in flight: main__policy__r00"), error
     assert "finished tasks are kept" in error
+
+
+@pytest.mark.slow
+def test_a_task_whose_dask_workers_die_is_one_line_exit_1(lib, tmp_path):
+    res = sins(lib, tmp_path, "run", *quick("policy", worlds=3, executor="dask"), "executor.workers=1",
+               "policy.target=daskdie:act")
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    assert res.stderr.strip().splitlines()[-1] == ("error: system policy: the dask workers running task "
+                                                   "main__policy__r000 died (each time it ran); the finished "
+                                                   "tasks are kept"), res.stderr
 
 
 def _die(_item):

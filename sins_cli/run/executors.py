@@ -349,17 +349,26 @@ def run_dask(tasks: list[Task], workers: int, address: str | None, timeout: floa
         if cluster is not None:
             cluster.close()
         raise ExecutorError(f"executor.address: cannot reach the dask scheduler at {address!r}: {exc}") from None
+    from distributed import KilledWorker
+
     try:
         client.run(warm_up)
-        futures = [client.submit(run_task, t, pure=False, key=f"sins-{t.experiment}-{t.task_id}-{t.config_hash}")
-                   for t in tasks]
-        arriving = as_completed(futures)
+        futures = {client.submit(run_task, t, pure=False, key=f"sins-{t.experiment}-{t.task_id}-{t.config_hash}"): t
+                   for t in tasks}
+        arriving = as_completed(list(futures))
         while not arriving.is_empty():
             if not arriving.has_ready():
                 stop_point()
                 time.sleep(POLL_S)
                 continue
-            yield next(arriving).result()
+            fut = next(arriving)
+            try:
+                result = fut.result()
+            except KilledWorker:  # the scheduler gave up on it: every worker that ran it died
+                task = futures[fut]
+                raise WorkerDied(f"system {task.system}: the dask workers running task {task.task_id} died "
+                                 f"(each time it ran); the finished tasks are kept") from None
+            yield result
     finally:
         client.close()
         if cluster is not None:
