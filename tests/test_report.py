@@ -156,7 +156,7 @@ def write_results(root: Path, experiments=EXPERIMENTS) -> Path:
 
 
 FIGURES = ("claims_forest", "fig2_sample_runs", "fig5_sample_runs", "fig6_c15", "fig6_c50", "fig7_set2_c15", "fig8_set2_c50",
-           "fig9_set3", "fig10_set4", "library_growth")
+           "fig9_set3", "fig10_set4", "library_growth", "calibration_tradeoff")
 TABLES = ("table2.csv", "table3.csv", "claims.csv", "claim_comparisons.csv") + tuple(
     f"final_{e}.csv" for e in EXPERIMENTS) + tuple(f"tasks_{e}.csv" for e in EXPERIMENTS)
 
