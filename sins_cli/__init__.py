@@ -16,6 +16,22 @@ from pathlib import Path as _Path
 
 __version__ = "0.1.0"
 
+# the Gymnasium environment's id (``sins_cli.run.env``, D108)
+ENV_ID = "sins/Navigation-v0"
+
+
+def register_envs() -> None:
+    """Register ``sins/Navigation-v0`` (``NavigationEnv``, and ``NavigationVectorEnv`` for ``gymnasium.make_vec``)
+    with Gymnasium by name: the environment's module is imported only when one is made. Done on ``import sins_cli``
+    when Gymnasium is already imported (Gymnasium 1.x has no plugin entry points, so ``gymnasium.make`` needs the
+    package imported once, as ``gymnasium.register_envs(sins_cli)`` does), and on importing ``sins_cli.run.env``;
+    again is a no-op. The command line never imports Gymnasium for it."""
+    import gymnasium as gym
+
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="sins_cli.run.env:NavigationEnv",
+                     vector_entry_point="sins_cli.run.env:NavigationVectorEnv")
+
 
 
 def _source_key(root=None) -> str:
@@ -42,3 +58,8 @@ def _source_key(root=None) -> str:
 # second run skips compilation; set NUMBA_CACHE_DIR yourself to put them elsewhere.
 if "NUMBA_CACHE_DIR" not in _os.environ:
     _os.environ["NUMBA_CACHE_DIR"] = str(_Path(__file__).resolve().parent.parent / ".numba_cache" / _source_key())
+
+import sys as _sys  # noqa: E402
+
+if "gymnasium" in _sys.modules:  # `import gymnasium as gym; import sins_cli`: gym.make("sins/Navigation-v0") works
+    register_envs()

@@ -196,3 +196,17 @@ def test_human_mode_draws_into_a_matplotlib_figure(settings):
     assert np.array_equal(np.asarray(shown), env._frame(*env.obstacles, env.scene[0], env.path))
     env.close()
     assert env.window.figure is None
+
+
+def test_import_sins_cli_after_gymnasium_registers_the_plain_id_and_the_cli_never_imports_gymnasium():
+    """Gymnasium 1.x loads no plugins: `import gymnasium; import sins_cli` registers the id (the README's example),
+    while `import sins_cli` alone, as every `sins` command does, leaves Gymnasium unimported."""
+    code = ("import gymnasium as gym, sins_cli; env = gym.make('sins/Navigation-v0', render_mode='rgb_array', "
+            "overrides=['experiment=single']); env.reset(seed=0, options={'world': 1}); print(env.render().dtype); "
+            "print(type(gym.make_vec('sins/Navigation-v0', num_envs=2)).__name__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["uint8", "NavigationVectorEnv"]
+    alone = subprocess.run([sys.executable, "-c", "import sins_cli, sins_cli.cli, sys; print('gymnasium' in sys.modules)"],
+                           capture_output=True, text=True, timeout=120)
+    assert alone.stdout.strip() == "False", alone.stderr[-2000:]

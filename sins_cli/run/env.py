@@ -60,6 +60,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+import sins_cli
 from sins_cli.kernels import stepping as K
 from sins_cli.kernels.records import SCENE
 from sins_cli.model.packed import finite_ratio
@@ -70,7 +71,7 @@ from sins_cli.run.env_reward import interval_rewards, reward_weights
 from sins_cli.run.env_worlds import WORLD_DRAWS, WorldSource, env_settings, step_kernel, sub_seeds, world_option
 
 VEC, NOISE, COUNTS, TOTALS, SUMS, HIST, HIST_META, RNG = range(len(K.STATE))
-ENV_ID = "sins/Navigation-v0"
+ENV_ID = sins_cli.ENV_ID  # "sins/Navigation-v0"
 
 
 def clamp(action, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -432,10 +433,8 @@ def env_rates(quick: bool = False) -> dict:
 
 
 def register_envs() -> None:
-    """Register ``ENV_ID`` with Gymnasium (done on import; again is a no-op)."""
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="sins_cli.run.env:NavigationEnv",
-                     vector_entry_point="sins_cli.run.env:NavigationVectorEnv")
+    """Register ``ENV_ID`` with Gymnasium (done on import; again is a no-op; ``sins_cli.register_envs``)."""
+    sins_cli.register_envs()
 
 
 register_envs()
