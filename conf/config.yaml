@@ -106,6 +106,9 @@ sins:
   # create_case's test: previous = the best SM against mean + std of the case's previous matches (D12);
   # updated = of its matches with this one in them, as Table 1's order reads (retrieval updates them first; D135)
   create_against: previous
+  # what create_case puts in a new case: one = one association, C(0) = E(0) (D12); history = "the sequence of
+  # associations in the current environmental representation" copied, oldest first (D141; memory=flat only)
+  create_copies: one
   # true: one case library lives across a sequence's worlds (D14); false: every world starts from the first
   # library (empty, or initial_cases) and adapts within the world only (the learner that forgets, system sins_forget)
   library_across_worlds: true

@@ -141,3 +141,24 @@ def test_the_perception_is_not_read_by_what_does_not_perceive(system):
     mine = {t.task_id: t.config_hash for t in plan_tasks(compose_config(ov + list(moved)), ov + list(moved))
             if system in t.task_id}
     assert base and mine == base
+
+
+def test_create_case_copying_the_history_makes_cases_of_many_associations():
+    """D141: the new case is the environment history, oldest first, so its length is the history's (capped at
+    max-size) and the current situation its last position; at its default the run is unchanged (above)."""
+    base, lib0, _ = _run("sins")
+    copied, lib, _ = _run("sins", "sins.create_copies=history")
+    assert _same(base, _run("sins", "sins.create_copies=one")[0])
+    assert not _same(base, copied)
+    n = lib.n_cases
+    lengths = np.asarray(lib.lengths[:n])
+    # a case created after the first interval of a world copies more than one association
+    assert n > 0 and lengths.max() > 1 and lengths.max() <= lib.max_size
+    assert np.asarray(lib0.lengths[:lib0.n_cases]).min() >= 1
+
+
+def test_create_case_copying_the_history_refuses_an_indexed_memory():
+    from sins_cli.config import ConfigError
+
+    with pytest.raises(ConfigError, match="create_copies: history needs sins.memory=flat"):
+        compose_config(["experiment=single", "system=sins", "sins.create_copies=history", "sins.memory=indexed"])

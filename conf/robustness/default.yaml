@@ -44,6 +44,9 @@ readings:
   random_redraw_every_5: [random.redraw_every=5]
   # D135: create_case's test against the case's statistics with this match in them (Table 1's order)
   create_against_updated: [sins.create_against=updated]
+  # D141: create_case copies the whole environment history into the new case (the text's "sequence of
+  # associations in the current environmental representation")
+  create_copies_history: [sins.create_copies=history]
 # the conditions to run: null runs every seed and reading; e.g. [seed-1, explore_range_case]
 conditions: null
 # the peers experiments (experiment=peers: SINS+, SINS, LM, the bandits) under every other root seed too

@@ -295,6 +295,13 @@ def cross_checks(c: dict, experiments: list[str]) -> None:
 
         raise ConfigError(left_out(c["system"]["name"]) or
                           f"system: unknown system {show(c['system']['name'])} (known: {', '.join(systems)})")
+    runs = {c["system"]["name"], *((c.get("experiment") or {}).get("systems") or [])}  # the systems this run plays
+    for where, sins in [(f"systems.{n}.sins" if (systems[n].get("sins") or {}) else "sins",
+                         {**c["sins"], **(systems[n].get("sins") or {})})
+                        for n in sorted(runs) if n in systems and systems[n].get("kind") == "sins"]:
+        if sins.get("create_copies", "one") == "history" and sins.get("memory", "flat") != "flat":
+            raise ConfigError(f"{where}.create_copies: history needs sins.memory=flat (the other memories index "
+                              f"cases that grow one association at a time), got memory={sins['memory']}")
     init = c["sins"]["initial_system"]
     if init not in systems or systems[init]["kind"] != "static":
         raise ConfigError(f"sins.initial_system: must name a static system, got {show(init)}")

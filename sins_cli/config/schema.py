@@ -97,6 +97,9 @@ class SinsSettings:
     create_against: str = key("create_case's test compares the best SM with mean + std of the case's previous "
                               "matches (previous, D12) or of its matches with this one in them (updated: Table 1's "
                               "order, retrieval updates them first; D135)", choices=("previous", "updated"))
+    create_copies: str = key("what create_case puts in a new case: one = one association, C(0) = E(0) (D12); "
+                             "history = the whole environment history, oldest first (D141; memory=flat only)",
+                             choices=("one", "history"))
     library_across_worlds: bool = key("true: one case library lives across a sequence's worlds (D14); false: "
                                       "each world starts from the first library (empty, or sins.initial_cases), "
                                       "adaptation within a world kept (the learner that forgets)")

@@ -158,10 +158,11 @@ def sins_interval(cfg, library, env, retrieval, previous_case, previous_p, inter
 
     # LEARN: decide if a new case should be created (section 2.4.4)
     if cfg.learning and poor_match:
-        created = learn_new_case(cases, lengths, meta, stats, used, hist, hist_meta, best_case, cfg.replacement)
+        created = learn_new_case(cases, lengths, meta, stats, used, hist, hist_meta, best_case, cfg.replacement,
+                                 cfg.create_copies_history)
         if created >= 0:
             best_case = created
-            best_p = 0
+            best_p = lengths[created] - 1  # its last association is the current situation (0 for a one-association case)
             fresh[created] = False
             if noted:
                 note_change(index, created)

@@ -126,23 +126,29 @@ def extend_case(cases, lengths, n):
 
 
 @njit(cache=True, _nrt=False)
-def create_case(cases, lengths, meta, stats, used, hist, hist_meta):
-    """create_case (section 2.4.4): a new case of one association, C(0) = E(0).
-    Returns its index; the caller checks that the library has room."""
+def create_case(cases, lengths, meta, stats, used, hist, hist_meta, copies=False):
+    """create_case (section 2.4.4): a new case, C(0) = E(0) (or, with ``copies``, the whole environment history,
+    D141). Returns its index; the caller checks that the library has room."""
     n = meta[0]
-    replace_case(cases, lengths, stats, used, hist, hist_meta, n)
+    replace_case(cases, lengths, stats, used, hist, hist_meta, n, copies)
     meta[0] = n + 1
     return n
 
 
 @njit(cache=True, _nrt=False)
-def replace_case(cases, lengths, stats, used, hist, hist_meta, n):
-    """Write case n afresh as one association, C(0) = E(0), with no past
-    (create_case's body; also the replacement of a full library's case, D31)."""
-    head = hist_meta[0]
-    for d in range(N_VALUES):
-        cases[n, 0, d] = hist[head, d]
-    lengths[n] = 1
+def replace_case(cases, lengths, stats, used, hist, hist_meta, n, copies=False):
+    """Write case n afresh with no past (create_case's body; also the replacement of a full library's case,
+    D31): one association, C(0) = E(0); with ``copies`` (D141) "the sequence of associations in the current
+    environmental representation" copied, oldest first, C(j) = E(L - 1 - j) for the history's L associations
+    (at most max-size), so that the current situation is the case's last position."""
+    length = 1
+    if copies:
+        length = max(1, min(hist_meta[1], hist.shape[0]))
+    for j in range(length):
+        row = history_row(hist, hist_meta, length - 1 - j)
+        for d in range(N_VALUES):
+            cases[n, j, d] = hist[row, d]
+    lengths[n] = length
     for s in range(4):
         stats[n, s] = 0.0
     used[n, 0] = 0
@@ -233,14 +239,14 @@ def record_match(stats, used, n, sm, min_uses, after_update=False):
 
 
 @njit(cache=True, _nrt=False)
-def learn_new_case(cases, lengths, meta, stats, used, hist, hist_meta, n_best, replacement):
+def learn_new_case(cases, lengths, meta, stats, used, hist, hist_meta, n_best, replacement, copies=False):
     """create_case (section 2.4.4) where the library has room; in a full library, with
     ``replacement``, the least used case is rewritten instead (D31). Returns the new
     case's index, or -1 when no case was made (a full library, no replacement)."""
     if meta[0] < cases.shape[0]:
-        return create_case(cases, lengths, meta, stats, used, hist, hist_meta)
+        return create_case(cases, lengths, meta, stats, used, hist, hist_meta, copies)
     if n_best >= 0 and replacement:
         n = least_used_case(used, meta)
-        replace_case(cases, lengths, stats, used, hist, hist_meta, n)
+        replace_case(cases, lengths, stats, used, hist, hist_meta, n, copies)
         return n
     return -1

@@ -75,6 +75,7 @@ SETTINGS = record_dtype([
     ("create_min_uses", "i8"),      # past uses a case needs before it can be a poor match (D30)
     ("replacement", "?"),           # a full library replaces its least used case (D31)
     ("create_after_update", "?"),   # create_case's test against the statistics with this match in them
+    ("create_copies_history", "?"),  # create_case copies the whole environment history (D141)
     ("history_across_worlds", "?"),  # the environment history goes on from the previous world (D7, D14)
     ("random_redraw", "i8"),        # RANDOM: new parameters every k control intervals; 0: once per world (D20)
     # the paper's future work (section 4)

@@ -27,8 +27,8 @@ FUTURE_WORK_KEYS = ("selection", "goal_target", "memory", "memory_leaves")
 PAPER_READINGS = {"selection": "similar", "memory": "flat"}
 # readings of what the paper leaves open added after its results were stored, at the reading every stored hash
 # ran: a setting at this value stays out of every hash (sins.* and random.*), and a system entry that pins one
-# of the sins.* ones is only in its own hash (D135-D137)
-LATER_READINGS = {"sins": {"create_against": "previous", "library_across_worlds": True,
+# of the sins.* ones is only in its own hash (D135-D137, D141)
+LATER_READINGS = {"sins": {"create_against": "previous", "create_copies": "one", "library_across_worlds": True,
                            "history_across_worlds": False},
                   "random": {"redraw_every": 1}}
 # the robot's perception as every stored hash holds it: a kind that never reads it hashes these values

@@ -110,6 +110,7 @@ def build_kernel(settings: dict, trace: bool = False) -> np.ndarray:
     cfg.replacement = sins["replacement"] == "least_used"
     # readings of what the paper leaves open, each at the paper's reading when a settings dict has none
     cfg.create_after_update = sins["create_against"] == "updated"
+    cfg.create_copies_history = sins["create_copies"] == "history"
     cfg.history_across_worlds = bool(sins["history_across_worlds"])
     cfg.random_redraw = int(sins_settings(settings, "random")["redraw_every"])
     # the paper's future work (section 4, D90-D91); a settings dict from before them is the paper's SINS
