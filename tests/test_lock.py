@@ -99,3 +99,20 @@ def test_two_concurrent_runs_one_runs_the_other_stops_at_once(tmp_path):
     from sins_cli.run.store import read_metrics
 
     assert len(read_metrics(results, "single")) == 800
+
+
+def test_a_lock_file_removed_while_its_run_goes_on_lets_no_second_run_in(tmp_path):
+    # a run holds the lock; its file is removed by hand (the file's own lock goes with it): the
+    # directory's lock still stops a second run, and a run after the holder has ended gets in
+    results = tmp_path / "results"
+    holder = _hold(results)
+    try:
+        (results / ".lock").unlink()
+        with pytest.raises(StoreError, match="in use by another run"):
+            with results_lock(results):
+                pass
+    finally:
+        holder.kill()
+        holder.wait()
+    with results_lock(results):
+        pass
